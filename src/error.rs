@@ -1,0 +1,53 @@
+//! The crate's one error type: every failure names what was wrong and where.
+
+use std::fmt;
+
+/// Where in an input file a problem was found (1-based line and field numbers).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    pub file: String,
+    pub line: u64,
+    /// 1-based field number and the column's name, when the problem is in one field.
+    pub column: Option<(usize, String)>,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.file, self.line)?;
+        if let Some((n, name)) = &self.column {
+            write!(f, ": column {n} ({name})")?;
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A malformed row or header of an NGSIM file.
+    #[error("{at}: {message}{}", found(.text))]
+    Parse { at: Location, message: String, text: String },
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    /// Input that is well-formed but unusable (an empty scene, an unknown ego id, ...).
+    #[error("{0}")]
+    Invalid(String),
+    #[error("model: {0}")]
+    Model(#[from] candle_core::Error),
+}
+
+fn found(text: &str) -> String {
+    if text.is_empty() {
+        String::new()
+    } else {
+        let shown: String = text.chars().take(80).collect();
+        format!(", found {shown:?}")
+    }
+}
+
+impl Error {
+    pub fn invalid(msg: impl Into<String>) -> Self {
+        Error::Invalid(msg.into())
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;

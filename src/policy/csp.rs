@@ -1,0 +1,276 @@
+//! CSP: Convolutional Social Pooling (Deo & Trivedi's CS-LSTM with maneuvers), as the
+//! reference model.py: shared track encoder, dynamics embedding, social pooling, maneuver
+//! heads and an LSTM decoder with 6 maneuver modes and 1/sigma outputs.
+//!
+//! Weights (VarBuilder prefixes): `enc.{ip_emb,lstm}`, `dyn_emb`, `soc.{conv,conv_3x1}`,
+//! `dec.{op_lat,op_lon,lstm,op}`.
+
+use candle_core::{DType, Device, Module, Tensor, D};
+use candle_nn::{linear, Linear, VarBuilder};
+use serde::{Deserialize, Serialize};
+
+use super::batch::{Inputs, Part};
+use super::social::{leaky, SocialPooling, TrackEncoder, POOLED_ROWS};
+use super::{lstm::Lstm, Gaussian, Mode, Policy, Prediction};
+use crate::error::Result;
+use crate::ngsim::samples::{FUT_LEN, HIST_LEN, LAT_MODES, LON_MODES};
+use crate::ngsim::Scene;
+
+/// Number of maneuver modes decoded at inference: lon (2) x lat (3), index lon * 3 + lat.
+pub const MODES: usize = LAT_MODES * LON_MODES;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CspConfig {
+    pub input_embedding: usize,
+    pub encoder: usize,
+    pub dyn_embedding: usize,
+    pub soc_conv: usize,
+    pub conv_3x1: usize,
+    pub decoder: usize,
+    pub leaky_slope: f64,
+    /// Positions are divided by this on input and multiplied on output (the reference: 1,
+    /// raw feet).
+    #[serde(default = "one")]
+    pub pos_scale: f32,
+    /// Predict the offset from the constant-velocity extrapolation instead of the position
+    /// (the reference: false).
+    #[serde(default)]
+    pub cv_residual: bool,
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+impl Default for CspConfig {
+    /// The reference sizes: 194,954 parameters.
+    fn default() -> Self {
+        CspConfig {
+            input_embedding: 32,
+            encoder: 64,
+            dyn_embedding: 32,
+            soc_conv: 64,
+            conv_3x1: 16,
+            decoder: 128,
+            leaky_slope: 0.1,
+            pos_scale: 1.0,
+            cv_residual: false,
+        }
+    }
+}
+
+impl CspConfig {
+    /// Width of the social context one pooling block produces.
+    pub fn social_dim(&self) -> usize {
+        self.conv_3x1 * POOLED_ROWS
+    }
+}
+
+/// Raw network output for B targets.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// (B, 3) and (B, 2) maneuver logits.
+    pub lat_logits: Tensor,
+    pub lon_logits: Tensor,
+    /// (K, B, 25, 5): mu_x, mu_y (feet, relative to the target's position at t), 1/sigma_x,
+    /// 1/sigma_y (1/feet), rho. K = 6 (all modes, index lon * 3 + lat) or 1 (given maneuvers).
+    pub traj: Tensor,
+}
+
+/// Maneuver heads and the LSTM decoder: context -> trajectory distribution.
+#[derive(Debug, Clone)]
+pub(crate) struct Decoder {
+    op_lat: Linear,
+    op_lon: Linear,
+    lstm: Lstm,
+    op: Linear,
+}
+
+impl Decoder {
+    fn new(context: usize, hidden: usize, vb: VarBuilder) -> Result<Self> {
+        Ok(Decoder {
+            op_lat: linear(context, LAT_MODES, vb.pp("op_lat"))?,
+            op_lon: linear(context, LON_MODES, vb.pp("op_lon"))?,
+            lstm: Lstm::new(context + LAT_MODES + LON_MODES, hidden, vb.pp("lstm"))?,
+            op: linear(hidden, 5, vb.pp("op"))?,
+        })
+    }
+
+    /// `maneuvers`: (B, 5) one-hot lat|lon to decode one given mode, or None for all 6.
+    fn forward(&self, ctx: &Tensor, maneuvers: Option<&Tensor>) -> Result<(Tensor, Tensor, Tensor)> {
+        let lat_logits = self.op_lat.forward(ctx)?;
+        let lon_logits = self.op_lon.forward(ctx)?;
+        let b = ctx.dim(0)?;
+        let (input, k) = match maneuvers {
+            Some(m) => (Tensor::cat(&[ctx, m], 1)?, 1),
+            None => {
+                let mut onehot = vec![0f32; MODES * b * 5];
+                for m in 0..MODES {
+                    for i in 0..b {
+                        let row = &mut onehot[(m * b + i) * 5..][..5];
+                        row[m % LAT_MODES] = 1.0;
+                        row[LAT_MODES + m / LAT_MODES] = 1.0;
+                    }
+                }
+                let onehot = Tensor::from_vec(onehot, (MODES * b, 5), ctx.device())?.to_dtype(ctx.dtype())?;
+                let ctx = ctx.unsqueeze(0)?.broadcast_as((MODES, b, ctx.dim(1)?))?.reshape((MODES * b, ()))?;
+                (Tensor::cat(&[&ctx, &onehot], 1)?, MODES)
+            }
+        };
+        let hs = self.lstm.repeat_input(&input, FUT_LEN)?; // (K B, 25, H)
+        let raw = self.op.forward(&hs)?;
+        let mu = raw.narrow(D::Minus1, 0, 2)?;
+        let inv_sigma = raw.narrow(D::Minus1, 2, 2)?.exp()?;
+        let rho = raw.narrow(D::Minus1, 4, 1)?.tanh()?;
+        let traj = Tensor::cat(&[mu, inv_sigma, rho], D::Minus1)?.reshape((k, b, FUT_LEN, 5))?;
+        Ok((lat_logits, lon_logits, traj))
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Csp {
+    enc: TrackEncoder,
+    dyn_emb: Linear,
+    soc: SocialPooling,
+    dec: Decoder,
+    cfg: CspConfig,
+    device: Device,
+}
+
+impl Csp {
+    pub fn new(cfg: &CspConfig, vb: VarBuilder) -> Result<Self> {
+        Self::with_extra_context(cfg, 0, vb)
+    }
+
+    /// Loads weights from safetensors bytes (as `mfrbp train` writes them).
+    pub fn from_safetensors(cfg: &CspConfig, bytes: &[u8], device: &Device) -> Result<Self> {
+        Self::new(cfg, VarBuilder::from_slice_safetensors(bytes, DType::F32, device)?)
+    }
+
+    /// A CSP whose decoder takes `extra` more context features (FC-CSP's future block).
+    pub(crate) fn with_extra_context(cfg: &CspConfig, extra: usize, vb: VarBuilder) -> Result<Self> {
+        let s = cfg.leaky_slope;
+        let context = cfg.social_dim() + cfg.dyn_embedding + extra;
+        Ok(Csp {
+            enc: TrackEncoder::new(cfg.input_embedding, cfg.encoder, s, vb.pp("enc"))?,
+            dyn_emb: linear(cfg.encoder, cfg.dyn_embedding, vb.pp("dyn_emb"))?,
+            soc: SocialPooling::new(cfg.encoder, cfg.soc_conv, cfg.conv_3x1, s, vb.pp("soc"))?,
+            dec: Decoder::new(context, cfg.decoder, vb.pp("dec"))?,
+            cfg: cfg.clone(),
+            device: vb.device().clone(),
+        })
+    }
+
+    pub fn config(&self) -> &CspConfig {
+        &self.cfg
+    }
+
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// The history context of each target: (B, social 80 + dynamics 32).
+    pub(crate) fn history_context(&self, inp: &Inputs) -> Result<Tensor> {
+        let hist = scale(&inp.hist, self.cfg.pos_scale)?;
+        let enc = self.enc.forward(&hist)?;
+        let dynamics = leaky(&self.dyn_emb.forward(&enc.index_select(&inp.targets, 0)?)?, self.cfg.leaky_slope)?;
+        let social = self.soc.forward(&enc, &inp.grid)?;
+        Ok(Tensor::cat(&[social, dynamics], 1)?)
+    }
+
+    /// Decodes a context into the output distribution, in feet relative to each target.
+    pub(crate) fn decode(&self, inp: &Inputs, ctx: &Tensor, maneuvers: Option<&Tensor>) -> Result<Output> {
+        let (lat_logits, lon_logits, traj) = self.dec.forward(ctx, maneuvers)?;
+        let cfg = &self.cfg;
+        let traj = if cfg.pos_scale != 1.0 || cfg.cv_residual {
+            let mut mu = scale(&traj.narrow(D::Minus1, 0, 2)?, 1.0 / cfg.pos_scale)?;
+            if cfg.cv_residual {
+                mu = mu.broadcast_add(&cv_offsets(&inp.hist.index_select(&inp.targets, 0)?)?)?;
+            }
+            let inv_sigma = scale(&traj.narrow(D::Minus1, 2, 2)?, cfg.pos_scale)?;
+            Tensor::cat(&[mu, inv_sigma, traj.narrow(D::Minus1, 4, 1)?], D::Minus1)?
+        } else {
+            traj
+        };
+        Ok(Output { lat_logits, lon_logits, traj })
+    }
+
+    /// The network on prepared inputs; `maneuvers` (B, 5) one-hot decodes that mode only.
+    pub fn forward(&self, inp: &Inputs, maneuvers: Option<&Tensor>) -> Result<Output> {
+        let ctx = self.history_context(inp)?;
+        self.decode(inp, &ctx, maneuvers)
+    }
+}
+
+fn scale(xs: &Tensor, by: f32) -> Result<Tensor> {
+    Ok(if by == 1.0 { xs.clone() } else { (xs / by as f64)? })
+}
+
+/// Constant-velocity offsets (B, 25, 2) from own-relative histories (B, 16, 2): the mean
+/// velocity of the last second, as [`super::cv`].
+fn cv_offsets(hist: &Tensor) -> Result<Tensor> {
+    let back = hist.narrow(1, HIST_LEN - 6, 1)?; // 1 s before t; the point at t is (0, 0)
+    let v = (back * (-1.0 / 5.0))?; // (B, 1, 2) per 5 Hz step
+    let steps: Vec<f32> = (1..=FUT_LEN).map(|k| k as f32).collect();
+    let steps = Tensor::from_vec(steps, (1, FUT_LEN, 1), hist.device())?.to_dtype(hist.dtype())?;
+    Ok(v.broadcast_mul(&steps)?)
+}
+
+impl Output {
+    /// Per target: the 6 modes with their probabilities and the most likely one, in the
+    /// scene's absolute frame (feet).
+    pub fn predictions(&self, inp: &Inputs, parts: &[Part]) -> Result<Vec<Prediction>> {
+        let softmax = |t: &Tensor| -> Result<Vec<Vec<f32>>> { Ok(candle_nn::ops::softmax(t, D::Minus1)?.to_vec2()?) };
+        let lat = softmax(&self.lat_logits)?;
+        let lon = softmax(&self.lon_logits)?;
+        let (k, b, _, _) = self.traj.dims4()?;
+        let traj: Vec<f32> = self.traj.flatten_all()?.to_vec1()?;
+        Ok((0..b)
+            .map(|i| {
+                let (p, a) = inp.target_agents[i];
+                let origin = parts[p].scene.agents[a].position();
+                let modes: Vec<Mode> = (0..k)
+                    .map(|m| {
+                        let steps = traj[(m * b + i) * FUT_LEN * 5..][..FUT_LEN * 5]
+                            .chunks_exact(5)
+                            .map(|s| Gaussian {
+                                mean: [origin[0] + s[0], origin[1] + s[1]],
+                                sigma_x: 1.0 / s[2],
+                                sigma_y: 1.0 / s[3],
+                                rho: s[4],
+                            })
+                            .collect();
+                        let (la, lo) = (m % LAT_MODES, m / LAT_MODES);
+                        Mode { lat: la as u8, lon: lo as u8, probability: lat[i][la] * lon[i][lo], steps }
+                    })
+                    .collect();
+                // The reference's most likely mode: argmax lat, argmax lon.
+                let best = if k == MODES { argmax(&lon[i]) * LAT_MODES + argmax(&lat[i]) } else { 0 };
+                Prediction {
+                    steps: modes[best].steps.clone(),
+                    lat_probs: Some([lat[i][0], lat[i][1], lat[i][2]]),
+                    lon_probs: Some([lon[i][0], lon[i][1]]),
+                    modes,
+                }
+            })
+            .collect())
+    }
+}
+
+fn argmax(v: &[f32]) -> usize {
+    v.iter().enumerate().fold(0, |best, (i, &x)| if x > v[best] { i } else { best })
+}
+
+impl Policy for Csp {
+    fn name(&self) -> &str {
+        "CSP"
+    }
+    fn predict(&self, scene: &Scene, targets: &[usize], _others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        if targets.is_empty() {
+            return Ok(Vec::new());
+        }
+        let parts = [Part { scene, targets }];
+        let inp = Inputs::new(&parts, &self.device)?;
+        self.forward(&inp, None)?.predictions(&inp, &parts)
+    }
+}

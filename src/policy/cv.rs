@@ -1,0 +1,119 @@
+//! CV: constant velocity, the mean velocity vector of the last second, extrapolated 5 s.
+//!
+//! Its Gaussian grows with the horizon: per future step, sigma_x, sigma_y and rho are the
+//! maximum-likelihood values of a zero-mean Gaussian over CV's own errors on the training
+//! split (the RMS error per axis and its correlation), fitted by `mfrbp fit-cv` and stored
+//! in `weights/cv.json`.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Gaussian, Policy, Prediction};
+use crate::error::{Error, Result};
+use crate::ngsim::samples::{DT, FUT_LEN, HIST_LEN};
+use crate::ngsim::{Agent, Scene};
+
+/// 5 Hz history steps in one second.
+const STEPS_PER_SECOND: usize = 5;
+
+/// The mean position change per 5 Hz step over the last second of a history.
+pub fn velocity_per_step(hist: &[[f32; 2]; HIST_LEN]) -> [f32; 2] {
+    let (a, b) = (hist[HIST_LEN - 1 - STEPS_PER_SECOND], hist[HIST_LEN - 1]);
+    [(b[0] - a[0]) / STEPS_PER_SECOND as f32, (b[1] - a[1]) / STEPS_PER_SECOND as f32]
+}
+
+/// CV's mean trajectory for one agent: FUT_LEN points at t + 0.2 s, ..., t + 5 s.
+pub fn extrapolate(agent: &Agent) -> [[f32; 2]; FUT_LEN] {
+    let p = agent.position();
+    let v = velocity_per_step(&agent.hist);
+    std::array::from_fn(|k| [p[0] + v[0] * (k + 1) as f32, p[1] + v[1] * (k + 1) as f32])
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CvConfig {
+    /// Per future step: [sigma_x, sigma_y, rho] (feet).
+    pub sigma: Vec<[f32; 3]>,
+    /// What the figures were fitted on, for the record.
+    #[serde(default)]
+    pub fitted_on: String,
+}
+
+impl Default for CvConfig {
+    /// The fit shipped in `weights/cv.json`.
+    fn default() -> Self {
+        serde_json::from_str(include_str!("../../weights/cv.json")).expect("weights/cv.json is valid")
+    }
+}
+
+impl CvConfig {
+    /// Fit to CV's errors on the given agents (those with ground truth): per step, the RMS
+    /// error per axis and the correlation of the errors.
+    pub fn fit<'a>(agents: impl IntoIterator<Item = &'a Agent>, fitted_on: impl Into<String>) -> Result<Self> {
+        let mut sums = [[0.0f64; 4]; FUT_LEN]; // sum ex^2, ey^2, ex*ey, count
+        for a in agents {
+            let pred = extrapolate(a);
+            for (k, truth) in a.fut.iter().enumerate() {
+                let (ex, ey) = ((truth[0] - pred[k][0]) as f64, (truth[1] - pred[k][1]) as f64);
+                let s = &mut sums[k];
+                s[0] += ex * ex;
+                s[1] += ey * ey;
+                s[2] += ex * ey;
+                s[3] += 1.0;
+            }
+        }
+        if let Some(k) = sums.iter().position(|s| s[3] < 2.0) {
+            return Err(Error::invalid(format!("cannot fit CV: fewer than 2 samples reach future step {}", k + 1)));
+        }
+        let sigma = sums
+            .iter()
+            .map(|s| {
+                let (sx, sy) = ((s[0] / s[3]).sqrt(), (s[1] / s[3]).sqrt());
+                let rho = (s[2] / s[3] / (sx * sy).max(1e-12)).clamp(-0.99, 0.99);
+                [sx.max(1e-3) as f32, sy.max(1e-3) as f32, rho as f32]
+            })
+            .collect();
+        Ok(CvConfig { sigma, fitted_on: fitted_on.into() })
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Cv {
+    cfg: CvConfig,
+}
+
+impl Cv {
+    pub fn new(cfg: CvConfig) -> Result<Self> {
+        if cfg.sigma.len() != FUT_LEN {
+            return Err(Error::invalid(format!("CV config has {} sigma steps; expected {FUT_LEN}", cfg.sigma.len())));
+        }
+        Ok(Cv { cfg })
+    }
+
+    pub fn predict_agent(&self, agent: &Agent) -> Prediction {
+        let steps = extrapolate(agent)
+            .iter()
+            .zip(&self.cfg.sigma)
+            .map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] })
+            .collect();
+        Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new() }
+    }
+}
+
+impl Default for Cv {
+    fn default() -> Self {
+        Cv { cfg: CvConfig::default() }
+    }
+}
+
+impl Policy for Cv {
+    fn name(&self) -> &str {
+        "CV"
+    }
+    fn predict(&self, scene: &Scene, targets: &[usize], _others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        Ok(targets.iter().map(|&i| self.predict_agent(&scene.agents[i])).collect())
+    }
+}
+
+/// Seconds of the future step `k` (0-based).
+pub fn step_time(k: usize) -> f32 {
+    (k + 1) as f32 * DT
+}

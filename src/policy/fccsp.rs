@@ -1,0 +1,66 @@
+//! FC-CSP: future-conditional convolutional social pooling (the MFRBP paper). CSP plus a
+//! second social pooling block, architecturally identical to the history block, over the
+//! neighbours' predicted futures, encoded by a track encoder of its own; the decoder sees
+//! both social tensors.
+//!
+//! Weights: CSP's (`enc`, `dyn_emb`, `soc`, `dec`; the decoder is wider) plus
+//! `fut_enc.{ip_emb,lstm}` and `fut_soc.{conv,conv_3x1}`.
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::VarBuilder;
+
+use super::batch::{Inputs, Part};
+use super::csp::{Csp, CspConfig, Output};
+use super::social::{SocialPooling, TrackEncoder};
+use super::{Policy, Prediction};
+use crate::error::{Error, Result};
+use crate::ngsim::Scene;
+
+#[derive(Debug, Clone)]
+pub struct FcCsp {
+    base: Csp,
+    fut_enc: TrackEncoder,
+    fut_soc: SocialPooling,
+}
+
+impl FcCsp {
+    pub fn new(cfg: &CspConfig, vb: VarBuilder) -> Result<Self> {
+        let s = cfg.leaky_slope;
+        Ok(FcCsp {
+            base: Csp::with_extra_context(cfg, cfg.social_dim(), vb.clone())?,
+            fut_enc: TrackEncoder::new(cfg.input_embedding, cfg.encoder, s, vb.pp("fut_enc"))?,
+            fut_soc: SocialPooling::new(cfg.encoder, cfg.soc_conv, cfg.conv_3x1, s, vb.pp("fut_soc"))?,
+        })
+    }
+
+    pub fn from_safetensors(cfg: &CspConfig, bytes: &[u8], device: &Device) -> Result<Self> {
+        Self::new(cfg, VarBuilder::from_slice_safetensors(bytes, DType::F32, device)?)
+    }
+
+    pub fn config(&self) -> &CspConfig {
+        self.base.config()
+    }
+
+    /// `inp.fut` must hold the encoded agents' predicted futures.
+    pub fn forward(&self, inp: &Inputs, maneuvers: Option<&Tensor>) -> Result<Output> {
+        let fut = inp.fut.as_ref().ok_or_else(|| Error::invalid("FC-CSP needs the neighbours' predicted futures"))?;
+        let fut = (fut / self.config().pos_scale as f64)?;
+        let fut_social = self.fut_soc.forward(&self.fut_enc.forward(&fut)?, &inp.grid)?;
+        let ctx = Tensor::cat(&[self.base.history_context(inp)?, fut_social], 1)?;
+        self.base.decode(inp, &ctx, maneuvers)
+    }
+}
+
+impl Policy for FcCsp {
+    fn name(&self) -> &str {
+        "FC-CSP"
+    }
+    fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        if targets.is_empty() {
+            return Ok(Vec::new());
+        }
+        let parts = [Part { scene, targets }];
+        let inp = Inputs::new(&parts, self.base.device())?.with_predictions(&parts, &[others])?;
+        self.forward(&inp, None)?.predictions(&inp, &parts)
+    }
+}

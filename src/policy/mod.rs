@@ -1,0 +1,71 @@
+//! Policies: the models the scheduler assigns to agents, and what they predict.
+//!
+//! A [`Policy`] predicts a group of agents of one scene in one call (one batched forward),
+//! given every agent's highest lower-level prediction (Algorithm 1's conditioning).
+
+pub mod batch;
+pub mod csp;
+pub mod cv;
+pub mod fccsp;
+pub mod lstm;
+pub mod plan;
+pub mod social;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::ngsim::Scene;
+
+pub use csp::{Csp, CspConfig};
+pub use cv::{Cv, CvConfig};
+pub use fccsp::FcCsp;
+pub use plan::Plan;
+
+/// A bivariate Gaussian over one future position: mean (x lateral, y longitudinal; feet, in
+/// the scene's frame), standard deviations (feet) and correlation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Gaussian {
+    pub mean: [f32; 2],
+    pub sigma_x: f32,
+    pub sigma_y: f32,
+    pub rho: f32,
+}
+
+/// One maneuver mode: lateral (0 keep, 1 left, 2 right) x longitudinal (0 normal, 1 brake).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Mode {
+    pub lat: u8,
+    pub lon: u8,
+    pub probability: f32,
+    pub steps: Vec<Gaussian>,
+}
+
+/// A prediction of one agent: 25 steps at 5 Hz (t+0.2 s ... t+5 s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    /// The most likely mode (the one the paper uses), or the only one.
+    pub steps: Vec<Gaussian>,
+    /// P(keep, left, right) and P(normal, brake); uniform-free policies (CV) leave them None.
+    pub lat_probs: Option<[f32; 3]>,
+    pub lon_probs: Option<[f32; 2]>,
+    /// All maneuver modes, for the multimodal policies; empty otherwise.
+    pub modes: Vec<Mode>,
+}
+
+impl Prediction {
+    pub fn means(&self) -> impl Iterator<Item = [f32; 2]> + '_ {
+        self.steps.iter().map(|g| g.mean)
+    }
+}
+
+/// A model the scheduler can assign at some level.
+pub trait Policy {
+    /// Short name shown to users ("CV", "CSP", "FC-CSP", "plan").
+    fn name(&self) -> &str;
+
+    /// Predicts the agents `targets` (indices into `scene.agents`) in one batch.
+    ///
+    /// `others[j]` is agent j's highest-level prediction computed so far (below the level
+    /// being computed), `None` before any; history-only policies ignore it.
+    fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>>;
+}
