@@ -1,0 +1,199 @@
+//! CV, CSP and FC-CSP: exact CV, shapes, batched = per-agent inference, weights round trip.
+
+mod common;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use common::{cv_agent, traffic};
+use mfrbp::ngsim::samples::FUT_LEN;
+use mfrbp::ngsim::Scene;
+use mfrbp::policy::lstm::{candle_nn_lstm, Lstm};
+use mfrbp::policy::{Csp, CspConfig, Cv, FcCsp, Policy, Prediction};
+
+fn random_vars() -> (VarMap, Device) {
+    (VarMap::new(), Device::Cpu)
+}
+
+fn csp(vm: &VarMap, dev: &Device, cfg: &CspConfig) -> Csp {
+    Csp::new(cfg, VarBuilder::from_varmap(vm, DType::F32, dev)).unwrap()
+}
+
+fn fccsp(vm: &VarMap, dev: &Device, cfg: &CspConfig) -> FcCsp {
+    FcCsp::new(cfg, VarBuilder::from_varmap(vm, DType::F32, dev)).unwrap()
+}
+
+fn param_count(vm: &VarMap) -> usize {
+    vm.all_vars().iter().map(|v| v.elem_count()).sum()
+}
+
+#[test]
+fn cv_extrapolates_an_exact_constant_velocity_track() {
+    let a = cv_agent(1, 2, [18.0, 500.0], [0.25, 9.0]);
+    let scene = Scene::new(0, vec![a]).unwrap();
+    let p = &Cv::default().predict(&scene, &[0], &[None]).unwrap()[0];
+    assert_eq!(p.steps.len(), FUT_LEN);
+    for (k, g) in p.steps.iter().enumerate() {
+        let t = (k + 1) as f32;
+        assert!((g.mean[0] - (18.0 + 0.25 * t)).abs() < 1e-4, "step {k}: {:?}", g.mean);
+        assert!((g.mean[1] - (500.0 + 9.0 * t)).abs() < 1e-3, "step {k}: {:?}", g.mean);
+    }
+    // The fitted Gaussian grows with the horizon.
+    assert!(p.steps.windows(2).all(|w| w[1].sigma_y >= w[0].sigma_y && w[1].sigma_x >= w[0].sigma_x));
+}
+
+#[test]
+fn csp_has_the_reference_parameter_count() {
+    let (vm, dev) = random_vars();
+    let _ = csp(&vm, &dev, &CspConfig::default());
+    assert_eq!(param_count(&vm), 194_954);
+}
+
+#[test]
+fn fccsp_adds_an_identical_future_block() {
+    let (vm, dev) = random_vars();
+    let _ = fccsp(&vm, &dev, &CspConfig::default());
+    // CSP + future encoder (2*32+32 + 4*64*(32+64) + 2*4*64) + future pooling (64*64*9+64 + 16*64*3+16)
+    // + the decoder's 80 extra context inputs (80*4*128 + 80*3 + 80*2).
+    let extra = (2 * 32 + 32 + 4 * 64 * (32 + 64) + 2 * 4 * 64) + (64 * 64 * 9 + 64 + 16 * 64 * 3 + 16) + 80 * (4 * 128 + 3 + 2);
+    assert_eq!(param_count(&vm), 194_954 + extra);
+}
+
+fn check_prediction(p: &Prediction) {
+    assert_eq!(p.steps.len(), FUT_LEN);
+    assert_eq!(p.modes.len(), 6);
+    let total: f32 = p.modes.iter().map(|m| m.probability).sum();
+    assert!((total - 1.0).abs() < 1e-4, "mode probabilities sum to {total}");
+    let best = p.modes.iter().max_by(|a, b| a.probability.total_cmp(&b.probability)).unwrap();
+    assert_eq!(p.steps, best.steps, "the prediction is the most likely mode");
+    for m in &p.modes {
+        assert_eq!(m.steps.len(), FUT_LEN);
+        assert!(m.steps.iter().all(|g| g.sigma_x > 0.0 && g.sigma_y > 0.0 && g.rho.abs() < 1.0));
+        assert!(m.steps.iter().all(|g| g.mean[0].is_finite() && g.mean[1].is_finite()));
+    }
+    let lat: f32 = p.lat_probs.unwrap().iter().sum();
+    assert!((lat - 1.0).abs() < 1e-4);
+}
+
+fn cv_context(scene: &Scene) -> Vec<Prediction> {
+    let all: Vec<usize> = (0..scene.len()).collect();
+    Cv::default().predict(scene, &all, &vec![None; scene.len()]).unwrap()
+}
+
+#[test]
+fn csp_and_fccsp_output_shapes() {
+    let scene = traffic(30);
+    let (vm, dev) = random_vars();
+    let cfg = CspConfig::default();
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let out = csp(&vm, &dev, &cfg).predict(&scene, &all, &vec![None; scene.len()]).unwrap();
+    assert_eq!(out.len(), scene.len());
+    out.iter().for_each(check_prediction);
+
+    let (vm, dev) = random_vars();
+    let ctx = cv_context(&scene);
+    let others: Vec<Option<&Prediction>> = ctx.iter().map(Some).collect();
+    let out = fccsp(&vm, &dev, &cfg).predict(&scene, &all, &others).unwrap();
+    assert_eq!(out.len(), scene.len());
+    out.iter().for_each(check_prediction);
+}
+
+/// Largest difference of two predictions, relative above magnitude 1: positions are
+/// hundreds of feet and the sigmas of untrained models too, where f32 resolves ~1e-5 ft.
+fn max_diff(a: &Prediction, b: &Prediction) -> f32 {
+    a.modes
+        .iter()
+        .zip(&b.modes)
+        .flat_map(|(m, n)| {
+            let p = (m.probability - n.probability).abs();
+            m.steps.iter().zip(&n.steps).map(move |(g, h)| {
+                let pairs = [(g.mean[0], h.mean[0]), (g.mean[1], h.mean[1]), (g.sigma_x, h.sigma_x), (g.sigma_y, h.sigma_y), (g.rho, h.rho)];
+                pairs.iter().fold(p, |acc, (x, y)| acc.max((x - y).abs() / x.abs().max(1.0)))
+            })
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn batched_scene_inference_equals_per_agent_inference() {
+    let scene = traffic(40);
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let ctx = cv_context(&scene);
+    let others: Vec<Option<&Prediction>> = ctx.iter().map(Some).collect();
+    // cv_residual and pos_scale exercise the non-reference output path too.
+    for cfg in [CspConfig::default(), CspConfig { pos_scale: 10.0, cv_residual: true, ..CspConfig::default() }] {
+        let (vm, dev) = random_vars();
+        let policies: Vec<Box<dyn Policy>> = vec![Box::new(csp(&vm, &dev, &cfg)), Box::new(fccsp(&VarMap::new(), &dev, &cfg))];
+        for policy in &policies {
+            let batched = policy.predict(&scene, &all, &others).unwrap();
+            for &i in &all {
+                let single = policy.predict(&scene, &[i], &others).unwrap();
+                let d = max_diff(&batched[i], &single[0]);
+                assert!(d < 1e-5, "{}: agent {i} differs by {d}", policy.name());
+            }
+        }
+    }
+}
+
+#[test]
+fn fccsp_depends_on_the_neighbours_predicted_futures() {
+    let scene = traffic(20);
+    let (vm, dev) = random_vars();
+    let model = fccsp(&vm, &dev, &CspConfig::default());
+    let ctx = cv_context(&scene);
+    let mut moved = ctx.clone();
+    for p in &mut moved {
+        for g in &mut p.steps {
+            g.mean[0] += 12.0; // every neighbour "changes lane" in the future
+        }
+    }
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let a = model.predict(&scene, &all, &ctx.iter().map(Some).collect::<Vec<_>>()).unwrap();
+    let b = model.predict(&scene, &all, &moved.iter().map(Some).collect::<Vec<_>>()).unwrap();
+    let with_nbrs = (0..scene.len()).find(|&i| scene.grid(i).iter().any(|&n| n != mfrbp::ngsim::samples::EMPTY)).unwrap();
+    assert!(max_diff(&a[with_nbrs], &b[with_nbrs]) > 1e-4);
+    // FC-CSP without lower-level predictions is an error, not a panic.
+    let err = model.predict(&scene, &all, &vec![None; scene.len()]).unwrap_err().to_string();
+    assert!(err.contains("lower-level prediction"), "{err}");
+}
+
+#[test]
+fn weights_round_trip_through_safetensors_bytes() {
+    let scene = traffic(12);
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let (vm, dev) = random_vars();
+    let cfg = CspConfig::default();
+    let model = csp(&vm, &dev, &cfg);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("csp.safetensors");
+    vm.save(&path).unwrap();
+    let loaded = Csp::from_safetensors(&cfg, &std::fs::read(&path).unwrap(), &dev).unwrap();
+    let none = vec![None; scene.len()];
+    let a = model.predict(&scene, &all, &none).unwrap();
+    let b = loaded.predict(&scene, &all, &none).unwrap();
+    assert_eq!(a, b);
+    // Bytes of the wrong model are a clear error.
+    let err = FcCsp::from_safetensors(&cfg, &std::fs::read(&path).unwrap(), &dev).unwrap_err().to_string();
+    assert!(err.contains("fut_enc") || err.contains("shape"), "{err}");
+}
+
+#[test]
+fn lstm_matches_candle_nn_lstm_on_the_same_weights() {
+    use candle_nn::RNN;
+    let (vm, dev) = random_vars();
+    let vb = VarBuilder::from_varmap(&vm, DType::F32, &dev);
+    let ours = Lstm::new(7, 11, vb.pp("l")).unwrap();
+    let theirs = candle_nn_lstm(7, 11, vb.pp("l")).unwrap();
+    let xs = Tensor::randn(0f32, 1.0, (3, 9, 7), &dev).unwrap();
+    let h_ours = ours.last_hidden(&xs).unwrap();
+    let states = theirs.seq(&xs).unwrap();
+    let h_theirs = theirs.states_to_tensor(&states).unwrap().narrow(1, 8, 1).unwrap().squeeze(1).unwrap();
+    let d = (h_ours - h_theirs).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+    assert!(d < 1e-5, "last hidden states differ by {d}");
+    // A constant input repeated equals feeding the same input every step.
+    let x = Tensor::randn(0f32, 1.0, (3, 7), &dev).unwrap();
+    let rep = ours.repeat_input(&x, 5).unwrap();
+    let seq = x.unsqueeze(1).unwrap().repeat((1, 5, 1)).unwrap();
+    let hs = theirs.states_to_tensor(&theirs.seq(&seq).unwrap()).unwrap();
+    let d = (rep - hs).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+    assert!(d < 1e-5, "decoder states differ by {d}");
+}

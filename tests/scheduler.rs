@@ -1,0 +1,198 @@
+//! Algorithm 1: order of levels, conditioning on min(k_j, k - 1), grouping, configurations.
+
+mod common;
+
+use std::cell::RefCell;
+
+use common::{cv_agent, traffic};
+use mfrbp::ngsim::samples::FUT_LEN;
+use mfrbp::ngsim::Scene;
+use mfrbp::policy::{Gaussian, Policy, Prediction};
+use mfrbp::scheduler::{is_peripheral, run, Assignment, Configuration, Policies};
+use mfrbp::Result;
+
+/// A policy that records its calls and tags each prediction with (agent id, its level tag).
+struct Recorder {
+    name: String,
+    tag: f32,
+    /// Per call: the targets' ids and, for every agent j, the (id, tag) of others[j].
+    calls: RefCell<Vec<(Vec<u32>, Vec<Option<(f32, f32)>>)>>,
+}
+
+thread_local! {
+    /// Every call of every recorder, in order (per test thread).
+    static ORDER: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
+}
+
+impl Recorder {
+    fn new(name: &str, tag: f32) -> Self {
+        Recorder { name: name.into(), tag, calls: RefCell::new(Vec::new()) }
+    }
+}
+
+fn tagged(id: u32, tag: f32) -> Prediction {
+    let g = Gaussian { mean: [id as f32, tag], sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 };
+    Prediction { steps: vec![g; FUT_LEN], lat_probs: None, lon_probs: None, modes: Vec::new() }
+}
+
+impl Policy for Recorder {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        let ids = targets.iter().map(|&i| scene.agents[i].id).collect();
+        let seen = others.iter().map(|o| o.map(|p| (p.steps[0].mean[0], p.steps[0].mean[1]))).collect();
+        self.calls.borrow_mut().push((ids, seen));
+        ORDER.with(|l| l.borrow_mut().push(self.name.clone()));
+        Ok(targets.iter().map(|&i| tagged(scene.agents[i].id, self.tag)).collect())
+    }
+}
+
+fn small_scene() -> Scene {
+    Scene::new(7, (0..4).map(|i| cv_agent(10 + i, 2, [18.0, 100.0 + 30.0 * i as f32], [0.0, 8.0])).collect()).unwrap()
+}
+
+#[test]
+fn levels_run_in_order_and_condition_on_the_level_below() {
+    ORDER.with(|l| l.borrow_mut().clear());
+    let scene = small_scene();
+    let pols: Vec<Recorder> = (0..4).map(|k| Recorder::new(&format!("P{k}"), k as f32)).collect();
+    let out = run(&scene, |_, _| Assignment { level: 3, policies: pols.iter().map(|p| p as &dyn Policy).collect() }).unwrap();
+    assert_eq!(ORDER.with(|l| l.borrow().clone()), ["P0", "P1", "P2", "P3"]);
+    for (k, p) in pols.iter().enumerate() {
+        let calls = p.calls.borrow();
+        assert_eq!(calls.len(), 1, "one batched call per level");
+        assert_eq!(calls[0].0, vec![10, 11, 12, 13]);
+        for (j, seen) in calls[0].1.iter().enumerate() {
+            let want = (k > 0).then(|| ((10 + j) as f32, (k - 1) as f32));
+            assert_eq!(*seen, want, "level {k} sees agent {j}'s level {:?}", want.map(|w| w.1));
+        }
+    }
+    for a in &out {
+        assert_eq!(a.level, 3);
+        assert_eq!(a.policies, ["P0", "P1", "P2", "P3"]);
+        assert_eq!(a.predictions.len(), 4);
+        assert_eq!(a.prediction().steps[0].mean, [a.id as f32, 3.0]);
+    }
+}
+
+#[test]
+fn mixed_levels_condition_on_min_of_own_level_and_k_minus_1() {
+    let scene = small_scene();
+    let levels = [0usize, 1, 3, 2];
+    let pols: Vec<Recorder> = (0..4).map(|k| Recorder::new(&format!("P{k}"), k as f32)).collect();
+    let out = run(&scene, |_, i| Assignment { level: levels[i], policies: pols[..=levels[i]].iter().map(|p| p as &dyn Policy).collect() }).unwrap();
+    for (k, p) in pols.iter().enumerate() {
+        let calls = p.calls.borrow();
+        assert_eq!(calls.len(), 1);
+        let expect_targets: Vec<u32> = (0..4).filter(|&i| levels[i] >= k).map(|i| 10 + i as u32).collect();
+        assert_eq!(calls[0].0, expect_targets, "level {k} predicts the agents with k_i >= {k}");
+        for (j, seen) in calls[0].1.iter().enumerate() {
+            let want = (k > 0).then(|| ((10 + j) as f32, levels[j].min(k - 1) as f32));
+            assert_eq!(*seen, want, "level {k}, agent {j}");
+        }
+    }
+    for (i, a) in out.iter().enumerate() {
+        assert_eq!(a.level, levels[i]);
+        assert_eq!(a.predictions.len(), levels[i] + 1);
+        assert_eq!(a.policy(), format!("P{}", levels[i]));
+    }
+}
+
+#[test]
+fn agents_sharing_a_policy_are_one_call_and_different_policies_are_separate() {
+    let scene = small_scene();
+    let (a, b) = (Recorder::new("A", 0.0), Recorder::new("B", 0.0));
+    run(&scene, |_, i| Assignment { level: 0, policies: vec![if i % 2 == 0 { &a } else { &b }] }).unwrap();
+    assert_eq!(a.calls.borrow().len(), 1);
+    assert_eq!(a.calls.borrow()[0].0, vec![10, 12]);
+    assert_eq!(b.calls.borrow()[0].0, vec![11, 13]);
+}
+
+#[test]
+fn a_wrong_number_of_policies_is_an_error() {
+    let scene = small_scene();
+    let p = Recorder::new("A", 0.0);
+    let err = run(&scene, |_, _| Assignment { level: 1, policies: vec![&p] }).unwrap_err().to_string();
+    assert!(err.contains("agent 10") && err.contains("level 1 needs 2 policies"), "{err}");
+}
+
+fn paper_policies() -> (Recorder, Recorder, Recorder) {
+    (Recorder::new("CV", 0.0), Recorder::new("CSP", 0.0), Recorder::new("FC-CSP", 1.0))
+}
+
+#[test]
+fn rbp_is_csp_then_fccsp_for_everyone() {
+    let scene = traffic(15);
+    let (cv, csp, fc) = paper_policies();
+    let out = Configuration::Rbp { max_level: 1 }.predict(&scene, Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    assert_eq!(out.agents.len(), 15);
+    assert!(out.agents.iter().all(|a| a.level == 1 && a.policies == ["CSP", "FC-CSP"]));
+    assert!(cv.calls.borrow().is_empty());
+    let out = Configuration::Rbp { max_level: 2 }.predict(&scene, Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    assert!(out.agents.iter().all(|a| a.policies == ["CSP", "FC-CSP", "FC-CSP"]));
+}
+
+/// Ego at y = 1000 ft in lane 2; others in its lane 50, 100, 150 and 250 ft ahead.
+fn ego_scene() -> Scene {
+    let ys = [1000.0, 1050.0, 1100.0, 1150.0, 1250.0];
+    Scene::new(0, ys.iter().enumerate().map(|(i, &y)| cv_agent(i as u32 + 1, 2, [18.0, y], [0.0, 8.0])).collect()).unwrap()
+}
+
+#[test]
+fn peripheral_agents_are_those_whose_grid_reaches_beyond_the_range() {
+    // Grid corner distance sqrt(18^2 + (dy + 90)^2) against 200 ft:
+    // dy = 100: sqrt(324 + 36100) = 190.9 -> inside; dy = 150: sqrt(324 + 57600) = 240.7 -> peripheral.
+    assert!(!is_peripheral([18.0, 1100.0], [18.0, 1000.0], 200.0));
+    assert!(is_peripheral([18.0, 1150.0], [18.0, 1000.0], 200.0));
+    // Laterally: dx = 24 -> sqrt(42^2 + 90^2) = 99.3 against 99 and 100 ft.
+    assert!(is_peripheral([42.0, 1000.0], [18.0, 1000.0], 99.0));
+    assert!(!is_peripheral([42.0, 1000.0], [18.0, 1000.0], 100.0));
+}
+
+#[test]
+fn mfrbp_keeps_agents_in_range_and_gives_the_periphery_cv() {
+    let (cv, csp, fc) = paper_policies();
+    let cfg = Configuration::Mfrbp { ego: 1, range_ft: 200.0, max_level: 1 };
+    let out = cfg.predict(&ego_scene(), Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    let ids: Vec<u32> = out.scene.agents.iter().map(|a| a.id).collect();
+    assert_eq!(ids, [1, 2, 3, 4], "agent 5 is 250 ft away, beyond the 200 ft range");
+    let assigned: Vec<(u32, usize, &str)> = out.agents.iter().map(|a| (a.id, a.level, a.policy())).collect();
+    assert_eq!(assigned, [(1, 1, "FC-CSP"), (2, 1, "FC-CSP"), (3, 1, "FC-CSP"), (4, 0, "CV")]);
+    // FC-CSP saw CV's prediction of the peripheral agent 4 and CSP's of the others.
+    let calls = fc.calls.borrow();
+    assert_eq!(calls[0].1[3], Some((4.0, 0.0)));
+    assert_eq!(calls[0].0, vec![1, 2, 3]);
+}
+
+#[test]
+fn planning_gives_the_ego_its_plan_at_level_0() {
+    let (cv, csp, fc) = paper_policies();
+    let plan: Vec<[f32; 2]> = (1..=10).map(|k| [18.0, 1000.0 + 9.0 * k as f32]).collect();
+    let cfg = Configuration::Planning { ego: 1, range_ft: 200.0, max_level: 1, plan: plan.clone() };
+    let out = cfg.predict(&ego_scene(), Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    let ego = &out.agents[0];
+    assert_eq!((ego.level, ego.policy()), (0, "plan"));
+    let means: Vec<[f32; 2]> = ego.prediction().means().collect();
+    assert_eq!(&means[..10], &plan[..]);
+    // Extended at the plan's last velocity (9 ft per step) to 25 points.
+    assert_eq!(means.len(), FUT_LEN);
+    assert!((means[24][1] - (1000.0 + 9.0 * 25.0)).abs() < 1e-3);
+    // The others were conditioned on the plan.
+    assert_eq!(fc.calls.borrow()[0].1[0].map(|t| t.0), Some(18.0));
+    assert!(csp.calls.borrow()[0].0.iter().all(|&id| id != 1), "the ego is not predicted by CSP");
+}
+
+#[test]
+fn bad_egos_and_ranges_are_clear_errors() {
+    let (cv, csp, fc) = paper_policies();
+    let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+    let err = |cfg: Configuration| cfg.predict(&ego_scene(), p).unwrap_err().to_string();
+    assert!(err(Configuration::Mfrbp { ego: 99, range_ft: 200.0, max_level: 1 }).contains("ego 99 is not in the scene"));
+    for r in [-5.0, 0.0, f32::NAN, f32::INFINITY, 20_000.0] {
+        let e = err(Configuration::Mfrbp { ego: 1, range_ft: r, max_level: 1 });
+        assert!(e.contains("sensor range"), "{r}: {e}");
+    }
+    let e = err(Configuration::Planning { ego: 1, range_ft: 200.0, max_level: 1, plan: vec![] });
+    assert!(e.contains("plan of agent 1 has 0 points"), "{e}");
+}
