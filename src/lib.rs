@@ -9,9 +9,13 @@
 //! [`scheduler`] (Algorithm 1 and its configurations) -> evaluation, training, wasm API.
 
 pub mod error;
+pub mod eval;
 pub mod ngsim;
 pub mod policy;
+pub mod rng;
 pub mod scheduler;
+#[cfg(all(feature = "cli", not(target_arch = "wasm32")))]
+pub mod train;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod synth;
 

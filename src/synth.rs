@@ -8,6 +8,8 @@
 
 use std::io::Write;
 
+use crate::rng::Rng;
+
 /// The US DOT CSV export's header.
 pub const CSV_HEADER: &str = "Vehicle_ID,Frame_ID,Total_Frames,Global_Time,Local_X,Local_Y,Global_X,Global_Y,v_length,v_Width,v_Class,v_Vel,v_Acc,Lane_ID,O_Zone,D_Zone,Int_ID,Section_ID,Direction,Movement,Preceding,Following,Space_Headway,Time_Headway,Location";
 
@@ -41,17 +43,6 @@ impl Default for SynthConfig {
     }
 }
 
-/// xorshift64*: deterministic and dependency-free.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32) / (1u64 << 24) as f32
-    }
-}
-
 const LANE_FT: f32 = 12.0;
 
 fn lane_speed(lane: u8, frame: u32) -> f32 {
@@ -62,7 +53,7 @@ fn lane_speed(lane: u8, frame: u32) -> f32 {
 /// Writes the header and rows (sorted by vehicle, then frame); returns the rows written.
 pub fn write_csv(mut out: impl Write, cfg: &SynthConfig) -> std::io::Result<u64> {
     writeln!(out, "{CSV_HEADER}")?;
-    let mut rng = Rng(cfg.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+    let mut rng = Rng::new(cfg.seed);
     let mut rows = 0u64;
     let mut id = 0u32;
     let mut spawn = 0u32;
@@ -70,10 +61,10 @@ pub fn write_csv(mut out: impl Write, cfg: &SynthConfig) -> std::io::Result<u64>
     while rows < cfg.rows {
         for lane in 1..=cfg.lanes {
             id += 1;
-            let f0 = spawn + (rng.next() * 4.0) as u32;
-            let change_at = (rng.next() < cfg.lane_change_share).then(|| (rng.next() * 300.0) as u32 + 50);
-            let to = if lane == 1 || (lane < cfg.lanes && rng.next() < 0.5) { lane + 1 } else { lane - 1 };
-            let (length, width) = (14.0 + rng.next() * 4.0, 5.5 + rng.next());
+            let f0 = spawn + (rng.uniform() * 4.0) as u32;
+            let change_at = (rng.uniform() < cfg.lane_change_share).then(|| (rng.uniform() * 300.0) as u32 + 50);
+            let to = if lane == 1 || (lane < cfg.lanes && rng.uniform() < 0.5) { lane + 1 } else { lane - 1 };
+            let (length, width) = (14.0 + rng.uniform() * 4.0, 5.5 + rng.uniform());
             track.clear();
             let (mut y, mut f) = (0.0f32, f0);
             while y < cfg.road_ft {

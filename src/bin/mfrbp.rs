@@ -55,11 +55,89 @@ enum Command {
         #[arg(long, default_value = "weights/cv.json")]
         out: PathBuf,
     },
+    /// Train CSP and FC-CSP jointly for one experiment (checkpoints every epoch; --resume continues)
+    Train(TrainArgs),
+    /// Print the paper's Table 1 (RMSE in metres at 1..5 s, NLL, counts) on a split
+    Eval(EvalArgs),
     /// Benchmarks that print figures
     #[command(subcommand)]
     Bench(Bench),
     /// Build nothing, serve the demo page (not built yet: see README)
     Serve,
+}
+
+#[derive(clap::Args)]
+struct TrainArgs {
+    #[command(flatten)]
+    data: DataArgs,
+    /// rbp (L1-RBP), mfrbp (L1-MFRBP, ego-centric with CV at the periphery) or planning
+    #[arg(long, default_value = "rbp")]
+    experiment: String,
+    /// Output directory [default: weights/EXPERIMENT]
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Only use files whose name contains this (repeatable), e.g. --only commonroad
+    #[arg(long)]
+    only: Vec<String>,
+    /// Epochs of masked-MSE pretraining (upper bound; early stopping on validation)
+    #[arg(long, default_value_t = 5)]
+    mse_epochs: usize,
+    /// Epochs of NLL + maneuver cross-entropy (upper bound)
+    #[arg(long, default_value_t = 3)]
+    nll_epochs: usize,
+    /// Epochs without a better validation loss before a phase stops
+    #[arg(long, default_value_t = 3)]
+    patience: usize,
+    #[arg(long, default_value_t = 128)]
+    batch_size: usize,
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Sensor range of the ego-centric experiments, metres
+    #[arg(long, default_value_t = 60.0)]
+    range_m: f32,
+    /// Let FC-CSP's gradient flow into CSP through CSP's predictions
+    #[arg(long)]
+    no_detach: bool,
+    /// Inputs divided by this, outputs multiplied (the reference: 1)
+    #[arg(long, default_value_t = 1.0)]
+    pos_scale: f32,
+    /// Predict the offset from the constant-velocity extrapolation
+    #[arg(long)]
+    cv_residual: bool,
+    /// Continue from OUT/checkpoint
+    #[arg(long)]
+    resume: bool,
+    /// Stop after this many epochs of this run (resume later with --resume)
+    #[arg(long)]
+    stop_after: Option<usize>,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    data: DataArgs,
+    /// test, val, train, or all (every sample of the files given, for hold-out files)
+    #[arg(long, default_value = "test")]
+    split: String,
+    /// Directory with rbp/, mfrbp/, planning/ (each csp.safetensors, fccsp.safetensors, config.json)
+    #[arg(long, default_value = "weights")]
+    weights: PathBuf,
+    /// Only use files whose name contains this (repeatable)
+    #[arg(long)]
+    only: Vec<String>,
+    /// Passes of the ego-centric protocol
+    #[arg(long, default_value_t = 10)]
+    passes: usize,
+    /// Sensor range of the ego-centric experiments, metres
+    #[arg(long, default_value_t = 60.0)]
+    range_m: f32,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -89,6 +167,8 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Stats { data, json } => stats(&data, json.as_deref()),
         Command::FitCv { data, out } => fit_cv(&data, &out),
+        Command::Train(args) => train(&args),
+        Command::Eval(args) => eval(&args),
         Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
         Command::Serve => {
             println!("The demo page is not built yet (see the README's roadmap); nothing to serve.");
@@ -258,6 +338,184 @@ fn bench_prepare(rows: u64, n_files: usize, dir: &Path) -> Result<()> {
     println!("  samples/s        {:.2} M ({} samples with a 3 s history, {} with a future)", all_samples as f64 / secs / 1e6, all_samples, total.total_samples());
     if let Some(mib) = peak_rss_mib() {
         println!("  peak memory      {mib:.0} MiB");
+    }
+    Ok(())
+}
+
+fn selected_files(args: &DataArgs, only: &[String]) -> Result<Vec<PathBuf>> {
+    let dir = data_dir(args)?;
+    let files: Vec<PathBuf> = ngsim::data_files(&dir)?
+        .into_iter()
+        .filter(|f| only.is_empty() || only.iter().any(|o| f.file_name().is_some_and(|n| n.to_string_lossy().contains(o.as_str()))))
+        .collect();
+    if files.is_empty() {
+        bail!("no file in {} matches --only {}", dir.display(), only.join(", "));
+    }
+    Ok(files)
+}
+
+fn count_bar(total: u64, template: &str) -> ProgressBar {
+    let bar = ProgressBar::new(total);
+    bar.set_style(ProgressStyle::with_template(template).expect("valid template").progress_chars("=> "));
+    bar
+}
+
+fn train(args: &TrainArgs) -> Result<()> {
+    use mfrbp::train::{scenes_for, Experiment, TrainConfig, Trainer};
+    let experiment: Experiment = args.experiment.parse()?;
+    let out = args.out.clone().unwrap_or_else(|| mfrbp::train::default_out(experiment));
+    let files = selected_files(&args.data, &args.only)?;
+    let loaded = load(&files, &args.data)?;
+    let prepared: Vec<&ngsim::Prepared> = loaded.iter().flat_map(|f| f.recordings.iter()).collect();
+    let train_scenes = scenes_for(&prepared, Split::Train);
+    let val_scenes = scenes_for(&prepared, Split::Val);
+    let mut trainer = if args.resume {
+        let t = Trainer::resume(&out.join("checkpoint")).with_context(|| format!("resuming from {}/checkpoint", out.display()))?;
+        println!("resuming after epoch {} ({:?} phase)", t.state.epochs_done, t.state.phase);
+        t
+    } else {
+        let mut cfg = TrainConfig {
+            experiment,
+            batch_size: args.batch_size,
+            lr: args.lr,
+            mse_epochs: args.mse_epochs,
+            nll_epochs: args.nll_epochs,
+            patience: args.patience,
+            seed: args.seed,
+            range_ft: args.range_m / ngsim::M_PER_FT,
+            detach_futures: !args.no_detach,
+            ..Default::default()
+        };
+        cfg.model.pos_scale = args.pos_scale;
+        cfg.model.cv_residual = args.cv_residual;
+        Trainer::new(cfg)?
+    };
+    let files_used: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
+    println!("training {:?} on {}: {} training scenes, {} validation scenes -> {}", experiment, files_used.join(", "), train_scenes.len(), val_scenes.len(), out.display());
+    let bar = count_bar(0, "{msg} [{bar:30}] {pos}/{len} batches eta {eta}");
+    let start = Instant::now();
+    trainer.fit(&train_scenes, &val_scenes, &out, args.stop_after, &mut |state, done, total, loss, sps| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        let last_val = state.log.last().map(|l| format!("{:.3}", l.val_loss)).unwrap_or_else(|| "-".into());
+        bar.set_message(format!("epoch {} {:?} loss {loss:.3} val {last_val} {sps:.0} samples/s", state.epochs_done + 1, state.phase));
+        if done == total {
+            bar.println(format!("epoch {} {:?}: train loss {loss:.4}, {sps:.0} samples/s", state.epochs_done + 1, state.phase));
+        }
+    })?;
+    bar.finish_and_clear();
+    for l in &trainer.state.log {
+        println!("epoch {:>3} {:?}: train {:.4} val {:.4} ({:.0} samples/s, {:.0} s)", l.epoch, l.phase, l.train_loss, l.val_loss, l.samples_per_s, l.seconds);
+    }
+    println!("done in {:.0} s; best weights in {}", start.elapsed().as_secs_f64(), out.display());
+    Ok(())
+}
+
+/// The models of one experiment directory, if trained.
+fn load_models(dir: &Path) -> Result<Option<(mfrbp::policy::Csp, mfrbp::policy::FcCsp, String)>> {
+    use mfrbp::policy::{Csp, FcCsp};
+    let cfg_path = dir.join("config.json");
+    if !cfg_path.exists() {
+        return Ok(None);
+    }
+    let cfg: mfrbp::train::TrainConfig = serde_json::from_str(&std::fs::read_to_string(&cfg_path)?).with_context(|| format!("reading {}", cfg_path.display()))?;
+    let dev = candle_core::Device::Cpu;
+    let csp_bytes = std::fs::read(dir.join("csp.safetensors")).with_context(|| format!("reading {}/csp.safetensors", dir.display()))?;
+    let fc_bytes = std::fs::read(dir.join("fccsp.safetensors")).with_context(|| format!("reading {}/fccsp.safetensors", dir.display()))?;
+    let hash = format!("csp {:016x}, fccsp {:016x}", fnv1a(&csp_bytes), fnv1a(&fc_bytes));
+    Ok(Some((Csp::from_safetensors(&cfg.model, &csp_bytes, &dev)?, FcCsp::from_safetensors(&cfg.model, &fc_bytes, &dev)?, hash)))
+}
+
+/// FNV-1a 64 of a file's bytes: enough to trace which weights gave a figure.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+fn eval(args: &EvalArgs) -> Result<()> {
+    use mfrbp::eval::{eval_ego_pass, eval_policy, eval_rbp, mean_std, Errors, HORIZON_STEPS};
+    use mfrbp::policy::Cv;
+    use mfrbp::scheduler::Policies;
+    let split = match args.split.as_str() {
+        "all" => None,
+        s => Some(*Split::ALL.iter().find(|x| x.name() == s).with_context(|| format!("unknown split {s:?}: expected test, val, train or all"))?),
+    };
+    let files = selected_files(&args.data, &args.only)?;
+    let loaded = load(&files, &args.data)?;
+    let scenes: Vec<ngsim::Scene> = loaded
+        .iter()
+        .flat_map(|f| f.recordings.iter())
+        .flat_map(|p| (0..p.scenes.len()).map(move |k| p.scene(k)))
+        .filter(|s| !mfrbp::eval::targets(s, split).is_empty())
+        .collect();
+    let range_ft = args.range_m / ngsim::M_PER_FT;
+    let cv = Cv::default();
+    let mut columns: Vec<(String, Vec<Errors>)> = Vec::new();
+    let mut hashes = serde_json::Map::new();
+    let bar = count_bar(0, "{msg} [{bar:30}] {pos}/{len} scenes eta {eta}");
+    let tick = || bar.inc(1);
+    let mut run = |name: &str, passes: usize, f: &mut dyn FnMut(usize) -> Result<Errors>| -> Result<()> {
+        let mut v = Vec::new();
+        for p in 0..passes {
+            bar.set_length(scenes.len() as u64);
+            bar.set_position(0);
+            bar.set_message(format!("{name} pass {}/{passes}", p + 1));
+            v.push(f(p)?);
+        }
+        columns.push((name.to_string(), v));
+        Ok(())
+    };
+    run("CV", 1, &mut |_| Ok(eval_policy(&scenes, split, &cv, &tick)?))?;
+    let rbp = load_models(&args.weights.join("rbp"))?;
+    if let Some((csp, fc, hash)) = &rbp {
+        hashes.insert("rbp".into(), hash.clone().into());
+        let p = Policies { cv: &cv, csp, fccsp: fc };
+        run("CSP", 1, &mut |_| Ok(eval_policy(&scenes, split, csp, &tick)?))?;
+        run("L1-RBP", 1, &mut |_| Ok(eval_rbp(&scenes, split, p, 1, &tick)?))?;
+    }
+    for (name, exp, planning) in [("L1-MFRBP", "mfrbp", false), ("L1-MFRBP (planning)", "planning", true)] {
+        if let Some((csp, fc, hash)) = load_models(&args.weights.join(exp))? {
+            hashes.insert(exp.into(), hash.into());
+            let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+            run(name, args.passes, &mut |pass| {
+                let mut rng = mfrbp::rng::Rng::new(args.seed + pass as u64);
+                Ok(eval_ego_pass(&scenes, split, p, range_ft, planning, &mut rng, &tick)?.errors)
+            })?;
+        }
+    }
+    bar.finish_and_clear();
+    let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
+    println!("RMSE (m) on the {} split of {} ({} scenes); ego-centric columns: mean +- std over {} passes, range {} m", args.split, names.join(", "), scenes.len(), args.passes, args.range_m);
+    print!("{:>8}", "horizon");
+    for (n, _) in &columns {
+        print!(" {n:>20}");
+    }
+    println!(" {:>8}", "samples");
+    let mut table = Vec::new();
+    for (h, &k) in HORIZON_STEPS.iter().enumerate() {
+        print!("{:>7}s", h + 1);
+        let mut row = serde_json::Map::new();
+        for (n, passes) in &columns {
+            let rmse: Vec<f64> = passes.iter().map(|e| e.rmse_m(k)).collect();
+            let nll: Vec<f64> = passes.iter().map(|e| e.mean_nll(k)).collect();
+            let (m, sd) = mean_std(&rmse);
+            if passes.len() > 1 { print!(" {:>13.3} +- {sd:.3}", m) } else { print!(" {m:>20.3}") }
+            row.insert(n.clone(), serde_json::json!({"rmse_m": m, "rmse_std": sd, "nll": mean_std(&nll).0, "count": passes[0].count[k]}));
+        }
+        println!(" {:>8}", columns[0].1[0].count[k]);
+        table.push(serde_json::json!({"horizon_s": h + 1, "columns": row}));
+    }
+    print!("{:>8}", "NLL 5s");
+    for (_, passes) in &columns {
+        let (m, _) = mean_std(&passes.iter().map(|e| e.mean_nll(24)).collect::<Vec<_>>());
+        print!(" {m:>20.3}");
+    }
+    println!();
+    if rbp.is_none() {
+        println!("(no trained weights in {}/rbp: CSP and L1-RBP columns left out; run mfrbp train)", args.weights.display());
+    }
+    if let Some(path) = &args.json {
+        let doc = serde_json::json!({"split": args.split, "files": names, "weights": hashes, "passes": args.passes, "range_m": args.range_m, "table": table});
+        std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())
 }

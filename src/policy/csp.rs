@@ -73,7 +73,7 @@ pub struct Output {
     pub lat_logits: Tensor,
     pub lon_logits: Tensor,
     /// (K, B, 25, 5): mu_x, mu_y (feet, relative to the target's position at t), 1/sigma_x,
-    /// 1/sigma_y (1/feet), rho. K = 6 (all modes, index lon * 3 + lat) or 1 (given maneuvers).
+    /// 1/sigma_y (1/feet), rho. K = 6 (all modes, index lon * 3 + lat) or the given modes.
     pub traj: Tensor,
 }
 
@@ -96,28 +96,26 @@ impl Decoder {
         })
     }
 
-    /// `maneuvers`: (B, 5) one-hot lat|lon to decode one given mode, or None for all 6.
+    fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
+        Ok((self.op_lat.forward(ctx)?, self.op_lon.forward(ctx)?))
+    }
+
+    /// `maneuvers`: (K * B, 5) one-hot lat|lon rows, mode-major, to decode K given modes per
+    /// target; None decodes all 6.
     fn forward(&self, ctx: &Tensor, maneuvers: Option<&Tensor>) -> Result<(Tensor, Tensor, Tensor)> {
-        let lat_logits = self.op_lat.forward(ctx)?;
-        let lon_logits = self.op_lon.forward(ctx)?;
+        let (lat_logits, lon_logits) = self.maneuver_logits(ctx)?;
         let b = ctx.dim(0)?;
-        let (input, k) = match maneuvers {
-            Some(m) => (Tensor::cat(&[ctx, m], 1)?, 1),
+        let all;
+        let onehot = match maneuvers {
+            Some(m) => m,
             None => {
-                let mut onehot = vec![0f32; MODES * b * 5];
-                for m in 0..MODES {
-                    for i in 0..b {
-                        let row = &mut onehot[(m * b + i) * 5..][..5];
-                        row[m % LAT_MODES] = 1.0;
-                        row[LAT_MODES + m / LAT_MODES] = 1.0;
-                    }
-                }
-                let onehot = Tensor::from_vec(onehot, (MODES * b, 5), ctx.device())?.to_dtype(ctx.dtype())?;
-                let ctx = ctx.unsqueeze(0)?.broadcast_as((MODES, b, ctx.dim(1)?))?.reshape((MODES * b, ()))?;
-                (Tensor::cat(&[&ctx, &onehot], 1)?, MODES)
+                all = all_modes(b, ctx)?;
+                &all
             }
         };
-        let hs = self.lstm.repeat_input(&input, FUT_LEN)?; // (K B, 25, H)
+        let k = onehot.dim(0)? / b;
+        let ctx = ctx.unsqueeze(0)?.broadcast_as((k, b, ctx.dim(1)?))?.reshape((k * b, ()))?;
+        let hs = self.lstm.repeat_input(&Tensor::cat(&[&ctx, onehot], 1)?, FUT_LEN)?; // (K B, 25, H)
         let raw = self.op.forward(&hs)?;
         let mu = raw.narrow(D::Minus1, 0, 2)?;
         let inv_sigma = raw.narrow(D::Minus1, 2, 2)?.exp()?;
@@ -125,6 +123,19 @@ impl Decoder {
         let traj = Tensor::cat(&[mu, inv_sigma, rho], D::Minus1)?.reshape((k, b, FUT_LEN, 5))?;
         Ok((lat_logits, lon_logits, traj))
     }
+}
+
+/// One-hot (lat | lon) rows of every mode for B targets, mode-major (index lon * 3 + lat).
+fn all_modes(b: usize, like: &Tensor) -> Result<Tensor> {
+    let mut onehot = vec![0f32; MODES * b * 5];
+    for m in 0..MODES {
+        for i in 0..b {
+            let row = &mut onehot[(m * b + i) * 5..][..5];
+            row[m % LAT_MODES] = 1.0;
+            row[LAT_MODES + m / LAT_MODES] = 1.0;
+        }
+    }
+    Ok(Tensor::from_vec(onehot, (MODES * b, 5), like.device())?.to_dtype(like.dtype())?)
 }
 
 #[derive(Debug, Clone)]
@@ -169,8 +180,13 @@ impl Csp {
         &self.device
     }
 
+    /// Maneuver logits (B, 3), (B, 2) of a context.
+    pub fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
+        self.dec.maneuver_logits(ctx)
+    }
+
     /// The history context of each target: (B, social 80 + dynamics 32).
-    pub(crate) fn history_context(&self, inp: &Inputs) -> Result<Tensor> {
+    pub fn context(&self, inp: &Inputs) -> Result<Tensor> {
         let hist = scale(&inp.hist, self.cfg.pos_scale)?;
         let enc = self.enc.forward(&hist)?;
         let dynamics = leaky(&self.dyn_emb.forward(&enc.index_select(&inp.targets, 0)?)?, self.cfg.leaky_slope)?;
@@ -178,8 +194,9 @@ impl Csp {
         Ok(Tensor::cat(&[social, dynamics], 1)?)
     }
 
-    /// Decodes a context into the output distribution, in feet relative to each target.
-    pub(crate) fn decode(&self, inp: &Inputs, ctx: &Tensor, maneuvers: Option<&Tensor>) -> Result<Output> {
+    /// Decodes a context into the output distribution, in feet relative to each target;
+    /// `maneuvers` as [`Csp::forward`].
+    pub fn decode(&self, inp: &Inputs, ctx: &Tensor, maneuvers: Option<&Tensor>) -> Result<Output> {
         let (lat_logits, lon_logits, traj) = self.dec.forward(ctx, maneuvers)?;
         let cfg = &self.cfg;
         let traj = if cfg.pos_scale != 1.0 || cfg.cv_residual {
@@ -195,10 +212,10 @@ impl Csp {
         Ok(Output { lat_logits, lon_logits, traj })
     }
 
-    /// The network on prepared inputs; `maneuvers` (B, 5) one-hot decodes that mode only.
+    /// The network on prepared inputs. `maneuvers`: (K * B, 5) one-hot lat|lon rows,
+    /// mode-major, decode K given modes per target; None decodes all 6.
     pub fn forward(&self, inp: &Inputs, maneuvers: Option<&Tensor>) -> Result<Output> {
-        let ctx = self.history_context(inp)?;
-        self.decode(inp, &ctx, maneuvers)
+        self.decode(inp, &self.context(inp)?, maneuvers)
     }
 }
 

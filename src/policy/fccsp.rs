@@ -41,13 +41,26 @@ impl FcCsp {
         self.base.config()
     }
 
-    /// `inp.fut` must hold the encoded agents' predicted futures.
-    pub fn forward(&self, inp: &Inputs, maneuvers: Option<&Tensor>) -> Result<Output> {
+    /// History and future context of each target: (B, 80 + 32 + 80). `inp.fut` must hold
+    /// the encoded agents' predicted futures.
+    pub fn context(&self, inp: &Inputs) -> Result<Tensor> {
         let fut = inp.fut.as_ref().ok_or_else(|| Error::invalid("FC-CSP needs the neighbours' predicted futures"))?;
         let fut = (fut / self.config().pos_scale as f64)?;
         let fut_social = self.fut_soc.forward(&self.fut_enc.forward(&fut)?, &inp.grid)?;
-        let ctx = Tensor::cat(&[self.base.history_context(inp)?, fut_social], 1)?;
-        self.base.decode(inp, &ctx, maneuvers)
+        Ok(Tensor::cat(&[self.base.context(inp)?, fut_social], 1)?)
+    }
+
+    pub fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
+        self.base.maneuver_logits(ctx)
+    }
+
+    pub fn decode(&self, inp: &Inputs, ctx: &Tensor, maneuvers: Option<&Tensor>) -> Result<Output> {
+        self.base.decode(inp, ctx, maneuvers)
+    }
+
+    /// As [`Csp::forward`].
+    pub fn forward(&self, inp: &Inputs, maneuvers: Option<&Tensor>) -> Result<Output> {
+        self.decode(inp, &self.context(inp)?, maneuvers)
     }
 }
 

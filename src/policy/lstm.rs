@@ -9,7 +9,9 @@ use candle_nn::{ops::sigmoid, Init, VarBuilder};
 pub struct Lstm {
     w_ih_t: Tensor,
     w_hh_t: Tensor,
-    bias: Tensor,
+    // Kept apart (not summed once) so that updates of the variables show in the forward.
+    b_ih: Tensor,
+    b_hh: Tensor,
     hidden: usize,
 }
 
@@ -22,7 +24,7 @@ impl Lstm {
         let w_hh = vb.get_with_hints((4 * hidden, hidden), "weight_hh_l0", init)?;
         let b_ih = vb.get_with_hints(4 * hidden, "bias_ih_l0", init)?;
         let b_hh = vb.get_with_hints(4 * hidden, "bias_hh_l0", init)?;
-        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh_t: w_hh.t()?, bias: (b_ih + b_hh)?, hidden })
+        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh_t: w_hh.t()?, b_ih, b_hh, hidden })
     }
 
     pub fn hidden(&self) -> usize {
@@ -31,7 +33,7 @@ impl Lstm {
 
     /// Input projection `x W_ih^T + b` of inputs shaped (..., in_dim).
     pub fn project(&self, xs: &Tensor) -> Result<Tensor> {
-        xs.broadcast_matmul(&self.w_ih_t)?.broadcast_add(&self.bias)
+        xs.broadcast_matmul(&self.w_ih_t)?.broadcast_add(&self.b_ih)?.broadcast_add(&self.b_hh)
     }
 
     /// One step from projected input gates (B, 4H) and state (h, c).

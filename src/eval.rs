@@ -1,0 +1,178 @@
+//! Evaluation: RMSE and NLL per horizon, as the reference evaluate.py, and the paper's
+//! Table 1 protocol for the ego-centric experiments.
+
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::ngsim::samples::FUT_LEN;
+use crate::ngsim::{Agent, Scene, Split, M_PER_FT};
+use crate::policy::{Policy, Prediction};
+use crate::rng::Rng;
+use crate::scheduler::{is_peripheral, Configuration, Policies};
+
+/// 0-based future steps of 1, 2, 3, 4 and 5 s.
+pub const HORIZON_STEPS: [usize; 5] = [4, 9, 14, 19, 24];
+
+/// Accumulated errors per future step.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Errors {
+    /// Sum of squared 2-D Euclidean errors (feet^2).
+    pub sq: Vec<f64>,
+    /// Sum of the Gaussian negative log-likelihood (nats, positions in metres).
+    pub nll: Vec<f64>,
+    pub count: Vec<u64>,
+}
+
+impl Default for Errors {
+    fn default() -> Self {
+        Errors { sq: vec![0.0; FUT_LEN], nll: vec![0.0; FUT_LEN], count: vec![0; FUT_LEN] }
+    }
+}
+
+impl Errors {
+    /// Adds the error of `pred` against `agent`'s ground-truth future (where it reaches).
+    pub fn add(&mut self, agent: &Agent, pred: &Prediction) {
+        for (k, (truth, g)) in agent.fut.iter().zip(&pred.steps).enumerate() {
+            let (dx, dy) = ((truth[0] - g.mean[0]) as f64, (truth[1] - g.mean[1]) as f64);
+            self.sq[k] += dx * dx + dy * dy;
+            self.count[k] += 1;
+            // NLL in metres, so that it does not depend on the unit of the data.
+            let m = M_PER_FT as f64;
+            let (sx, sy, r) = (g.sigma_x as f64 * m, g.sigma_y as f64 * m, g.rho as f64);
+            let (zx, zy) = (dx * m / sx, dy * m / sy);
+            let q = (zx * zx + zy * zy - 2.0 * r * zx * zy) / (1.0 - r * r);
+            self.nll[k] += 0.5 * q + (sx * sy * (1.0 - r * r).sqrt()).ln() + (2.0 * std::f64::consts::PI).ln();
+        }
+    }
+
+    pub fn merge(&mut self, o: &Errors) {
+        for k in 0..FUT_LEN {
+            self.sq[k] += o.sq[k];
+            self.nll[k] += o.nll[k];
+            self.count[k] += o.count[k];
+        }
+    }
+
+    /// RMSE (metres) at future step k: sqrt(sum of squared errors / count) * 0.3048.
+    pub fn rmse_m(&self, k: usize) -> f64 {
+        (self.sq[k] / self.count[k].max(1) as f64).sqrt() * M_PER_FT as f64
+    }
+
+    pub fn mean_nll(&self, k: usize) -> f64 {
+        self.nll[k] / self.count[k].max(1) as f64
+    }
+}
+
+/// The agents of `scene` that are evaluated on `split`: that split, with a known future.
+pub fn targets(scene: &Scene, split: Option<Split>) -> Vec<usize> {
+    (0..scene.len())
+        .filter(|&i| {
+            let a = &scene.agents[i];
+            !a.fut.is_empty() && (split.is_none() || a.split == split)
+        })
+        .collect()
+}
+
+/// One policy alone on every target (CV, CSP): one batched call per scene.
+pub fn eval_policy(scenes: &[Scene], split: Option<Split>, policy: &dyn Policy, progress: &dyn Fn()) -> Result<Errors> {
+    let mut e = Errors::default();
+    for s in scenes {
+        let t = targets(s, split);
+        if !t.is_empty() {
+            let none = vec![None; s.len()];
+            for (&i, p) in t.iter().zip(policy.predict(s, &t, &none)?) {
+                e.add(&s.agents[i], &p);
+            }
+        }
+        progress();
+    }
+    Ok(e)
+}
+
+/// L-k RBP on whole scenes.
+pub fn eval_rbp(scenes: &[Scene], split: Option<Split>, policies: Policies, max_level: usize, progress: &dyn Fn()) -> Result<Errors> {
+    let mut e = Errors::default();
+    for s in scenes {
+        let t = targets(s, split);
+        if !t.is_empty() {
+            let out = Configuration::Rbp { max_level }.predict(s, policies)?;
+            for &i in &t {
+                e.add(&s.agents[i], out.agents[i].prediction());
+            }
+        }
+        progress();
+    }
+    Ok(e)
+}
+
+/// What one pass of the ego-centric protocol covered.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Pass {
+    pub errors: Errors,
+    pub egos: usize,
+    /// Targets no ego can give a level-1 prediction (planning: a vehicle alone in range).
+    pub uncoverable: usize,
+}
+
+/// The paper's protocol for L1-MFRBP (and its planning-aware version): per scene, sample
+/// egos until every target has a level-1 prediction; each target's first level-1
+/// prediction counts. An ego is drawn among the agents that would give a still uncovered
+/// target (drawn at random) a level-1 prediction: within range of it, with the target not
+/// at the periphery (planning: not the ego itself, and an ego with a known future as its plan).
+pub fn eval_ego_pass(
+    scenes: &[Scene],
+    split: Option<Split>,
+    policies: Policies,
+    range_ft: f32,
+    planning: bool,
+    rng: &mut Rng,
+    progress: &dyn Fn(),
+) -> Result<Pass> {
+    let mut pass = Pass::default();
+    for s in scenes {
+        let mut open = targets(s, split);
+        while !open.is_empty() {
+            let u = open[rng.below(open.len())];
+            let pu = s.agents[u].position();
+            let egos: Vec<usize> = (0..s.len())
+                .filter(|&e| {
+                    let a = &s.agents[e];
+                    let pe = a.position();
+                    let within = (pu[0] - pe[0]).powi(2) + (pu[1] - pe[1]).powi(2) <= range_ft * range_ft;
+                    within && !is_peripheral(pu, pe, range_ft) && (!planning || (e != u && !a.fut.is_empty()))
+                })
+                .collect();
+            if egos.is_empty() {
+                pass.uncoverable += 1;
+                open.retain(|&i| i != u);
+                continue;
+            }
+            let ego = &s.agents[egos[rng.below(egos.len())]];
+            let cfg = if planning {
+                Configuration::Planning { ego: ego.id, range_ft, max_level: 1, plan: ego.fut.clone() }
+            } else {
+                Configuration::Mfrbp { ego: ego.id, range_ft, max_level: 1 }
+            };
+            let out = cfg.predict(s, policies)?;
+            pass.egos += 1;
+            for (a, p) in out.scene.agents.iter().zip(&out.agents) {
+                if p.level >= 1 {
+                    if let Some(k) = open.iter().position(|&i| s.agents[i].id == a.id) {
+                        pass.errors.add(a, p.prediction());
+                        open.swap_remove(k);
+                    }
+                }
+            }
+        }
+        progress();
+    }
+    Ok(pass)
+}
+
+/// Mean and standard deviation over passes of a per-pass figure.
+pub fn mean_std(values: &[f64]) -> (f64, f64) {
+    let n = values.len().max(1) as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}

@@ -1,0 +1,73 @@
+//! Adam with global gradient-norm clipping, whose state can be saved and restored so that
+//! a resumed run continues exactly as an uninterrupted one.
+
+use std::collections::HashMap;
+
+use candle_core::{backprop::GradStore, Result, Tensor, Var};
+
+pub struct Adam {
+    vars: Vec<(String, Var)>,
+    m: Vec<Tensor>,
+    v: Vec<Tensor>,
+    pub step: u64,
+    pub lr: f64,
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+}
+
+impl Adam {
+    /// `vars` in a fixed order (sorted by name by the caller).
+    pub fn new(vars: Vec<(String, Var)>, lr: f64) -> Result<Self> {
+        let zeros = |v: &Var| v.as_tensor().zeros_like();
+        let m = vars.iter().map(|(_, v)| zeros(v)).collect::<Result<_>>()?;
+        let v = vars.iter().map(|(_, v)| zeros(v)).collect::<Result<_>>()?;
+        Ok(Adam { vars, m, v, step: 0, lr, beta1: 0.9, beta2: 0.999, eps: 1e-8 })
+    }
+
+    /// One update; gradients are scaled so that their global norm is at most `clip`.
+    /// Returns the norm before clipping.
+    pub fn step(&mut self, grads: &GradStore, clip: f64) -> Result<f64> {
+        let mut sq = 0.0f64;
+        let gs: Vec<Option<&Tensor>> = self.vars.iter().map(|(_, v)| grads.get(v.as_tensor())).collect();
+        for g in gs.iter().flatten() {
+            sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
+        }
+        let norm = sq.sqrt();
+        let scale = if norm > clip { clip / norm } else { 1.0 };
+        self.step += 1;
+        let (b1, b2) = (self.beta1, self.beta2);
+        let bc1 = 1.0 - b1.powi(self.step as i32);
+        let bc2 = 1.0 - b2.powi(self.step as i32);
+        for (i, g) in gs.into_iter().enumerate() {
+            let Some(g) = g else { continue };
+            let g = (g * scale)?;
+            self.m[i] = ((&self.m[i] * b1)? + (&g * (1.0 - b1))?)?;
+            self.v[i] = ((&self.v[i] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
+            let update = ((&self.m[i] / bc1)? / ((&self.v[i] / bc2)?.sqrt()? + self.eps)?)?;
+            let var = &self.vars[i].1;
+            var.set(&(var.as_tensor() - (update * self.lr)?)?)?;
+        }
+        Ok(norm)
+    }
+
+    /// The moments, named `m.{var}` / `v.{var}`.
+    pub fn state(&self) -> HashMap<String, Tensor> {
+        let mut out = HashMap::new();
+        for (i, (name, _)) in self.vars.iter().enumerate() {
+            out.insert(format!("m.{name}"), self.m[i].clone());
+            out.insert(format!("v.{name}"), self.v[i].clone());
+        }
+        out
+    }
+
+    pub fn load_state(&mut self, state: &HashMap<String, Tensor>, step: u64) -> Result<()> {
+        for (i, (name, _)) in self.vars.iter().enumerate() {
+            let get = |k: String| state.get(&k).cloned().ok_or_else(|| candle_core::Error::Msg(format!("optimizer state lacks {k}")));
+            self.m[i] = get(format!("m.{name}"))?;
+            self.v[i] = get(format!("v.{name}"))?;
+        }
+        self.step = step;
+        Ok(())
+    }
+}

@@ -1,0 +1,46 @@
+//! Training losses, as the reference train.py / utils.py (all means over valid steps).
+//!
+//! `pred`: (B, 25, 5) = mu_x, mu_y, 1/sigma_x, 1/sigma_y, rho; `fut`: (B, 25, 2);
+//! `mask`: (B, 25), 1 where the ground truth exists and the sample counts.
+
+use candle_core::{Result, Tensor, D};
+
+fn parts(pred: &Tensor, fut: &Tensor) -> Result<(Tensor, Tensor)> {
+    let d = (fut - pred.narrow(D::Minus1, 0, 2)?)?; // (B, 25, 2)
+    Ok((d.narrow(D::Minus1, 0, 1)?.squeeze(D::Minus1)?, d.narrow(D::Minus1, 1, 1)?.squeeze(D::Minus1)?))
+}
+
+fn masked_mean(per_step: &Tensor, mask: &Tensor) -> Result<Tensor> {
+    let n = mask.sum_all()?.maximum(1.0)?;
+    (per_step * mask)?.sum_all()?.div(&n)
+}
+
+/// Squared Euclidean error, mean over valid steps (feet^2).
+pub fn masked_mse(pred: &Tensor, fut: &Tensor, mask: &Tensor) -> Result<Tensor> {
+    let (dx, dy) = parts(pred, fut)?;
+    masked_mean(&(dx.sqr()? + dy.sqr()?)?, mask)
+}
+
+/// Bivariate Gaussian negative log-likelihood with s = 1/sigma, mean over valid steps (nats):
+/// 0.5/(1-rho^2) (sx^2 dx^2 + sy^2 dy^2 - 2 rho sx sy dx dy) - log(sx sy / sqrt(1-rho^2)) + log(2 pi).
+pub fn masked_nll(pred: &Tensor, fut: &Tensor, mask: &Tensor) -> Result<Tensor> {
+    let (dx, dy) = parts(pred, fut)?;
+    let ch = |i| pred.narrow(D::Minus1, i, 1).and_then(|t| t.squeeze(D::Minus1));
+    let (sx, sy, rho) = (ch(2)?, ch(3)?, ch(4)?);
+    let one_minus_r2 = (1.0 - rho.sqr()?)?;
+    let (ax, ay) = ((&sx * &dx)?, (&sy * &dy)?);
+    let quad = ((ax.sqr()? + ay.sqr()?)? - ((&rho * &ax)? * &ay)?.affine(2.0, 0.0)?)?;
+    let quad = (quad * 0.5)?.div(&one_minus_r2)?;
+    let log_det = ((sx.log()? + sy.log()?)? - (one_minus_r2.log()? * 0.5)?)?;
+    let per_step = ((quad - log_det)? + (2.0 * std::f64::consts::PI).ln())?;
+    masked_mean(&per_step, mask)
+}
+
+/// Categorical cross-entropy of logits (B, C) against class indices (B,) u32, weighted
+/// by `weight` (B,) (mean over weighted samples).
+pub fn weighted_cross_entropy(logits: &Tensor, classes: &Tensor, weight: &Tensor) -> Result<Tensor> {
+    let logp = candle_nn::ops::log_softmax(logits, D::Minus1)?;
+    let picked = logp.gather(&classes.unsqueeze(1)?, 1)?.squeeze(1)?;
+    let n = weight.sum_all()?.maximum(1.0)?;
+    (picked * weight)?.sum_all()?.neg()?.div(&n)
+}

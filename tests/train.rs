@@ -1,0 +1,134 @@
+//! Training: losses against hand-computed values, a tiny overfit, resume = uninterrupted.
+
+mod common;
+
+use candle_core::{Device, Tensor};
+use common::traffic;
+use mfrbp::ngsim::{Scene, Split};
+use mfrbp::policy::CspConfig;
+use mfrbp::train::loss::{masked_mse, masked_nll, weighted_cross_entropy};
+use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
+
+fn t3(v: Vec<f32>, b: usize, t: usize, c: usize) -> Tensor {
+    Tensor::from_vec(v, (b, t, c), &Device::Cpu).unwrap()
+}
+
+fn scalar(t: Tensor) -> f32 {
+    t.to_scalar::<f32>().unwrap()
+}
+
+#[test]
+fn masked_mse_is_the_mean_squared_euclidean_error_over_valid_steps() {
+    // One sample, two steps: errors (3, 4) -> 25 and (1, 1) -> 2; the second step masked out.
+    let pred = t3(vec![0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0], 1, 2, 5);
+    let fut = t3(vec![3.0, 4.0, 1.0, 1.0], 1, 2, 2);
+    let mask = Tensor::from_vec(vec![1f32, 0.0], (1, 2), &Device::Cpu).unwrap();
+    assert!((scalar(masked_mse(&pred, &fut, &mask).unwrap()) - 25.0).abs() < 1e-5);
+    let mask = Tensor::from_vec(vec![1f32, 1.0], (1, 2), &Device::Cpu).unwrap();
+    assert!((scalar(masked_mse(&pred, &fut, &mask).unwrap()) - 13.5).abs() < 1e-5);
+}
+
+#[test]
+fn masked_nll_uses_reciprocal_sigmas() {
+    // dx = 1, dy = 2, sx = 1/sigma_x = 2, sy = 0.5, rho = 0.5:
+    // quad = 0.5 / 0.75 * (4*1 + 0.25*4 - 2*0.5*2*0.5*1*2) = (2/3) * 3 = 2
+    // log term = log(2 * 0.5 / sqrt(0.75)) = -0.5 ln 0.75 = 0.143841
+    // nll = 2 - 0.143841 + ln(2 pi) (1.837877) = 3.694036
+    let pred = t3(vec![0.0, 0.0, 2.0, 0.5, 0.5], 1, 1, 5);
+    let fut = t3(vec![1.0, 2.0], 1, 1, 2);
+    let mask = Tensor::from_vec(vec![1f32], (1, 1), &Device::Cpu).unwrap();
+    let nll = scalar(masked_nll(&pred, &fut, &mask).unwrap());
+    assert!((nll - 3.694036).abs() < 1e-4, "{nll}");
+    // A masked step does not count.
+    let pred = t3(vec![0.0, 0.0, 2.0, 0.5, 0.5, 9.0, 9.0, 1.0, 1.0, 0.0], 1, 2, 5);
+    let fut = t3(vec![1.0, 2.0, 0.0, 0.0], 1, 2, 2);
+    let mask = Tensor::from_vec(vec![1f32, 0.0], (1, 2), &Device::Cpu).unwrap();
+    assert!((scalar(masked_nll(&pred, &fut, &mask).unwrap()) - 3.694036).abs() < 1e-4);
+}
+
+#[test]
+fn weighted_cross_entropy_counts_weighted_samples_only() {
+    // logits (0, ln 3): p = (0.25, 0.75); class 1 -> -ln 0.75 = 0.287682; the second sample has weight 0.
+    let logits = Tensor::from_vec(vec![0f32, 3f32.ln(), 5.0, -5.0], (2, 2), &Device::Cpu).unwrap();
+    let classes = Tensor::from_vec(vec![1u32, 1], 2, &Device::Cpu).unwrap();
+    let weight = Tensor::from_vec(vec![1f32, 0.0], 2, &Device::Cpu).unwrap();
+    let ce = scalar(weighted_cross_entropy(&logits, &classes, &weight).unwrap());
+    assert!((ce - 0.287682).abs() < 1e-5, "{ce}");
+}
+
+/// A few training agents with ground truth: the traffic scene, futures at constant velocity.
+fn training_scene(n: usize) -> Scene {
+    let s = traffic(n);
+    let agents = s
+        .agents
+        .iter()
+        .map(|a| {
+            let mut a = a.clone();
+            let v = mfrbp::policy::cv::velocity_per_step(&a.hist);
+            let p = a.position();
+            a.fut = (1..=25).map(|k| [p[0] + v[0] * k as f32, p[1] + v[1] * k as f32 * 1.02]).collect();
+            a.split = Some(Split::Train);
+            a.maneuver = Some(Default::default());
+            a
+        })
+        .collect();
+    Scene::new(0, agents).unwrap()
+}
+
+fn tiny() -> TrainConfig {
+    TrainConfig {
+        model: CspConfig { input_embedding: 8, encoder: 16, dyn_embedding: 8, soc_conv: 8, conv_3x1: 4, decoder: 16, pos_scale: 10.0, cv_residual: true, ..Default::default() },
+        batch_size: 16,
+        lr: 3e-3,
+        mse_epochs: 2,
+        nll_epochs: 1,
+        patience: 5,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn a_tiny_model_overfits_a_few_samples() {
+    let scenes = vec![training_scene(8)];
+    let mut t = Trainer::new(tiny()).unwrap();
+    let (first, n) = t.step(&scenes, Phase::Mse).unwrap();
+    assert_eq!(n, 8);
+    let mut last = first;
+    for _ in 0..300 {
+        last = t.step(&scenes, Phase::Mse).unwrap().0;
+    }
+    // Squared feet; the futures deviate from CV by up to ~2 % of 25 steps of ~10 ft.
+    assert!(last < 0.05 * first && last < 1.0, "MSE went from {first} to {last}");
+}
+
+/// The per-epoch figures that do not depend on timing.
+fn losses(log: &[mfrbp::train::EpochLog]) -> Vec<(usize, Phase, f64, f64)> {
+    log.iter().map(|l| (l.epoch, l.phase, l.train_loss, l.val_loss)).collect()
+}
+
+fn weights_of(dir: &std::path::Path) -> Vec<u8> {
+    [std::fs::read(dir.join("csp.safetensors")).unwrap(), std::fs::read(dir.join("fccsp.safetensors")).unwrap()].concat()
+}
+
+#[test]
+fn resuming_equals_uninterrupted_training() {
+    let train = vec![training_scene(12), training_scene(7)];
+    let val: Vec<Scene> = train
+        .iter()
+        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
+        .collect();
+    for experiment in [Experiment::Rbp, Experiment::Mfrbp] {
+        let cfg = TrainConfig { experiment, ..tiny() };
+        let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let mut whole = Trainer::new(cfg.clone()).unwrap();
+        whole.fit(&train, &val, a.path(), None, &mut |_, _, _, _, _| {}).unwrap();
+        let mut first = Trainer::new(cfg).unwrap();
+        first.fit(&train, &val, b.path(), Some(1), &mut |_, _, _, _, _| {}).unwrap();
+        assert!(!first.state.finished);
+        let mut rest = Trainer::resume(&b.path().join("checkpoint")).unwrap();
+        rest.fit(&train, &val, b.path(), None, &mut |_, _, _, _, _| {}).unwrap();
+        assert_eq!(whole.state.log.len(), 3, "2 MSE epochs and 1 NLL epoch");
+        assert_eq!(losses(&whole.state.log), losses(&rest.state.log));
+        assert_eq!(weights_of(a.path()), weights_of(b.path()), "{experiment:?}: final weights differ");
+    }
+}
