@@ -400,7 +400,8 @@ fn train(args: &TrainArgs) -> Result<()> {
         let last_val = state.log.last().map(|l| format!("{:.3}", l.val_loss)).unwrap_or_else(|| "-".into());
         bar.set_message(format!("epoch {} {:?} loss {loss:.3} val {last_val} {sps:.0} samples/s", state.epochs_done + 1, state.phase));
         if done == total {
-            bar.println(format!("epoch {} {:?}: train loss {loss:.4}, {sps:.0} samples/s", state.epochs_done + 1, state.phase));
+            // Shown also when the output is not a terminal (the bar is hidden there).
+            eprintln!("epoch {} {:?}: train loss {loss:.4}, {sps:.0} samples/s", state.epochs_done + 1, state.phase);
         }
     })?;
     bar.finish_and_clear();

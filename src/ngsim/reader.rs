@@ -62,6 +62,9 @@ pub struct ReadReport {
 
 const KEEP_ERRORS: usize = 5;
 
+/// Most fields a line may have (a row's fields are split into a fixed array).
+const MAX_FIELDS: usize = 32;
+
 /// Column names of the .txt format, in file order (the CSV export uses the same names).
 pub const TXT_COLUMNS: [&str; 18] = [
     "Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "Local_X", "Local_Y", "Global_X",
@@ -93,6 +96,9 @@ struct Columns {
 
 impl Columns {
     fn from_names<S: AsRef<str>>(names: &[S]) -> std::result::Result<Self, String> {
+        if names.len() > MAX_FIELDS {
+            return Err(format!("the header has {} columns; at most {MAX_FIELDS} are supported", names.len()));
+        }
         let mut index = [None; 11];
         for (k, (name, required)) in FIELDS.iter().enumerate() {
             index[k] = names.iter().position(|n| n.as_ref().trim().eq_ignore_ascii_case(name));
@@ -271,7 +277,7 @@ fn parse_row<'a>(
     csv: bool,
     cols: &Columns,
 ) -> std::result::Result<(Row, Option<&'a str>), RowError> {
-    let mut fields: [&str; 32] = [""; 32];
+    let mut fields: [&str; MAX_FIELDS] = [""; MAX_FIELDS];
     let mut count = 0usize;
     let mut push = |f: &'a str| {
         if count < fields.len() {

@@ -196,9 +196,19 @@ impl RecordingBuilder {
                 Recording { name, file: file.clone(), location, ..Default::default() }
             })
             .collect();
-        groups.sort_by_key(|g| g.vehicle_id);
-        for g in groups.iter_mut() {
-            let rec = &mut recordings[cluster_of[&(g.location, g.period)]];
+        // One vehicle's rows may fall in two periods of one recording (jitter across a minute
+        // boundary): merge its groups, so that it is one vehicle with uncut tracks.
+        let cluster = |g: &Group| cluster_of[&(g.location, g.period)];
+        groups.sort_by_key(|g| (g.vehicle_id, cluster(g))); // stable: first-seen group first
+        let mut merged: Vec<Group> = Vec::with_capacity(groups.len());
+        for g in groups {
+            match merged.last_mut() {
+                Some(m) if m.vehicle_id == g.vehicle_id && cluster(m) == cluster(&g) => m.points.extend(g.points),
+                _ => merged.push(g),
+            }
+        }
+        for g in merged.iter_mut() {
+            let rec = &mut recordings[cluster(g)];
             let us101 = rec.location == "us-101";
             rec.rows += g.points.len() as u64;
             if rec.start_ms == 0 {
