@@ -197,3 +197,65 @@ fn lstm_matches_candle_nn_lstm_on_the_same_weights() {
     let d = (rep - hs).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
     assert!(d < 1e-5, "decoder states differ by {d}");
 }
+
+#[test]
+fn fused_lstm_backward_matches_finite_differences() {
+    use candle_core::Var;
+    let dev = Device::Cpu;
+    let (b, t, h) = (3, 5, 4);
+    let gx = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, t, 4 * h), &dev).unwrap()).unwrap();
+    let w = Var::from_tensor(&Tensor::randn(0f32, 0.5, (4 * h, h), &dev).unwrap()).unwrap();
+    let r = Tensor::randn(0f32, 1.0, (b, t, h), &dev).unwrap();
+    let loss = |gx: &Tensor, w: &Tensor| -> f32 {
+        let hs = gx.apply_op2(w, mfrbp::policy::lstm::LstmRecurrence::default()).unwrap();
+        (hs * &r).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap()
+    };
+    let hs = gx.as_tensor().apply_op2(w.as_tensor(), mfrbp::policy::lstm::LstmRecurrence::default()).unwrap();
+    let grads = (hs * &r).unwrap().sum_all().unwrap().backward().unwrap();
+    for (var, name) in [(&gx, "gx"), (&w, "W_hh")] {
+        let analytic: Vec<f32> = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+        let base: Vec<f32> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+        let shape = var.as_tensor().shape().clone();
+        for k in (0..base.len()).step_by(7) {
+            let eps = 1e-2f32;
+            let at = |d: f32| {
+                let mut v = base.clone();
+                v[k] += d;
+                let t = Tensor::from_vec(v, shape.clone(), &dev).unwrap();
+                if name == "gx" { loss(&t, w.as_tensor()) } else { loss(gx.as_tensor(), &t) }
+            };
+            let numeric = (at(eps) - at(-eps)) / (2.0 * eps);
+            let err = (numeric - analytic[k]).abs();
+            assert!(err < 2e-3 + 2e-2 * numeric.abs(), "{name}[{k}]: analytic {} numeric {numeric}", analytic[k]);
+        }
+    }
+}
+
+/// The reference formulation: scatter into (B, 64, 13, 3), Conv2d, Conv2d(3x1), MaxPool2d((2,1), pad (1,0)).
+#[test]
+fn social_pooling_equals_the_reference_convolutions() {
+    use mfrbp::policy::social::SocialPooling;
+    let (vm, dev) = random_vars();
+    let vb = VarBuilder::from_varmap(&vm, DType::F32, &dev);
+    let pool = SocialPooling::new(64, 64, 16, 0.1, vb.pp("s")).unwrap();
+    let (m, b) = (30usize, 4usize);
+    let enc = Tensor::randn(0f32, 1.0, (m, 64), &dev).unwrap();
+    // A grid with some empty cells (index m) and repeated neighbours.
+    let grid: Vec<u32> = (0..b * 39).map(|k| if k % 3 == 0 { m as u32 } else { ((k * 7) % m) as u32 }).collect();
+    let grid_t = Tensor::from_vec(grid.clone(), b * 39, &dev).unwrap();
+    let ours = pool.forward(&enc, &grid_t).unwrap();
+
+    let vars = vm.data().lock().unwrap();
+    let w = |n: &str| vars[n].as_tensor().clone();
+    let table = Tensor::cat(&[&enc, &Tensor::zeros((1, 64), DType::F32, &dev).unwrap()], 0).unwrap();
+    let social = table.index_select(&grid_t, 0).unwrap().reshape((b, 3, 13, 64)).unwrap().permute((0, 3, 2, 1)).unwrap().contiguous().unwrap();
+    let leaky = |x: Tensor| candle_nn::ops::leaky_relu(&x, 0.1).unwrap();
+    let x = leaky(social.conv2d(&w("s.conv.weight"), 0, 1, 1, 1).unwrap().broadcast_add(&w("s.conv.bias").reshape((1, 64, 1, 1)).unwrap()).unwrap());
+    let x = leaky(x.conv2d(&w("s.conv_3x1.weight"), 0, 1, 1, 1).unwrap().broadcast_add(&w("s.conv_3x1.bias").reshape((1, 16, 1, 1)).unwrap()).unwrap());
+    // Pad one row of -inf on top, then pool pairs: rows (pad, 0), (1, 2), ..., (7, 8).
+    let pad = Tensor::full(f32::NEG_INFINITY, (b, 16, 1, 1), &dev).unwrap();
+    let x = Tensor::cat(&[&pad, &x], 2).unwrap().max_pool2d_with_stride((2, 1), (2, 1)).unwrap();
+    let reference = x.reshape((b, 80)).unwrap();
+    let d = (ours - reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+    assert!(d < 1e-4, "social pooling differs from the reference convolutions by {d}");
+}

@@ -142,6 +142,18 @@ struct EvalArgs {
 
 #[derive(Subcommand)]
 enum Bench {
+    /// Training samples/s of CSP and of CSP + FC-CSP (L1-RBP), fused LSTM vs plain candle ops, on 1 and 2 threads
+    Train {
+        /// Loss targets per batch
+        #[arg(long, default_value_t = 128)]
+        batch: usize,
+        /// Timed steps per measurement (after one warm-up step)
+        #[arg(long, default_value_t = 5)]
+        steps: usize,
+        /// Run one measurement in this process with this many threads (used by the benchmark itself)
+        #[arg(long, hide = true)]
+        threads: Option<usize>,
+    },
     /// Sample preparation on synthetic input the size of the full NGSIM data (rows/s, samples/s, peak memory)
     Prepare {
         /// Rows in all (the six full NGSIM files hold about 11.8 M)
@@ -169,6 +181,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::FitCv { data, out } => fit_cv(&data, &out),
         Command::Train(args) => train(&args),
         Command::Eval(args) => eval(&args),
+        Command::Bench(Bench::Train { batch, steps, threads }) => bench_train(batch, steps, threads),
         Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
         Command::Serve => {
             println!("The demo page is not built yet (see the README's roadmap); nothing to serve.");
@@ -517,6 +530,60 @@ fn eval(args: &EvalArgs) -> Result<()> {
     if let Some(path) = &args.json {
         let doc = serde_json::json!({"split": args.split, "files": names, "weights": hashes, "passes": args.passes, "range_m": args.range_m, "table": table});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
+    }
+    Ok(())
+}
+
+/// A synthetic scene of `n` training agents with futures (about 10 neighbours each).
+fn bench_scenes(n: usize) -> Result<Vec<ngsim::Scene>> {
+    use mfrbp::synth::{csv_bytes, SynthConfig};
+    let bytes = csv_bytes(&SynthConfig { rows: 200_000, headway_frames: 10, ..Default::default() });
+    let (recs, _) = ngsim::read_recordings(&bytes[..], "synthetic.csv", &ReadOptions::default())?;
+    let p = ngsim::prepare(recs.into_iter().next().context("synthetic recording")?);
+    let k = (0..p.scenes.len()).max_by_key(|&k| p.scenes[k].len).context("a scene")?;
+    let scene = p.scene(k);
+    let mut agents: Vec<ngsim::Agent> = scene.agents.into_iter().filter(|a| a.fut.len() == ngsim::samples::FUT_LEN).collect();
+    agents.truncate(n);
+    for a in &mut agents {
+        a.split = Some(Split::Train);
+    }
+    Ok(vec![ngsim::Scene::new(scene.frame, agents)?])
+}
+
+fn bench_train(batch: usize, steps: usize, threads: Option<usize>) -> Result<()> {
+    use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
+    let Some(threads) = threads else {
+        println!("training benchmark: batch {batch}, {steps} timed steps, NLL phase (the costlier), samples/s");
+        for t in [1, 2] {
+            let out = std::process::Command::new(std::env::current_exe()?)
+                .args(["bench", "train", "--batch", &batch.to_string(), "--steps", &steps.to_string(), "--threads", &t.to_string()])
+                .env("RAYON_NUM_THREADS", t.to_string())
+                .output()?;
+            if !out.status.success() {
+                bail!("benchmark run with {t} threads failed: {}", String::from_utf8_lossy(&out.stderr));
+            }
+            print!("{}", String::from_utf8_lossy(&out.stdout));
+        }
+        return Ok(());
+    };
+    let scenes = bench_scenes(batch)?;
+    let nbrs: usize = (0..scenes[0].len()).map(|i| scenes[0].grid(i).iter().filter(|&&n| n != ngsim::samples::EMPTY).count()).sum();
+    let mean_nbrs = nbrs as f64 / scenes[0].len() as f64;
+    for (name, experiment) in [("CSP", Experiment::Csp), ("CSP + FC-CSP (L1-RBP)", Experiment::Rbp)] {
+        let mut row = format!("  {threads} thread(s)  {name:<22}");
+        for fused in [true, false] {
+            mfrbp::policy::lstm::use_fused_recurrence(fused);
+            let mut t = Trainer::new(TrainConfig { experiment, batch_size: batch, ..Default::default() })?;
+            t.step(&scenes, Phase::Nll)?; // warm-up
+            let start = Instant::now();
+            let mut n = 0;
+            for _ in 0..steps {
+                n += t.step(&scenes, Phase::Nll)?.1;
+            }
+            let sps = n as f64 / start.elapsed().as_secs_f64();
+            row += &format!("  {}: {sps:>6.0}", if fused { "fused LSTM" } else { "plain candle LSTM" });
+        }
+        println!("{row}   ({} targets, {mean_nbrs:.1} neighbours each)", scenes[0].len());
     }
     Ok(())
 }

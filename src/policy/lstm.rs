@@ -1,14 +1,20 @@
 //! A one-layer LSTM with PyTorch's weight names (`weight_ih_l0`, `weight_hh_l0`,
-//! `bias_ih_l0`, `bias_hh_l0`; gates i, f, g, o) that projects the inputs of all time steps
-//! with one matmul and keeps only the recurrent matmul inside the time loop.
+//! `bias_ih_l0`, `bias_hh_l0`; gates i, f, g, o).
+//!
+//! The inputs of all time steps are projected with one matmul; the recurrence is one fused
+//! candle op ([`LstmRecurrence`]) with a hand-written backward, so a sequence costs one
+//! graph node instead of a dozen per step (candle's per-op overhead dominated training).
 
-use candle_core::{Result, Tensor, D};
-use candle_nn::{ops::sigmoid, Init, VarBuilder};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
+use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
+use candle_nn::{Init, VarBuilder};
 
 #[derive(Debug, Clone)]
 pub struct Lstm {
     w_ih_t: Tensor,
-    w_hh_t: Tensor,
+    w_hh: Tensor,
     // Kept apart (not summed once) so that updates of the variables show in the forward.
     b_ih: Tensor,
     b_hh: Tensor,
@@ -24,7 +30,7 @@ impl Lstm {
         let w_hh = vb.get_with_hints((4 * hidden, hidden), "weight_hh_l0", init)?;
         let b_ih = vb.get_with_hints(4 * hidden, "bias_ih_l0", init)?;
         let b_hh = vb.get_with_hints(4 * hidden, "bias_hh_l0", init)?;
-        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh_t: w_hh.t()?, b_ih, b_hh, hidden })
+        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh, b_ih, b_hh, hidden })
     }
 
     pub fn hidden(&self) -> usize {
@@ -36,48 +42,205 @@ impl Lstm {
         xs.broadcast_matmul(&self.w_ih_t)?.broadcast_add(&self.b_ih)?.broadcast_add(&self.b_hh)
     }
 
-    /// One step from projected input gates (B, 4H) and state (h, c).
-    fn step(&self, gates_x: &Tensor, h: &Tensor, c: &Tensor) -> Result<(Tensor, Tensor)> {
-        let gates = (gates_x + h.matmul(&self.w_hh_t)?)?;
-        let chunks = gates.chunk(4, D::Minus1)?;
-        let (i, f, g, o) = (sigmoid(&chunks[0])?, sigmoid(&chunks[1])?, chunks[2].tanh()?, sigmoid(&chunks[3])?);
-        let c = ((f * c)? + (i * g)?)?;
-        let h = (o * c.tanh()?)?;
-        Ok((h, c))
+    /// Every hidden state (B, T, H) from projected inputs (B, T, 4H), zero initial state.
+    pub fn recurrence(&self, gx: &Tensor) -> Result<Tensor> {
+        if !FUSED.load(Ordering::Relaxed) {
+            return self.recurrence_per_step(gx);
+        }
+        gx.contiguous()?.apply_op2(&self.w_hh.contiguous()?, LstmRecurrence::default())
     }
 
-    fn zeros(&self, batch: usize, like: &Tensor) -> Result<Tensor> {
-        Tensor::zeros((batch, self.hidden), like.dtype(), like.device())
+    /// The same recurrence as plain candle ops, one small graph per step (the baseline the
+    /// training benchmark compares with).
+    fn recurrence_per_step(&self, gx: &Tensor) -> Result<Tensor> {
+        let (b, t, _) = gx.dims3()?;
+        let w_hh_t = self.w_hh.t()?;
+        let mut h = Tensor::zeros((b, self.hidden), gx.dtype(), gx.device())?;
+        let mut c = h.clone();
+        let mut hs = Vec::with_capacity(t);
+        for s in 0..t {
+            let gates = (gx.narrow(1, s, 1)?.squeeze(1)? + h.matmul(&w_hh_t)?)?;
+            let ch = gates.chunk(4, candle_core::D::Minus1)?;
+            let (i, f, g, o) = (candle_nn::ops::sigmoid(&ch[0])?, candle_nn::ops::sigmoid(&ch[1])?, ch[2].tanh()?, candle_nn::ops::sigmoid(&ch[3])?);
+            c = ((f * c)? + (i * g)?)?;
+            h = (o * c.tanh()?)?;
+            hs.push(h.clone());
+        }
+        Tensor::stack(&hs, 1)
     }
 
     /// Last hidden state of a sequence (B, T, in_dim), from a zero state: (B, H).
     pub fn last_hidden(&self, xs: &Tensor) -> Result<Tensor> {
-        let (b, t, _) = xs.dims3()?;
-        let gx = self.project(xs)?;
-        let (mut h, mut c) = (self.zeros(b, xs)?, self.zeros(b, xs)?);
-        for s in 0..t {
-            (h, c) = self.step(&gx.narrow(1, s, 1)?.squeeze(1)?, &h, &c)?;
-        }
-        Ok(h)
+        let t = xs.dim(1)?;
+        self.recurrence(&self.project(xs)?)?.narrow(1, t - 1, 1)?.squeeze(1)?.contiguous()
     }
 
     /// Every hidden state for an input (B, in_dim) repeated `steps` times: (B, steps, H).
     /// The constant input is projected once.
     pub fn repeat_input(&self, x: &Tensor, steps: usize) -> Result<Tensor> {
-        let b = x.dim(0)?;
-        let gx = self.project(x)?;
-        let (mut h, mut c) = (self.zeros(b, x)?, self.zeros(b, x)?);
-        let mut hs = Vec::with_capacity(steps);
-        for _ in 0..steps {
-            (h, c) = self.step(&gx, &h, &c)?;
-            hs.push(h.clone());
-        }
-        Tensor::stack(&hs, 1)
+        let gx = self.project(x)?.unsqueeze(1)?;
+        let (b, _, g) = gx.dims3()?;
+        self.recurrence(&gx.broadcast_as((b, steps, g))?)
     }
+}
+
+static FUSED: AtomicBool = AtomicBool::new(true);
+
+/// Use the fused recurrence (the default) or plain per-step candle ops (for benchmarks).
+pub fn use_fused_recurrence(on: bool) {
+    FUSED.store(on, Ordering::Relaxed);
 }
 
 /// Reference semantics: candle-nn's own LSTM on the same weights, stepping one input at a
 /// time. Used by tests and the training benchmark as the plain baseline.
 pub fn candle_nn_lstm(in_dim: usize, hidden: usize, vb: VarBuilder) -> Result<candle_nn::LSTM> {
     candle_nn::lstm(in_dim, hidden, candle_nn::LSTMConfig::default(), vb)
+}
+
+/// The LSTM recurrence as one op: (gx (B, T, 4H), W_hh (4H, H)) -> hs (B, T, H), with
+/// h_0 = c_0 = 0. The forward keeps the gate activations and cell states for the backward.
+#[derive(Default)]
+pub struct LstmRecurrence {
+    saved: Mutex<Option<Saved>>,
+}
+
+struct Saved {
+    /// Activated gates i, f, g, o: (B, T, 4H).
+    gates: Vec<f32>,
+    /// Cell states: (B, T, H).
+    cells: Vec<f32>,
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// `dst (m x n) += lhs (m x k) * rhs (k x n)`, row/column strides in elements.
+#[allow(clippy::too_many_arguments)]
+fn gemm_acc(m: usize, n: usize, k: usize, dst: &mut [f32], dst_rs: usize, lhs: &[f32], lhs_rs: usize, lhs_cs: usize, rhs: &[f32], rhs_rs: usize, rhs_cs: usize) {
+    // Bounds: the last element each operand touches lies inside its slice.
+    assert!(m == 0 || n == 0 || (m - 1) * dst_rs + n <= dst.len());
+    assert!(m == 0 || k == 0 || (m - 1) * lhs_rs + (k - 1) * lhs_cs < lhs.len());
+    assert!(k == 0 || n == 0 || (k - 1) * rhs_rs + (n - 1) * rhs_cs < rhs.len());
+    // SAFETY: the strides and sizes above keep every access inside the three slices, and
+    // dst does not alias lhs or rhs (distinct borrows).
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            dst_rs as isize,
+            true,
+            lhs.as_ptr(),
+            lhs_cs as isize,
+            lhs_rs as isize,
+            rhs.as_ptr(),
+            rhs_cs as isize,
+            rhs_rs as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        )
+    }
+}
+
+fn f32_slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
+    let v = match s {
+        CpuStorage::F32(v) => v.as_slice(),
+        _ => candle_core::bail!("LSTM recurrence: {what} must be f32"),
+    };
+    match l.contiguous_offsets() {
+        Some((a, b)) => Ok(&v[a..b]),
+        None => candle_core::bail!("LSTM recurrence: {what} must be contiguous"),
+    }
+}
+
+impl CustomOp2 for LstmRecurrence {
+    fn name(&self) -> &'static str {
+        "lstm-recurrence"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (b, t, g4) = l1.shape().dims3()?;
+        let (g4w, h) = l2.shape().dims2()?;
+        if g4 != 4 * h || g4w != g4 {
+            candle_core::bail!("LSTM recurrence: gates {g4} and W_hh {g4w}x{h} do not match");
+        }
+        let gx = f32_slice(s1, l1, "the projected input")?;
+        let w = f32_slice(s2, l2, "W_hh")?;
+        let mut gates = vec![0f32; b * t * g4];
+        let mut cells = vec![0f32; b * t * h];
+        let mut hs = vec![0f32; b * t * h];
+        let mut pre = vec![0f32; b * g4];
+        for s in 0..t {
+            for i in 0..b {
+                pre[i * g4..(i + 1) * g4].copy_from_slice(&gx[(i * t + s) * g4..(i * t + s + 1) * g4]);
+            }
+            if s > 0 {
+                // pre += h_{s-1} W_hh^T: W_hh^T (H x 4H) has element (k, n) at n * H + k.
+                gemm_acc(b, g4, h, &mut pre, g4, &hs[(s - 1) * h..], t * h, 1, w, 1, h);
+            }
+            for i in 0..b {
+                let p = &pre[i * g4..(i + 1) * g4];
+                let out = &mut gates[(i * t + s) * g4..(i * t + s + 1) * g4];
+                for j in 0..h {
+                    let (ig, fg, gg, og) = (sigmoid(p[j]), sigmoid(p[h + j]), p[2 * h + j].tanh(), sigmoid(p[3 * h + j]));
+                    (out[j], out[h + j], out[2 * h + j], out[3 * h + j]) = (ig, fg, gg, og);
+                    let c_prev = if s > 0 { cells[(i * t + s - 1) * h + j] } else { 0.0 };
+                    let c = fg * c_prev + ig * gg;
+                    cells[(i * t + s) * h + j] = c;
+                    hs[(i * t + s) * h + j] = og * c.tanh();
+                }
+            }
+        }
+        *self.saved.lock().expect("no poisoned lock") = Some(Saved { gates, cells });
+        Ok((CpuStorage::F32(hs), Shape::from((b, t, h))))
+    }
+
+    fn bwd(&self, gx: &Tensor, w_hh: &Tensor, hs: &Tensor, grad: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let (b, t, g4) = gx.dims3()?;
+        let h = g4 / 4;
+        let guard = self.saved.lock().expect("no poisoned lock");
+        let saved = guard.as_ref().ok_or_else(|| candle_core::Error::Msg("LSTM recurrence: backward before forward".into()))?;
+        let dhs: Vec<f32> = grad.contiguous()?.flatten_all()?.to_vec1()?;
+        let w: Vec<f32> = w_hh.contiguous()?.flatten_all()?.to_vec1()?;
+        let mut dgx = vec![0f32; b * t * g4];
+        let mut dh_next = vec![0f32; b * h];
+        let mut dc_next = vec![0f32; b * h];
+        for s in (0..t).rev() {
+            for i in 0..b {
+                let gate = &saved.gates[(i * t + s) * g4..(i * t + s + 1) * g4];
+                let dg = &mut dgx[(i * t + s) * g4..(i * t + s + 1) * g4];
+                for j in 0..h {
+                    let (ig, fg, gg, og) = (gate[j], gate[h + j], gate[2 * h + j], gate[3 * h + j]);
+                    let c = saved.cells[(i * t + s) * h + j];
+                    let c_prev = if s > 0 { saved.cells[(i * t + s - 1) * h + j] } else { 0.0 };
+                    let tc = c.tanh();
+                    let dh = dhs[(i * t + s) * h + j] + dh_next[i * h + j];
+                    let dc = dh * og * (1.0 - tc * tc) + dc_next[i * h + j];
+                    dc_next[i * h + j] = dc * fg;
+                    dg[j] = dc * gg * ig * (1.0 - ig);
+                    dg[h + j] = dc * c_prev * fg * (1.0 - fg);
+                    dg[2 * h + j] = dc * ig * (1.0 - gg * gg);
+                    dg[3 * h + j] = dh * tc * og * (1.0 - og);
+                }
+            }
+            // dh_{s-1} = dgates_s W_hh (4H x H, row-major).
+            dh_next.fill(0.0);
+            if s > 0 {
+                gemm_acc(b, h, g4, &mut dh_next, h, &dgx[s * g4..], t * g4, 1, &w, h, 1);
+            }
+        }
+        let dgx = Tensor::from_vec(dgx, (b, t, g4), gx.device())?;
+        // dW_hh = sum over steps of dgates_s^T h_{s-1}: one matmul over all (sample, step) rows.
+        let zeros = Tensor::zeros((b, 1, h), hs.dtype(), hs.device())?;
+        let h_prev = if t > 1 { Tensor::cat(&[&zeros, &hs.narrow(1, 0, t - 1)?], 1)? } else { zeros };
+        let dw = dgx.reshape((b * t, g4))?.t()?.matmul(&h_prev.reshape((b * t, h))?)?;
+        Ok((Some(dgx), Some(dw)))
+    }
 }

@@ -2,7 +2,7 @@
 //! pooling block (Deo & Trivedi's CS-LSTM, layer sizes as the reference).
 
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{conv::Conv2dConfig, linear, Conv2d, Init, Linear, VarBuilder};
+use candle_nn::{linear, Init, Linear, VarBuilder};
 
 use super::lstm::Lstm;
 use crate::ngsim::samples::{GRID_LANES, GRID_ROWS};
@@ -31,48 +31,75 @@ impl TrackEncoder {
 }
 
 /// Encodings placed in the 13 x 3 grid, Conv2d(3x3), Conv2d(3x1), max-pool (2,1) with
-/// padding (1,0), flattened channel-major: (B, conv_3x1 * 5).
+/// padding (1,0), flattened channel-major: (B, conv_3x1 * 5). As the reference, with the
+/// weights in PyTorch's Conv2d layout (`conv.weight` (64, 64, 3, 3), `conv_3x1.weight`
+/// (16, 64, 3, 1)).
+///
+/// The convolutions are computed as matmuls over gathered patches: each output row of the
+/// 3x3 convolution is the 3 lanes x 3 cells around it, gathered straight from the encodings
+/// by index, so no social tensor is materialised and the backward is a matmul and a
+/// scatter-add (candle's CPU convolution backward dominated a training step).
 #[derive(Debug, Clone)]
 pub struct SocialPooling {
-    conv: Conv2d,
-    conv_3x1: Conv2d,
+    w1: Tensor,
+    b1: Tensor,
+    w2: Tensor,
+    b2: Tensor,
     slope: f64,
 }
 
 /// Output rows after the two convolutions and the pooling: 13 -> 11 -> 9 -> 5.
 pub const POOLED_ROWS: usize = 5;
+const ROWS1: usize = GRID_ROWS - 2;
+const ROWS2: usize = ROWS1 - 2;
 
 impl SocialPooling {
     pub fn new(channels: usize, conv: usize, conv_3x1: usize, slope: f64, vb: VarBuilder) -> Result<Self> {
-        let conv2d = |i: usize, o: usize, kh: usize, kw: usize, vb: VarBuilder| -> Result<Conv2d> {
+        let get = |i: usize, o: usize, kh: usize, kw: usize, vb: VarBuilder| -> Result<(Tensor, Tensor)> {
             // PyTorch's default init: U(-1/sqrt(fan_in), 1/sqrt(fan_in)).
             let k = 1.0 / ((i * kh * kw) as f64).sqrt();
             let init = Init::Uniform { lo: -k, up: k };
-            let w = vb.get_with_hints((o, i, kh, kw), "weight", init)?;
-            let b = vb.get_with_hints(o, "bias", init)?;
-            Ok(Conv2d::new(w, Some(b), Conv2dConfig::default()))
+            Ok((vb.get_with_hints((o, i, kh, kw), "weight", init)?, vb.get_with_hints(o, "bias", init)?))
         };
-        Ok(SocialPooling {
-            conv: conv2d(channels, conv, 3, 3, vb.pp("conv"))?,
-            conv_3x1: conv2d(conv, conv_3x1, 3, 1, vb.pp("conv_3x1"))?,
-            slope,
-        })
+        let (w1, b1) = get(channels, conv, 3, 3, vb.pp("conv"))?;
+        let (w2, b2) = get(conv, conv_3x1, 3, 1, vb.pp("conv_3x1"))?;
+        Ok(SocialPooling { w1, b1, w2, b2, slope })
     }
 
     /// `encodings` (M, C); `grid` (B * 39,) u32 rows of `encodings`, M meaning empty.
     pub fn forward(&self, encodings: &Tensor, grid: &Tensor) -> Result<Tensor> {
         let (_, c) = encodings.dims2()?;
+        let b = grid.dim(0)? / (GRID_LANES * GRID_ROWS);
         let empty = Tensor::zeros((1, c), encodings.dtype(), encodings.device())?;
         let table = Tensor::cat(&[encodings, &empty], 0)?;
-        let b = grid.dim(0)? / (GRID_LANES * GRID_ROWS);
-        // (B, lane, cell, C) -> (B, C, cell, lane), as the reference's permute(0, 3, 2, 1).
-        let social = table.index_select(grid, 0)?.reshape((b, GRID_LANES, GRID_ROWS, c))?.permute((0, 3, 2, 1))?.contiguous()?;
-        let x = leaky(&self.conv.forward(&social)?, self.slope)?;
-        let x = leaky(&self.conv_3x1.forward(&x)?, self.slope)?.squeeze(3)?; // (B, C', 9)
-        let (_, ch, rows) = x.dims3()?;
+        // Patch of output row r: (lane, kh) for lane in 0..3, kh in 0..3 -> cell r + kh.
+        let mut cells = Vec::with_capacity(ROWS1 * 9);
+        for r in 0..ROWS1 {
+            for lane in 0..GRID_LANES {
+                for kh in 0..3 {
+                    cells.push((lane * GRID_ROWS + r + kh) as u32);
+                }
+            }
+        }
+        let cells = Tensor::from_vec(cells, ROWS1 * 9, grid.device())?;
+        let patch_rows = grid.reshape((b, GRID_LANES * GRID_ROWS))?.index_select(&cells, 1)?.flatten_all()?;
+        let patches = table.index_select(&patch_rows, 0)?.reshape((b * ROWS1, 9 * c))?;
+        // PyTorch's (out, in, kh, kw) -> (out, kw, kh, in), the patches' order.
+        let w1 = self.w1.permute((0, 3, 2, 1))?.reshape((self.w1.dim(0)?, 9 * c))?;
+        let x = patches.matmul(&w1.t()?)?.broadcast_add(&self.b1)?;
+        let x = leaky(&x, self.slope)?.reshape((b, ROWS1, ()))?; // (B, 11, conv)
+        let conv = x.dim(2)?;
+        let rows: Vec<u32> = (0..ROWS2).flat_map(|r| (0..3).map(move |kh| (r + kh) as u32)).collect();
+        let rows = Tensor::from_vec(rows, ROWS2 * 3, grid.device())?;
+        let patches = x.index_select(&rows, 1)?.reshape((b * ROWS2, 3 * conv))?;
+        // (out, in, kh, 1) -> (out, kh, in).
+        let w2 = self.w2.squeeze(3)?.permute((0, 2, 1))?.reshape((self.w2.dim(0)?, 3 * conv))?;
+        let x = leaky(&patches.matmul(&w2.t()?)?.broadcast_add(&self.b2)?, self.slope)?.reshape((b, ROWS2, ()))?; // (B, 9, C')
+        let ch = x.dim(2)?;
         // MaxPool2d((2,1), padding (1,0)): row 0 alone, then pairs (1,2), (3,4), ...
-        let first = x.narrow(2, 0, 1)?;
-        let pairs = x.narrow(2, 1, rows - 1)?.reshape((b, ch, (rows - 1) / 2, 2))?.max(3)?;
-        Tensor::cat(&[first, pairs], 2)?.reshape((b, ch * POOLED_ROWS))
+        let first = x.narrow(1, 0, 1)?;
+        let pairs = x.narrow(1, 1, ROWS2 - 1)?.reshape((b, (ROWS2 - 1) / 2, 2, ch))?.max(2)?;
+        // Flatten channel-major, as the reference's view(-1, C' * 5).
+        Tensor::cat(&[first, pairs], 1)?.transpose(1, 2)?.reshape((b, ch * POOLED_ROWS))
     }
 }

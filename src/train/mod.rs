@@ -30,6 +30,8 @@ use adam::Adam;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Experiment {
+    /// CSP alone, the reference CS-LSTM (the baseline column of Table 1).
+    Csp,
     Rbp,
     Mfrbp,
     Planning,
@@ -39,10 +41,11 @@ impl std::str::FromStr for Experiment {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         match s {
+            "csp" => Ok(Experiment::Csp),
             "rbp" => Ok(Experiment::Rbp),
             "mfrbp" => Ok(Experiment::Mfrbp),
             "planning" => Ok(Experiment::Planning),
-            _ => Err(Error::invalid(format!("unknown experiment {s:?}: expected rbp, mfrbp or planning"))),
+            _ => Err(Error::invalid(format!("unknown experiment {s:?}: expected csp, rbp, mfrbp or planning"))),
         }
     }
 }
@@ -201,7 +204,7 @@ impl Trainer {
     fn part(&self, scene: &Scene, split: Split, rng: &mut Rng) -> Result<Option<PartData>> {
         let counts = |s: &Scene, i: usize| s.agents[i].split == Some(split) && !s.agents[i].fut.is_empty();
         let (scene, level1, fixed) = match self.cfg.experiment {
-            Experiment::Rbp => (scene.clone(), (0..scene.len()).collect(), vec![None; scene.len()]),
+            Experiment::Csp | Experiment::Rbp => (scene.clone(), (0..scene.len()).collect(), vec![None; scene.len()]),
             Experiment::Mfrbp | Experiment::Planning => {
                 let planning = self.cfg.experiment == Experiment::Planning;
                 let candidates: Vec<usize> = (0..scene.len()).filter(|&i| !planning || !scene.agents[i].fut.is_empty()).collect();
@@ -273,16 +276,33 @@ impl Trainer {
         let onehot = Tensor::from_vec(onehot, (b, 5), dev)?;
         let (lat, lon, weight) = (Tensor::from_vec(lat, b, dev)?, Tensor::from_vec(lon, b, dev)?, Tensor::from_vec(weight, b, dev)?);
 
+        let mask = mask.broadcast_mul(&weight.unsqueeze(1)?)?;
+        let head_loss = |traj: &Tensor, la: &Tensor, lo: &Tensor| -> Result<Tensor> {
+            Ok(match phase {
+                Phase::Mse => loss::masked_mse(traj, &fut, &mask)?,
+                Phase::Nll => {
+                    let ce = (loss::weighted_cross_entropy(la, &lat, &weight)? + loss::weighted_cross_entropy(lo, &lon, &weight)?)?;
+                    (loss::masked_nll(traj, &fut, &mask)? + ce)?
+                }
+            })
+        };
         // CSP: the true mode for its loss and the most likely mode for FC-CSP's input.
         let ctx = self.csp.context(&inp)?;
         let (lat_l, lon_l) = self.csp.maneuver_logits(&ctx)?;
-        let best = best_mode_onehot(&lat_l, &lon_l)?;
-        let out = self.csp.decode(&inp, &ctx, Some(&Tensor::cat(&[&onehot, &best], 0)?))?;
-        let csp_true = out.traj.get(0)?;
-        let mut csp_best = out.traj.get(1)?.narrow(2, 0, 2)?.contiguous()?;
-        if self.cfg.detach_futures {
-            csp_best = csp_best.detach();
+        if self.cfg.experiment == Experiment::Csp {
+            let traj = self.csp.decode(&inp, &ctx, Some(&onehot))?.traj.get(0)?;
+            return Ok((head_loss(&traj, &lat_l, &lon_l)?, n));
         }
+        let best = best_mode_onehot(&lat_l, &lon_l)?;
+        let (csp_true, csp_best) = if self.cfg.detach_futures {
+            // The most likely mode decoded from a detached context: no backward through it.
+            let best = self.csp.decode(&inp, &ctx.detach(), Some(&best))?.traj.get(0)?;
+            (self.csp.decode(&inp, &ctx, Some(&onehot))?.traj.get(0)?, best.detach())
+        } else {
+            let out = self.csp.decode(&inp, &ctx, Some(&Tensor::cat(&[&onehot, &best], 0)?))?;
+            (out.traj.get(0)?, out.traj.get(1)?)
+        };
+        let csp_best = csp_best.narrow(2, 0, 2)?.contiguous()?;
         // Every encoded agent's level-0 future: CSP's for level-1 agents, else the fixed one.
         let mut fixed = Vec::new();
         let mut index = Vec::with_capacity(inp.rows.len());
@@ -310,18 +330,7 @@ impl Trainer {
         let (fc_lat, fc_lon) = self.fc.maneuver_logits(&ctx_fc)?;
         let fc_true = self.fc.decode(&inp, &ctx_fc, Some(&onehot))?.traj.get(0)?;
 
-        let mask = mask.broadcast_mul(&weight.unsqueeze(1)?)?;
-        let loss = match phase {
-            Phase::Mse => (loss::masked_mse(&csp_true, &fut, &mask)? + loss::masked_mse(&fc_true, &fut, &mask)?)?,
-            Phase::Nll => {
-                let ce = |la: &Tensor, lo: &Tensor| -> Result<Tensor> {
-                    Ok((loss::weighted_cross_entropy(la, &lat, &weight)? + loss::weighted_cross_entropy(lo, &lon, &weight)?)?)
-                };
-                let nll = (loss::masked_nll(&csp_true, &fut, &mask)? + loss::masked_nll(&fc_true, &fut, &mask)?)?;
-                ((nll + ce(&lat_l, &lon_l)?)? + ce(&fc_lat, &fc_lon)?)?
-            }
-        };
-        Ok((loss, n))
+        Ok(((head_loss(&csp_true, &lat_l, &lon_l)? + head_loss(&fc_true, &fc_lat, &fc_lon)?)?, n))
     }
 
     /// Batches of scenes holding about `batch_size` loss targets, in `order`.
