@@ -59,6 +59,14 @@ enum Command {
     Train(TrainArgs),
     /// Print the paper's Table 1 (RMSE in metres at 1..5 s, NLL, counts) on a split
     Eval(EvalArgs),
+    /// Write an f16 copy of an experiment's weights (compare with `eval` before shipping it)
+    F16 {
+        /// Experiment directory (csp.safetensors, fccsp.safetensors, config.json)
+        #[arg(long = "in")]
+        input: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Benchmarks that print figures
     #[command(subcommand)]
     Bench(Bench),
@@ -121,7 +129,7 @@ struct EvalArgs {
     /// test, val, train, or all (every sample of the files given, for hold-out files)
     #[arg(long, default_value = "test")]
     split: String,
-    /// Directory with rbp/, mfrbp/, planning/ (each csp.safetensors, fccsp.safetensors, config.json)
+    /// Directory with csp/, rbp/, mfrbp/, planning/ (each csp.safetensors, fccsp.safetensors, config.json)
     #[arg(long, default_value = "weights")]
     weights: PathBuf,
     /// Only use files whose name contains this (repeatable)
@@ -181,6 +189,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::FitCv { data, out } => fit_cv(&data, &out),
         Command::Train(args) => train(&args),
         Command::Eval(args) => eval(&args),
+        Command::F16 { input, out } => to_f16(&input, &out),
         Command::Bench(Bench::Train { batch, steps, threads }) => bench_train(batch, steps, threads),
         Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
         Command::Serve => {
@@ -479,11 +488,15 @@ fn eval(args: &EvalArgs) -> Result<()> {
         Ok(())
     };
     run("CV", 1, &mut |_| Ok(eval_policy(&scenes, split, &cv, &tick)?))?;
+    // The CSP baseline: CSP trained alone (weights/csp), as the paper's CSP*.
+    if let Some((csp, _, hash)) = load_models(&args.weights.join("csp"))? {
+        hashes.insert("csp".into(), hash.into());
+        run("CSP", 1, &mut |_| Ok(eval_policy(&scenes, split, &csp, &tick)?))?;
+    }
     let rbp = load_models(&args.weights.join("rbp"))?;
     if let Some((csp, fc, hash)) = &rbp {
         hashes.insert("rbp".into(), hash.clone().into());
         let p = Policies { cv: &cv, csp, fccsp: fc };
-        run("CSP", 1, &mut |_| Ok(eval_policy(&scenes, split, csp, &tick)?))?;
         run("L1-RBP", 1, &mut |_| Ok(eval_rbp(&scenes, split, p, 1, &tick)?))?;
     }
     for (name, exp, planning) in [("L1-MFRBP", "mfrbp", false), ("L1-MFRBP (planning)", "planning", true)] {
@@ -524,8 +537,10 @@ fn eval(args: &EvalArgs) -> Result<()> {
         print!(" {m:>20.3}");
     }
     println!();
-    if rbp.is_none() {
-        println!("(no trained weights in {}/rbp: CSP and L1-RBP columns left out; run mfrbp train)", args.weights.display());
+    for (exp, column) in [("csp", "CSP"), ("rbp", "L1-RBP"), ("mfrbp", "L1-MFRBP"), ("planning", "L1-MFRBP (planning)")] {
+        if !args.weights.join(exp).join("config.json").exists() {
+            println!("({column} left out: no trained weights in {}/{exp}; run mfrbp train --experiment {exp})", args.weights.display());
+        }
     }
     if let Some(path) = &args.json {
         let doc = serde_json::json!({"split": args.split, "files": names, "weights": hashes, "passes": args.passes, "range_m": args.range_m, "table": table});
@@ -585,5 +600,19 @@ fn bench_train(batch: usize, steps: usize, threads: Option<usize>) -> Result<()>
         }
         println!("{row}   ({} targets, {mean_nbrs:.1} neighbours each)", scenes[0].len());
     }
+    Ok(())
+}
+
+fn to_f16(input: &Path, out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)?;
+    for name in ["csp.safetensors", "fccsp.safetensors"] {
+        let tensors = candle_core::safetensors::load(input.join(name), &candle_core::Device::Cpu)
+            .with_context(|| format!("reading {}", input.join(name).display()))?;
+        let half: std::collections::HashMap<String, candle_core::Tensor> =
+            tensors.into_iter().map(|(k, v)| Ok((k, v.to_dtype(candle_core::DType::F16)?))).collect::<Result<_>>()?;
+        candle_core::safetensors::save(&half, out.join(name))?;
+        println!("{}: {} bytes", out.join(name).display(), std::fs::metadata(out.join(name))?.len());
+    }
+    std::fs::copy(input.join("config.json"), out.join("config.json"))?;
     Ok(())
 }

@@ -41,7 +41,9 @@ impl Adam {
         let bc2 = 1.0 - b2.powi(self.step as i32);
         for (i, g) in gs.into_iter().enumerate() {
             let Some(g) = g else { continue };
-            let g = (g * scale)?;
+            // Detached: a gradient carries the graph that made it, and the moments would
+            // otherwise chain every step's graph to the next (unbounded memory).
+            let g = (g.detach() * scale)?;
             self.m[i] = ((&self.m[i] * b1)? + (&g * (1.0 - b1))?)?;
             self.v[i] = ((&self.v[i] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
             let update = ((&self.m[i] / bc1)? / ((&self.v[i] / bc2)?.sqrt()? + self.eps)?)?;
