@@ -434,8 +434,8 @@ fn train(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// The models of one experiment directory, if trained.
-fn load_models(dir: &Path) -> Result<Option<(mfrbp::policy::Csp, mfrbp::policy::FcCsp, String)>> {
+/// The models of one experiment directory, if trained (FC-CSP: not for the csp experiment).
+fn load_models(dir: &Path) -> Result<Option<(mfrbp::policy::Csp, Option<mfrbp::policy::FcCsp>, String)>> {
     use mfrbp::policy::{Csp, FcCsp};
     let cfg_path = dir.join("config.json");
     if !cfg_path.exists() {
@@ -443,10 +443,17 @@ fn load_models(dir: &Path) -> Result<Option<(mfrbp::policy::Csp, mfrbp::policy::
     }
     let cfg: mfrbp::train::TrainConfig = serde_json::from_str(&std::fs::read_to_string(&cfg_path)?).with_context(|| format!("reading {}", cfg_path.display()))?;
     let dev = candle_core::Device::Cpu;
-    let csp_bytes = std::fs::read(dir.join("csp.safetensors")).with_context(|| format!("reading {}/csp.safetensors", dir.display()))?;
-    let fc_bytes = std::fs::read(dir.join("fccsp.safetensors")).with_context(|| format!("reading {}/fccsp.safetensors", dir.display()))?;
-    let hash = format!("csp {:016x}, fccsp {:016x}", fnv1a(&csp_bytes), fnv1a(&fc_bytes));
-    Ok(Some((Csp::from_safetensors(&cfg.model, &csp_bytes, &dev)?, FcCsp::from_safetensors(&cfg.model, &fc_bytes, &dev)?, hash)))
+    let read = |name: &str| std::fs::read(dir.join(name)).with_context(|| format!("reading {}/{name}", dir.display()));
+    let csp_bytes = read("csp.safetensors")?;
+    let mut hash = format!("csp {:016x}", fnv1a(&csp_bytes));
+    let fc = if cfg.experiment == mfrbp::train::Experiment::Csp {
+        None
+    } else {
+        let fc_bytes = read("fccsp.safetensors")?;
+        hash += &format!(", fccsp {:016x}", fnv1a(&fc_bytes));
+        Some(FcCsp::from_safetensors(&cfg.model, &fc_bytes, &dev)?)
+    };
+    Ok(Some((Csp::from_safetensors(&cfg.model, &csp_bytes, &dev)?, fc, hash)))
 }
 
 /// FNV-1a 64 of a file's bytes: enough to trace which weights gave a figure.
@@ -494,13 +501,13 @@ fn eval(args: &EvalArgs) -> Result<()> {
         run("CSP", 1, &mut |_| Ok(eval_policy(&scenes, split, &csp, &tick)?))?;
     }
     let rbp = load_models(&args.weights.join("rbp"))?;
-    if let Some((csp, fc, hash)) = &rbp {
+    if let Some((csp, Some(fc), hash)) = &rbp {
         hashes.insert("rbp".into(), hash.clone().into());
         let p = Policies { cv: &cv, csp, fccsp: fc };
         run("L1-RBP", 1, &mut |_| Ok(eval_rbp(&scenes, split, p, 1, &tick)?))?;
     }
     for (name, exp, planning) in [("L1-MFRBP", "mfrbp", false), ("L1-MFRBP (planning)", "planning", true)] {
-        if let Some((csp, fc, hash)) = load_models(&args.weights.join(exp))? {
+        if let Some((csp, Some(fc), hash)) = load_models(&args.weights.join(exp))? {
             hashes.insert(exp.into(), hash.into());
             let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
             run(name, args.passes, &mut |pass| {
@@ -606,6 +613,9 @@ fn bench_train(batch: usize, steps: usize, threads: Option<usize>) -> Result<()>
 fn to_f16(input: &Path, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out)?;
     for name in ["csp.safetensors", "fccsp.safetensors"] {
+        if !input.join(name).exists() && name == "fccsp.safetensors" {
+            continue; // the csp experiment has no FC-CSP
+        }
         let tensors = candle_core::safetensors::load(input.join(name), &candle_core::Device::Cpu)
             .with_context(|| format!("reading {}", input.join(name).display()))?;
         let half: std::collections::HashMap<String, candle_core::Tensor> =

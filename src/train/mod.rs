@@ -467,14 +467,18 @@ impl Trainer {
     pub fn save_weights(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         self.csp_vars.save(dir.join("csp.safetensors"))?;
-        self.fc_vars.save(dir.join("fccsp.safetensors"))?;
+        if self.cfg.experiment != Experiment::Csp {
+            self.fc_vars.save(dir.join("fccsp.safetensors"))?;
+        }
         let cfg = serde_json::to_string_pretty(&self.cfg).expect("config serialises");
         std::fs::write(dir.join("config.json"), cfg + "\n").map_err(|e| io(dir, e))
     }
 
     pub fn load_weights(&mut self, dir: &Path) -> Result<()> {
         self.csp_vars.load(dir.join("csp.safetensors"))?;
-        self.fc_vars.load(dir.join("fccsp.safetensors"))?;
+        if self.cfg.experiment != Experiment::Csp {
+            self.fc_vars.load(dir.join("fccsp.safetensors"))?;
+        }
         Ok(())
     }
 
