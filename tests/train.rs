@@ -132,3 +132,22 @@ fn resuming_equals_uninterrupted_training() {
         assert_eq!(weights_of(a.path()), weights_of(b.path()), "{experiment:?}: final weights differ");
     }
 }
+
+#[test]
+fn mirroring_swaps_left_and_right_and_is_an_involution() {
+    use mfrbp::ngsim::samples::{EMPTY, GRID_ROWS};
+    let mut s = training_scene(10);
+    s = Scene::new(0, s.agents.into_iter().map(|mut a| { a.maneuver = Some(mfrbp::ngsim::Maneuver { lat: 1, lon: 0 }); a }).collect()).unwrap();
+    let m = mfrbp::train::mirror(&s).unwrap();
+    assert_eq!(mfrbp::train::mirror(&m).unwrap(), s);
+    for i in 0..s.len() {
+        assert_eq!(m.agents[i].maneuver.unwrap().lat, 2, "a left change becomes a right change");
+        assert_eq!(m.agents[i].position()[0], -s.agents[i].position()[0]);
+        // A neighbour in the left lane (cells 0..13) is in the right lane (26..39) once mirrored.
+        for c in 0..GRID_ROWS {
+            assert_eq!(s.grid(i)[c], m.grid(i)[2 * GRID_ROWS + c]);
+            assert_eq!(s.grid(i)[GRID_ROWS + c], m.grid(i)[GRID_ROWS + c]);
+        }
+    }
+    assert!((0..s.len()).any(|i| s.grid(i)[..GRID_ROWS].iter().any(|&n| n != EMPTY)), "the scene has left neighbours");
+}

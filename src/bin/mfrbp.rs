@@ -114,6 +114,9 @@ struct TrainArgs {
     /// Predict the offset from the constant-velocity extrapolation
     #[arg(long)]
     cv_residual: bool,
+    /// Augment: mirror half of the training scenes left-right
+    #[arg(long)]
+    mirror: bool,
     /// Continue from OUT/checkpoint
     #[arg(long)]
     resume: bool,
@@ -406,6 +409,7 @@ fn train(args: &TrainArgs) -> Result<()> {
             seed: args.seed,
             range_ft: args.range_m / ngsim::M_PER_FT,
             detach_futures: !args.no_detach,
+            mirror: args.mirror,
             ..Default::default()
         };
         cfg.model.pos_scale = args.pos_scale;

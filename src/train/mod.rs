@@ -69,6 +69,9 @@ pub struct TrainConfig {
     pub range_ft: f32,
     /// Whether FC-CSP's gradient flows into CSP through CSP's predictions.
     pub detach_futures: bool,
+    /// Augmentation: mirror half of the training scenes left-right (see [`mirror`]).
+    #[serde(default)]
+    pub mirror: bool,
 }
 
 impl Default for TrainConfig {
@@ -85,6 +88,7 @@ impl Default for TrainConfig {
             seed: 1,
             range_ft: 60.0 / crate::ngsim::M_PER_FT,
             detach_futures: true,
+            mirror: false,
         }
     }
 }
@@ -202,6 +206,13 @@ impl Trainer {
     }
 
     fn part(&self, scene: &Scene, split: Split, rng: &mut Rng) -> Result<Option<PartData>> {
+        let mirrored;
+        let scene = if self.cfg.mirror && split == Split::Train && rng.uniform() < 0.5 {
+            mirrored = mirror(scene)?;
+            &mirrored
+        } else {
+            scene
+        };
         let counts = |s: &Scene, i: usize| s.agents[i].split == Some(split) && !s.agents[i].fut.is_empty();
         let (scene, level1, fixed) = match self.cfg.experiment {
             Experiment::Csp | Experiment::Rbp => (scene.clone(), (0..scene.len()).collect(), vec![None; scene.len()]),
@@ -501,6 +512,32 @@ impl Trainer {
         t.state = state;
         Ok(t)
     }
+}
+
+/// The scene mirrored left-right: lateral positions negated, lanes renumbered from the other
+/// side, left and right lane changes swapped. Vehicle kinematics are symmetric; the road is
+/// not quite (ramps are on the right), which is why this is measured, not assumed.
+pub fn mirror(scene: &Scene) -> Result<Scene> {
+    // lane -> lo + hi - lane keeps the scene's lane range, so mirroring twice is the identity.
+    let lo = scene.agents.iter().map(|a| a.lane).min().unwrap_or(1);
+    let hi = scene.agents.iter().map(|a| a.lane).max().unwrap_or(1);
+    let flip = |p: &[f32; 2]| [-p[0], p[1]];
+    let agents = scene
+        .agents
+        .iter()
+        .map(|a| {
+            let mut m = a.clone();
+            m.lane = lo + hi - a.lane;
+            m.hist = a.hist.map(|p| flip(&p));
+            m.fut = a.fut.iter().map(flip).collect();
+            m.maneuver = a.maneuver.map(|mut v| {
+                v.lat = [0, 2, 1][v.lat as usize];
+                v
+            });
+            m
+        })
+        .collect();
+    Scene::new(scene.frame, agents)
 }
 
 /// One-hot (B, 5) of each target's most likely mode: argmax lat, argmax lon.
