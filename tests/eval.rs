@@ -1,0 +1,55 @@
+//! Evaluation: the RMSE definition on a hand-computed case; CV's column needs no weights.
+
+mod common;
+
+use common::cv_agent;
+use mfrbp::eval::{eval_policy, Errors, HORIZON_STEPS};
+use mfrbp::ngsim::{Scene, Split};
+use mfrbp::policy::{Cv, Gaussian, Prediction};
+
+fn constant_prediction(mean: [f32; 2]) -> Prediction {
+    let g = Gaussian { mean, sigma_x: 1.0, sigma_y: 2.0, rho: 0.0 };
+    Prediction { steps: vec![g; 25], lat_probs: None, lon_probs: None, modes: Vec::new() }
+}
+
+#[test]
+fn rmse_is_the_root_of_the_mean_squared_euclidean_error_in_metres() {
+    // Agent a: truth (3, 4) ft from the prediction at every step -> squared error 25 ft^2.
+    // Agent b: truth 1 ft off, and its future ends after 10 steps (2 s).
+    let mut a = cv_agent(1, 1, [0.0, 0.0], [0.0, 0.0]);
+    a.fut = vec![[3.0, 4.0]; 25];
+    let mut b = cv_agent(2, 1, [0.0, 0.0], [0.0, 0.0]);
+    b.fut = vec![[1.0, 0.0]; 10];
+    let mut e = Errors::default();
+    e.add(&a, &constant_prediction([0.0, 0.0]));
+    e.add(&b, &constant_prediction([0.0, 0.0]));
+    // 1 s and 2 s (steps 4, 9): sqrt((25 + 1) / 2) ft = 3.605551 ft = 1.098972 m.
+    for k in [HORIZON_STEPS[0], HORIZON_STEPS[1]] {
+        assert_eq!(e.count[k], 2);
+        assert!((e.rmse_m(k) - 1.098972).abs() < 1e-5, "{}", e.rmse_m(k));
+    }
+    // 3 s on (step 14 ...): only a counts: 5 ft = 1.524 m.
+    assert_eq!(e.count[HORIZON_STEPS[2]], 1);
+    assert!((e.rmse_m(HORIZON_STEPS[4]) - 1.524).abs() < 1e-5);
+    // NLL in metres of a's step: dx = 0.9144 m over sigma 0.3048 m (z = 3), dy = 1.2192 m over 0.6096 m (z = 2):
+    // 0.5 (9 + 4) + ln(0.3048 * 0.6096) + ln(2 pi) = 6.5 - 1.683040 + 1.837877 = 6.654837.
+    assert!((e.mean_nll(HORIZON_STEPS[4]) - 6.654837).abs() < 1e-4, "{}", e.mean_nll(24));
+}
+
+#[test]
+fn cv_figures_need_no_weights_and_count_only_the_split() {
+    let mut agents: Vec<_> = (0..4).map(|i| cv_agent(i + 1, 2, [18.0, 100.0 * i as f32], [0.0, 9.0])).collect();
+    for (i, a) in agents.iter_mut().enumerate() {
+        let p = a.position();
+        // Exactly constant velocity for 0 and 1; agent 2 brakes; agent 3 is in another split.
+        let dv = if i == 2 { -0.2 } else { 0.0 };
+        a.fut = (1..=25).map(|k| [p[0], p[1] + (9.0 + dv * k as f32) * k as f32]).collect();
+        a.split = Some(if i == 3 { Split::Val } else { Split::Test });
+    }
+    let scene = Scene::new(0, agents).unwrap();
+    let e = eval_policy(&[scene], Some(Split::Test), &Cv::default(), &|| {}).unwrap();
+    assert_eq!(e.count[24], 3);
+    // Only agent 2 errs: dv * k^2 = 0.2 * 625 = 125 ft at 5 s -> sqrt(125^2 / 3) ft.
+    let want = (125.0f64 * 125.0 / 3.0).sqrt() * 0.3048;
+    assert!((e.rmse_m(24) - want).abs() < 1e-3, "{} vs {want}", e.rmse_m(24));
+}
