@@ -38,7 +38,7 @@ impl Errors {
             self.count[k] += 1;
             // NLL in metres, so that it does not depend on the unit of the data.
             let m = M_PER_FT as f64;
-            let (sx, sy, r) = (g.sigma_x as f64 * m, g.sigma_y as f64 * m, g.rho as f64);
+            let (sx, sy, r) = (g.sigma_x as f64 * m, g.sigma_y as f64 * m, (g.rho as f64).clamp(-1.0 + 1e-6, 1.0 - 1e-6));
             let (zx, zy) = (dx * m / sx, dy * m / sy);
             let q = (zx * zx + zy * zy - 2.0 * r * zx * zy) / (1.0 - r * r);
             self.nll[k] += 0.5 * q + (sx * sy * (1.0 - r * r).sqrt()).ln() + (2.0 * std::f64::consts::PI).ln();

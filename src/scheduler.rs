@@ -106,6 +106,8 @@ pub struct Policies<'p> {
 /// Half the lateral extent of an agent's neighbour grid: its own lane and one lane either
 /// side, NGSIM lanes being about 12 ft wide.
 pub const GRID_HALF_WIDTH_FT: f32 = 18.0;
+/// Levels beyond this are rejected (each level is one more forward of every agent).
+pub const MAX_LEVEL: usize = 8;
 /// Sensor ranges beyond this are rejected as absurd (1 km).
 pub const MAX_RANGE_FT: f32 = 1000.0 / crate::ngsim::M_PER_FT;
 
@@ -150,6 +152,9 @@ impl Configuration {
     }
 
     pub fn predict(&self, scene: &Scene, policies: Policies) -> Result<ScenePrediction> {
+        if self.max_level() > MAX_LEVEL {
+            return Err(Error::invalid(format!("maximum level {} is too high: at most {MAX_LEVEL}", self.max_level())));
+        }
         let rbp = |level: usize| {
             let mut p = vec![policies.csp];
             p.extend(std::iter::repeat_n(policies.fccsp, level));

@@ -458,7 +458,10 @@ fn bad_row_cases() -> Vec<(String, String)> {
         case(13, "2.5", "expected a whole number in 0..=255", "Lane_ID"),
         case(0, "-3", whole, "Vehicle_ID"),
         case(0, "2.5", whole, "Vehicle_ID"),
-        case(1, "-1", whole, "Frame_ID"),
+        case(1, "-1", "expected a whole number in 0..=10000000", "Frame_ID"),
+        // Frame ids are bounded (mfrbp::ngsim::reader::MAX_FRAME) so that a stray value cannot
+        // make sample preparation allocate a table per frame of a huge span.
+        case(1, "4000000000", "expected a whole number in 0..=10000000", "Frame_ID"),
         case(0, "", "expected a number", "Vehicle_ID"), // required: empty is not 0
         case(11, "fast", "expected a number", "v_Vel"),
         // The header spells it "v_length"; the message uses the file's own name.

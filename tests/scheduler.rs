@@ -193,6 +193,8 @@ fn bad_egos_and_ranges_are_clear_errors() {
         let e = err(Configuration::Mfrbp { ego: 1, range_ft: r, max_level: 1 });
         assert!(e.contains("sensor range"), "{r}: {e}");
     }
+    let e = err(Configuration::Rbp { max_level: 9 });
+    assert!(e.contains("maximum level 9 is too high: at most 8"), "{e}");
     let e = err(Configuration::Planning { ego: 1, range_ft: 200.0, max_level: 1, plan: vec![] });
     assert!(e.contains("plan of agent 1 has 0 points"), "{e}");
 }

@@ -151,3 +151,13 @@ fn mirroring_swaps_left_and_right_and_is_an_involution() {
     }
     assert!((0..s.len()).any(|i| s.grid(i)[..GRID_ROWS].iter().any(|&n| n != EMPTY)), "the scene has left neighbours");
 }
+
+#[test]
+fn nll_stays_finite_when_rho_saturates_and_masked_steps_overflow() {
+    // rho = 1 exactly (tanh saturates in f32) and a masked step with infinite 1/sigma.
+    let pred = t3(vec![0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, f32::INFINITY, 1.0, 0.0], 1, 2, 5);
+    let fut = t3(vec![0.1, 0.1, 5.0, 5.0], 1, 2, 2);
+    let mask = Tensor::from_vec(vec![1f32, 0.0], (1, 2), &Device::Cpu).unwrap();
+    let nll = scalar(masked_nll(&pred, &fut, &mask).unwrap());
+    assert!(nll.is_finite(), "{nll}");
+}

@@ -62,6 +62,10 @@ pub struct ReadReport {
 
 const KEEP_ERRORS: usize = 5;
 
+/// Largest Frame_ID accepted: NGSIM's are below 20,000 (10 Hz over an hour is 36,000);
+/// the bound keeps the per-frame tables of sample preparation small.
+pub const MAX_FRAME: u32 = 10_000_000;
+
 /// Most fields a line may have (a row's fields are split into a fixed array).
 const MAX_FIELDS: usize = 32;
 
@@ -320,7 +324,7 @@ fn parse_row<'a>(
     }
     let row = Row {
         vehicle_id: int(0, u32::MAX as f64)? as u32,
-        frame: int(1, u32::MAX as f64)? as u32,
+        frame: int(1, MAX_FRAME as f64)? as u32,
         global_time_ms: num(2, 0.0)? as i64,
         x: num(3, 0.0)? as f32,
         y: num(4, 0.0)? as f32,

@@ -70,6 +70,9 @@ impl Scene {
             if a.fut.len() > FUT_LEN {
                 return Err(bad(&format!("future has {} points; at most {FUT_LEN}", a.fut.len())));
             }
+            if a.maneuver.is_some_and(|m| m.lat > 2 || m.lon > 1) {
+                return Err(bad("maneuver lat must be 0..=2 and lon 0..=1"));
+            }
             if !a.length.is_finite() || !a.width.is_finite() {
                 return Err(bad("length and width must be finite"));
             }

@@ -92,7 +92,7 @@ fn period_minute(row: &Row) -> i64 {
     if row.global_time_ms == 0 {
         return 0;
     }
-    ((row.global_time_ms - 100 * row.frame as i64) as f64 / 60_000.0).round() as i64
+    (row.global_time_ms.saturating_sub(100 * row.frame as i64) as f64 / 60_000.0).round() as i64
 }
 
 #[derive(Clone, Copy)]
@@ -157,7 +157,7 @@ impl RecordingBuilder {
                         length: row.length,
                         width: row.width,
                         class: row.class,
-                        start_ms: row.global_time_ms - 100 * row.frame as i64,
+                        start_ms: row.global_time_ms.saturating_sub(100 * row.frame as i64),
                         points: Vec::new(),
                     });
                 }

@@ -51,10 +51,8 @@ impl Inputs {
                     rows.push((p, a));
                 }
             };
+            super::check_targets(part.scene, part.targets)?;
             for &t in part.targets {
-                if t >= part.scene.len() {
-                    return Err(Error::invalid(format!("target index {t} is outside the scene ({} agents)", part.scene.len())));
-                }
                 add(t, &mut rows);
                 for &n in part.scene.grid(t).iter().filter(|&&n| n != EMPTY) {
                     add(n as usize, &mut rows);
@@ -96,10 +94,22 @@ impl Inputs {
 
     /// Adds the encoded agents' predicted futures (their most likely means), relative to
     /// their own positions. `others[p][j]` is agent j of part p's prediction.
+    /// Rows no target has as a neighbour (targets only) need none; they are zero.
     pub fn with_predictions(mut self, parts: &[Part], others: &[&[Option<&Prediction>]]) -> Result<Self> {
-        let mut fut = Vec::with_capacity(self.rows.len() * FUT_LEN * 2);
-        for &(p, a) in &self.rows {
+        let m = self.rows.len();
+        let mut needed = vec![false; m];
+        for r in self.grid.to_vec1::<u32>()? {
+            if (r as usize) < m {
+                needed[r as usize] = true;
+            }
+        }
+        let mut fut = Vec::with_capacity(m * FUT_LEN * 2);
+        for (row, &(p, a)) in self.rows.iter().enumerate() {
             let agent = &parts[p].scene.agents[a];
+            if !needed[row] {
+                fut.extend(std::iter::repeat_n(0.0, FUT_LEN * 2));
+                continue;
+            }
             let pred = others[p].get(a).copied().flatten().ok_or_else(|| {
                 Error::invalid(format!(
                     "FC-CSP needs a lower-level prediction of agent {} (it is a neighbour of a target); none was made",
@@ -112,6 +122,9 @@ impl Inputs {
                     agent.id,
                     pred.steps.len()
                 )));
+            }
+            if pred.steps.iter().any(|g| !g.mean[0].is_finite() || !g.mean[1].is_finite()) {
+                return Err(Error::invalid(format!("prediction of agent {} has a non-finite mean", agent.id)));
             }
             let o = agent.position();
             fut.extend(pred.steps.iter().flat_map(|g| [g.mean[0] - o[0], g.mean[1] - o[1]]));

@@ -109,6 +109,7 @@ impl Policy for Cv {
         "CV"
     }
     fn predict(&self, scene: &Scene, targets: &[usize], _others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        super::check_targets(scene, targets)?;
         Ok(targets.iter().map(|&i| self.predict_agent(&scene.agents[i])).collect())
     }
 }

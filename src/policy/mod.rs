@@ -58,6 +58,14 @@ impl Prediction {
     }
 }
 
+/// An error unless every target indexes an agent of the scene.
+pub fn check_targets(scene: &Scene, targets: &[usize]) -> Result<()> {
+    match targets.iter().find(|&&t| t >= scene.len()) {
+        Some(t) => Err(crate::Error::invalid(format!("target index {t} is outside the scene ({} agents)", scene.len()))),
+        None => Ok(()),
+    }
+}
+
 /// A model the scheduler can assign at some level.
 pub trait Policy {
     /// Short name shown to users ("CV", "CSP", "FC-CSP", "plan").

@@ -44,6 +44,7 @@ impl Policy for Plan {
         "plan"
     }
     fn predict(&self, scene: &Scene, targets: &[usize], _others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        super::check_targets(scene, targets)?;
         targets
             .iter()
             .map(|&i| {

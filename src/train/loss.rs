@@ -10,10 +10,16 @@ fn parts(pred: &Tensor, fut: &Tensor) -> Result<(Tensor, Tensor)> {
     Ok((d.narrow(D::Minus1, 0, 1)?.squeeze(D::Minus1)?, d.narrow(D::Minus1, 1, 1)?.squeeze(D::Minus1)?))
 }
 
+/// Mean of `per_step` where `mask` > 0; masked steps are selected out, not multiplied by
+/// 0, so an infinite value there cannot turn the loss into NaN.
 fn masked_mean(per_step: &Tensor, mask: &Tensor) -> Result<Tensor> {
     let n = mask.sum_all()?.maximum(1.0)?;
-    (per_step * mask)?.sum_all()?.div(&n)
+    let kept = mask.gt(0.0)?.where_cond(&(per_step * mask)?, &per_step.zeros_like()?)?;
+    kept.sum_all()?.div(&n)
 }
+
+/// tanh saturates to exactly +-1 in f32; keep 1 - rho^2 away from 0.
+pub const RHO_LIMIT: f64 = 1.0 - 1e-6;
 
 /// Squared Euclidean error, mean over valid steps (feet^2).
 pub fn masked_mse(pred: &Tensor, fut: &Tensor, mask: &Tensor) -> Result<Tensor> {
@@ -26,7 +32,7 @@ pub fn masked_mse(pred: &Tensor, fut: &Tensor, mask: &Tensor) -> Result<Tensor> 
 pub fn masked_nll(pred: &Tensor, fut: &Tensor, mask: &Tensor) -> Result<Tensor> {
     let (dx, dy) = parts(pred, fut)?;
     let ch = |i| pred.narrow(D::Minus1, i, 1).and_then(|t| t.squeeze(D::Minus1));
-    let (sx, sy, rho) = (ch(2)?, ch(3)?, ch(4)?);
+    let (sx, sy, rho) = (ch(2)?, ch(3)?, ch(4)?.clamp(-RHO_LIMIT, RHO_LIMIT)?);
     let one_minus_r2 = (1.0 - rho.sqr()?)?;
     let (ax, ay) = ((&sx * &dx)?, (&sy * &dy)?);
     let quad = ((ax.sqr()? + ay.sqr()?)? - ((&rho * &ax)? * &ay)?.affine(2.0, 0.0)?)?;

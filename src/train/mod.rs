@@ -367,6 +367,9 @@ impl Trainer {
 
     /// Mean loss over a split (no update); ego sampling from a fixed seed.
     pub fn evaluate_loss(&self, scenes: &[Scene], split: Split, phase: Phase) -> Result<f64> {
+        if !scenes.iter().any(|s| s.agents.iter().any(|a| a.split == Some(split) && !a.fut.is_empty())) {
+            return Err(Error::invalid(format!("no {} samples to evaluate the loss on", split.name())));
+        }
         let mut rng = Rng::new(self.cfg.seed ^ 0x5eed);
         let order: Vec<usize> = (0..scenes.len()).collect();
         let (mut sum, mut n) = (0.0, 0usize);
@@ -418,6 +421,9 @@ impl Trainer {
         }
         let train_secs = start.elapsed().as_secs_f64();
         let val_loss = self.evaluate_loss(val, Split::Val, phase)?;
+        if !val_loss.is_finite() {
+            return Err(Error::invalid(format!("validation loss is {val_loss} after epoch {}", self.state.epochs_done + 1)));
+        }
         Ok(EpochLog {
             epoch: self.state.epochs_done + 1,
             phase,
