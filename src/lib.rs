@@ -8,6 +8,7 @@
 //! [`ngsim`] (files -> tracks -> samples and scenes) -> [`policy`] (CV, CSP, FC-CSP) ->
 //! [`scheduler`] (Algorithm 1 and its configurations) -> evaluation, training, wasm API.
 
+pub mod api;
 pub mod error;
 pub mod eval;
 pub mod ngsim;
@@ -18,5 +19,8 @@ pub mod scheduler;
 pub mod train;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod synth;
+
+#[cfg(target_arch = "wasm32")]
+pub mod wasm;
 
 pub use error::{Error, Result};

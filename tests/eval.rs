@@ -1,3 +1,4 @@
+#![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! Evaluation: the RMSE definition on a hand-computed case; CV's column needs no weights.
 
 mod common;

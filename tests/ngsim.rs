@@ -1,3 +1,4 @@
+#![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! Integration tests of the NGSIM data pipeline: reader (both formats, gzip, every error
 //! path, lenient mode) -> tracks (gap cuts, sorting, duplicates, US-101 lane merge, periods)
 //! -> samples (maneuver labels, neighbour grid, split) -> prepare / scenes -> `mfrbp stats`.

@@ -1,3 +1,4 @@
+#![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! CV, CSP and FC-CSP: exact CV, shapes, batched = per-agent inference, weights round trip.
 
 mod common;

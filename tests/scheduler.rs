@@ -1,3 +1,4 @@
+#![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! Algorithm 1: order of levels, conditioning on min(k_j, k - 1), grouping, configurations.
 
 mod common;

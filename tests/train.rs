@@ -1,3 +1,4 @@
+#![cfg(all(not(target_arch = "wasm32"), feature = "cli"))] // training is native and behind the cli feature
 //! Training: losses against hand-computed values, a tiny overfit, resume = uninterrupted.
 
 mod common;

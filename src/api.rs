@@ -1,0 +1,228 @@
+//! The JavaScript-facing API in plain Rust: scene and option types in metres, their checks
+//! and their conversion to the library's scenes and configurations. The wasm layer
+//! (`wasm.rs`) only moves these types across the boundary.
+//!
+//! Units: metres in the road-following frame (x lateral, growing to the right; y
+//! longitudinal, in the direction of travel), 5 Hz histories of 16 points (3 s, oldest
+//! first, the last is the current position) or 10 Hz histories of 31 points (downsampled).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::ngsim::samples::{HIST_LEN, STEP};
+use crate::ngsim::{Agent, Scene, M_PER_FT};
+use crate::policy::{Csp, CspConfig, Cv, FcCsp, Gaussian};
+use crate::scheduler::{Configuration, Policies};
+
+/// NGSIM lanes are about 12 ft wide; used where an agent comes without a lane.
+const LANE_WIDTH_FT: f32 = 12.0;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+pub struct AgentInput {
+    pub id: u32,
+    /// [x, y] metres, 16 points at 5 Hz or 31 at 10 Hz.
+    pub history: Vec<[f32; 2]>,
+    /// 1 = leftmost; derived from x (12 ft lanes from x = 0) when absent.
+    pub lane: Option<u8>,
+    /// Metres.
+    pub length: Option<f32>,
+    pub width: Option<f32>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+pub struct SceneInput {
+    pub agents: Vec<AgentInput>,
+    #[serde(default)]
+    pub frame: u32,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+pub struct Options {
+    /// "rbp", "mfrbp" or "planning".
+    pub configuration: String,
+    pub ego: Option<u32>,
+    /// Sensor range (metres) of mfrbp and planning.
+    pub range_m: Option<f32>,
+    /// The ego's plan (planning): [x, y] metres at 5 Hz from t + 0.2 s, 1 to 25 points.
+    pub plan: Option<Vec<[f32; 2]>>,
+    /// Default 1.
+    pub max_level: Option<usize>,
+    /// Include all 6 maneuver modes of the multimodal policies.
+    #[serde(default)]
+    pub all_modes: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct ModeOutput {
+    /// 0 keep lane, 1 left, 2 right; 0 normal, 1 braking.
+    pub lat: u8,
+    pub lon: u8,
+    pub probability: f32,
+    pub mean: Vec<[f32; 2]>,
+    pub sigma: Vec<[f32; 3]>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct AgentOutput {
+    pub id: u32,
+    pub level: usize,
+    pub policy: String,
+    /// 25 points at 5 Hz from t + 0.2 s, metres.
+    pub mean: Vec<[f32; 2]>,
+    /// Per point: sigma_x, sigma_y (metres), rho.
+    pub sigma: Vec<[f32; 3]>,
+    pub lat_probs: Option<[f32; 3]>,
+    pub lon_probs: Option<[f32; 2]>,
+    pub modes: Option<Vec<ModeOutput>>,
+}
+
+fn ft(p: [f32; 2]) -> [f32; 2] {
+    [p[0] / M_PER_FT, p[1] / M_PER_FT]
+}
+
+fn m(p: [f32; 2]) -> [f32; 2] {
+    [p[0] * M_PER_FT, p[1] * M_PER_FT]
+}
+
+/// The library's scene (feet) of a JS scene (metres), with every problem named.
+pub fn scene_of(input: &SceneInput) -> Result<Scene> {
+    if input.agents.is_empty() {
+        return Err(Error::invalid("the scene has no agents"));
+    }
+    let agents = input
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(k, a)| {
+            let bad = |what: String| Error::invalid(format!("agents[{k}] (id {}): {what}", a.id));
+            let n = a.history.len();
+            let points: Vec<[f32; 2]> = match n {
+                HIST_LEN => a.history.clone(),
+                n if n == (HIST_LEN - 1) * STEP + 1 => a.history.iter().step_by(STEP).copied().collect(),
+                _ => {
+                    return Err(bad(format!(
+                        "history has {n} points; expected {HIST_LEN} at 5 Hz or {} at 10 Hz (3 s)",
+                        (HIST_LEN - 1) * STEP + 1
+                    )))
+                }
+            };
+            if let Some(i) = points.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
+                return Err(bad(format!("history point {i} is not finite")));
+            }
+            let hist: [[f32; 2]; HIST_LEN] = std::array::from_fn(|i| ft(points[i]));
+            let lane = match a.lane {
+                Some(0) => return Err(bad("lane must be at least 1 (1 = leftmost)".into())),
+                Some(l) => l,
+                None => ((hist[HIST_LEN - 1][0] / LANE_WIDTH_FT).floor().clamp(0.0, 254.0) as u8) + 1,
+            };
+            let size = |v: Option<f32>, what: &str| match v {
+                Some(x) if !x.is_finite() || x < 0.0 => Err(bad(format!("{what} must be a non-negative number of metres"))),
+                Some(x) => Ok(x / M_PER_FT),
+                None => Ok(0.0),
+            };
+            Ok(Agent {
+                id: a.id,
+                lane,
+                length: size(a.length, "length")?,
+                width: size(a.width, "width")?,
+                hist,
+                fut: Vec::new(),
+                maneuver: None,
+                split: None,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Scene::new(input.frame, agents)
+}
+
+/// The library's configuration of JS options.
+pub fn configuration_of(o: &Options) -> Result<Configuration> {
+    let max_level = o.max_level.unwrap_or(1);
+    let ego = || o.ego.ok_or_else(|| Error::invalid(format!("configuration {:?} needs an ego id", o.configuration)));
+    let range_ft = || match o.range_m {
+        Some(r) => Ok(r / M_PER_FT),
+        None => Err(Error::invalid(format!("configuration {:?} needs rangeM (the sensor range in metres)", o.configuration))),
+    };
+    match o.configuration.as_str() {
+        "rbp" => Ok(Configuration::Rbp { max_level }),
+        "mfrbp" => Ok(Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }),
+        "planning" => {
+            let plan = o.plan.as_ref().ok_or_else(|| Error::invalid("configuration \"planning\" needs the ego's plan"))?;
+            Ok(Configuration::Planning { ego: ego()?, range_ft: range_ft()?, max_level, plan: plan.iter().map(|&p| ft(p)).collect() })
+        }
+        other => Err(Error::invalid(format!("unknown configuration {other:?}: expected \"rbp\", \"mfrbp\" or \"planning\""))),
+    }
+}
+
+fn steps_m(steps: &[Gaussian]) -> (Vec<[f32; 2]>, Vec<[f32; 3]>) {
+    let mean = steps.iter().map(|g| m(g.mean)).collect();
+    let sigma = steps.iter().map(|g| [g.sigma_x * M_PER_FT, g.sigma_y * M_PER_FT, g.rho]).collect();
+    (mean, sigma)
+}
+
+/// The models of one configuration.
+pub struct Models {
+    pub csp: Csp,
+    pub fccsp: FcCsp,
+}
+
+/// The part of a weights directory's `config.json` inference needs.
+#[derive(Deserialize)]
+struct WeightsConfig {
+    model: CspConfig,
+}
+
+impl Models {
+    /// From `config.json` text and the two safetensors files of `mfrbp train`.
+    pub fn from_bytes(config_json: &str, csp: &[u8], fccsp: &[u8]) -> Result<Self> {
+        let cfg: WeightsConfig =
+            serde_json::from_str(config_json).map_err(|e| Error::invalid(format!("weights config.json: {e}")))?;
+        let dev = candle_core::Device::Cpu;
+        Ok(Models { csp: Csp::from_safetensors(&cfg.model, csp, &dev)?, fccsp: FcCsp::from_safetensors(&cfg.model, fccsp, &dev)? })
+    }
+}
+
+macro_rules! embedded {
+    ($exp:literal) => {
+        Models::from_bytes(
+            include_str!(concat!("../weights/", $exp, "/config.json")),
+            include_bytes!(concat!("../weights/", $exp, "/csp.safetensors")),
+            include_bytes!(concat!("../weights/", $exp, "/fccsp.safetensors")),
+        )
+    };
+}
+
+/// The shipped weights of each configuration, embedded in the library.
+pub fn embedded_models() -> Result<Vec<(&'static str, Models)>> {
+    Ok(vec![("rbp", embedded!("rbp")?), ("mfrbp", embedded!("mfrbp")?), ("planning", embedded!("planning")?)])
+}
+
+/// Predicts a JS scene with the given models (those of its configuration).
+pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> Result<Vec<AgentOutput>> {
+    let scene = scene_of(scene)?;
+    let config = configuration_of(options)?;
+    let out = config.predict(&scene, Policies { cv, csp: &ms.csp, fccsp: &ms.fccsp })?;
+    Ok(out
+        .agents
+        .iter()
+        .map(|a| {
+            let p = a.prediction();
+            let (mean, sigma) = steps_m(&p.steps);
+            let modes = options.all_modes.then(|| {
+                p.modes
+                    .iter()
+                    .map(|md| {
+                        let (mean, sigma) = steps_m(&md.steps);
+                        ModeOutput { lat: md.lat, lon: md.lon, probability: md.probability, mean, sigma }
+                    })
+                    .collect()
+            });
+            AgentOutput { id: a.id, level: a.level, policy: a.policy().to_string(), mean, sigma, lat_probs: p.lat_probs, lon_probs: p.lon_probs, modes }
+        })
+        .collect())
+}

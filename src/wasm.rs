@@ -1,0 +1,59 @@
+//! The WebAssembly API (wasm-bindgen): a thin layer moving [`crate::api`]'s types across the
+//! JS boundary. Every error becomes a JS `Error` with the library's message.
+
+use wasm_bindgen::prelude::*;
+
+use crate::api::{self, embedded_models, Models, Options, SceneInput};
+use crate::policy::Cv;
+
+fn js_error(e: impl std::fmt::Display) -> JsError {
+    JsError::new(&e.to_string())
+}
+
+#[wasm_bindgen(start)]
+pub fn start() {
+    console_error_panic_hook::set_once();
+}
+
+/// Predicts scenes with the CV, CSP and FC-CSP policies and the MFRBP scheduler.
+#[wasm_bindgen]
+pub struct Predictor {
+    cv: Cv,
+    models: Vec<(String, Models)>,
+}
+
+#[wasm_bindgen]
+impl Predictor {
+    /// A predictor with the weights embedded in the package (one set per configuration).
+    #[wasm_bindgen(constructor)]
+    pub fn new() -> Result<Predictor, JsError> {
+        let models = embedded_models().map_err(js_error)?.into_iter().map(|(n, m)| (n.to_string(), m)).collect();
+        Ok(Predictor { cv: Cv::default(), models })
+    }
+
+    /// A predictor using one set of weights (from `mfrbp train`: config.json text and the
+    /// csp / fccsp safetensors bytes) for every configuration.
+    #[wasm_bindgen(js_name = fromSafetensors)]
+    pub fn from_safetensors(config_json: &str, csp: &[u8], fccsp: &[u8]) -> Result<Predictor, JsError> {
+        let m = Models::from_bytes(config_json, csp, fccsp).map_err(js_error)?;
+        Ok(Predictor { cv: Cv::default(), models: vec![("*".into(), m)] })
+    }
+
+    /// `scene`: { agents: [{ id, history: [[x, y], ...] (metres), lane?, length?, width? }] };
+    /// `options`: { configuration: "rbp" | "mfrbp" | "planning", ego?, rangeM?, plan?,
+    /// maxLevel?, allModes? }. Returns one object per predicted agent (see the README).
+    pub fn predict(&self, scene: JsValue, options: JsValue) -> Result<JsValue, JsError> {
+        let scene: SceneInput = serde_wasm_bindgen::from_value(scene).map_err(|e| js_error(format!("scene: {e}")))?;
+        let options: Options = serde_wasm_bindgen::from_value(options).map_err(|e| js_error(format!("options: {e}")))?;
+        let name = options.configuration.as_str();
+        let models = self
+            .models
+            .iter()
+            .find(|(n, _)| n == name || n == "*")
+            .map(|(_, m)| m)
+            .ok_or_else(|| js_error(format!("unknown configuration {name:?}: expected \"rbp\", \"mfrbp\" or \"planning\"")))?;
+        let out = api::predict(&self.cv, models, &scene, &options).map_err(js_error)?;
+        let ser = serde_wasm_bindgen::Serializer::json_compatible();
+        serde::Serialize::serialize(&out, &ser).map_err(js_error)
+    }
+}

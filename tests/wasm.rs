@@ -1,0 +1,83 @@
+//! The WebAssembly API, run by `wasm-pack test --node`: predictions through JS values, and
+//! every bad input a JS Error with a message.
+#![cfg(target_arch = "wasm32")]
+
+use mfrbp::wasm::Predictor;
+use wasm_bindgen::JsValue;
+use wasm_bindgen_test::wasm_bindgen_test;
+
+fn js(text: &str) -> JsValue {
+    js_sys::JSON::parse(text).expect("valid JSON")
+}
+
+/// `n` agents on 3 lanes at ~20 m/s, 16 points at 5 Hz, metres.
+fn scene_json(n: usize) -> String {
+    let agents: Vec<String> = (0..n)
+        .map(|i| {
+            let (lane, y0) = (i % 3 + 1, 15.0 * (i / 3) as f32);
+            let x = 3.66 * lane as f32 - 1.83;
+            let pts: Vec<String> = (0..16).map(|k| format!("[{x},{}]", y0 + 4.0 * (k as f32 - 15.0))).collect();
+            format!(r#"{{"id":{},"history":[{}],"lane":{lane},"length":4.5,"width":1.8}}"#, i + 1, pts.join(","))
+        })
+        .collect();
+    format!(r#"{{"agents":[{}]}}"#, agents.join(","))
+}
+
+fn message(e: wasm_bindgen::JsError) -> String {
+    js_sys::Error::from(JsValue::from(e)).message().into()
+}
+
+fn prop(v: &JsValue, key: &str) -> JsValue {
+    js_sys::Reflect::get(v, &key.into()).expect("property")
+}
+
+#[wasm_bindgen_test]
+fn predicts_every_configuration() {
+    let p = Predictor::new().expect("the embedded weights load");
+    let scene = scene_json(12);
+    for (opts, levels) in [
+        (r#"{"configuration":"rbp"}"#, vec![1.0; 12]),
+        (r#"{"configuration":"mfrbp","ego":5,"rangeM":60}"#, vec![]),
+        (r#"{"configuration":"planning","ego":5,"rangeM":60,"plan":[[5.49,4],[5.49,8]]}"#, vec![]),
+    ] {
+        let out = p.predict(js(&scene), js(opts)).unwrap_or_else(|e| panic!("{opts}: {}", message(e)));
+        let arr = js_sys::Array::from(&out);
+        assert!(arr.length() > 0, "{opts}");
+        for (i, a) in arr.iter().enumerate() {
+            let mean = js_sys::Array::from(&prop(&a, "mean"));
+            assert_eq!(mean.length(), 25);
+            if !levels.is_empty() {
+                assert_eq!(prop(&a, "level").as_f64(), Some(levels[i]));
+                assert_eq!(prop(&a, "policy").as_string().as_deref(), Some("FC-CSP"));
+            }
+        }
+    }
+}
+
+#[wasm_bindgen_test]
+fn bad_inputs_are_js_errors_with_messages() {
+    let p = Predictor::new().unwrap();
+    let ok_scene = scene_json(4);
+    let cases = [
+        (r#"{"agents":[]}"#.to_string(), r#"{"configuration":"rbp"}"#, "no agents"),
+        (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":99,"rangeM":60}"#, "ego 99 is not in the scene"),
+        (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1,"rangeM":-5}"#, "sensor range"),
+        (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1}"#, "needs rangeM"),
+        (ok_scene.clone(), r#"{"configuration":"fast"}"#, "unknown configuration"),
+        (ok_scene.clone(), r#"{"configuration":"rbp","maxLevel":50}"#, "maximum level 50"),
+        (r#"{"agents":[{"id":1,"history":[[0,0],[0,1]]}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history has 2 points"),
+        (r#"{"agents":[{"id":1}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history"),
+        (r#"{"agents":[{"id":1,"history":[[0,0],[0,1]]},{"id":1,"history":[[0,0]]}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history has"),
+        ("[1,2]".to_string(), r#"{"configuration":"rbp"}"#, "scene:"),
+    ];
+    for (scene, opts, want) in cases {
+        let e = p.predict(js(&scene), js(opts)).expect_err(want);
+        let msg = message(e);
+        assert!(msg.contains(want), "{scene} {opts}: {msg}");
+    }
+    // Duplicate ids and NaN (JSON has no NaN: sent as a JS number).
+    let dup = scene_json(2).replace(r#""id":2"#, r#""id":1"#);
+    assert!(message(p.predict(js(&dup), js(r#"{"configuration":"rbp"}"#)).unwrap_err()).contains("appears twice"));
+    // The instance still works after every error.
+    assert!(p.predict(js(&ok_scene), js(r#"{"configuration":"rbp"}"#)).is_ok());
+}
