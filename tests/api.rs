@@ -1,0 +1,52 @@
+#![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
+//! The JS-facing API in plain Rust: units, 10 Hz downsampling, lanes, the embedded weights.
+
+use mfrbp::api::{configuration_of, embedded_models, predict, scene_of, AgentInput, Options, SceneInput};
+use mfrbp::ngsim::M_PER_FT;
+use mfrbp::policy::Cv;
+use mfrbp::scheduler::Configuration;
+
+fn agent(id: u32, x_m: f32, hz: usize) -> AgentInput {
+    let n = if hz == 10 { 31 } else { 16 };
+    let dt = 1.0 / hz as f32;
+    AgentInput { id, history: (0..n).map(|k| [x_m, 20.0 * dt * (k as f32 - (n - 1) as f32)]).collect(), lane: None, length: Some(4.5), width: None }
+}
+
+#[test]
+fn ten_hz_histories_are_downsampled_and_units_converted() {
+    let s = scene_of(&SceneInput { agents: vec![agent(1, 5.0, 10), agent(2, 5.0 + 3.66, 5)], frame: 0 }).unwrap();
+    let a = &s.agents[0];
+    // Every other 10 Hz point: 0.2 s apart, 4 m = 13.123 ft per step, the last at y = 0.
+    assert!((a.hist[15][1]).abs() < 1e-4 && (a.hist[14][1] + 4.0 / M_PER_FT).abs() < 1e-3);
+    assert!((a.length - 4.5 / M_PER_FT).abs() < 1e-4);
+    // Lanes from x: 5 m = 16.4 ft -> lane 2 (12 ft lanes); 8.66 m = 28.4 ft -> lane 3.
+    assert_eq!((s.agents[0].lane, s.agents[1].lane), (2, 3));
+}
+
+#[test]
+fn options_become_configurations_with_clear_errors() {
+    let o = |json: &str| serde_json::from_str::<Options>(json).unwrap();
+    assert_eq!(configuration_of(&o(r#"{"configuration":"rbp"}"#)).unwrap(), Configuration::Rbp { max_level: 1 });
+    let c = configuration_of(&o(r#"{"configuration":"mfrbp","ego":3,"rangeM":30.48}"#)).unwrap();
+    assert_eq!(c, Configuration::Mfrbp { ego: 3, range_ft: 100.0, max_level: 1 });
+    let e = configuration_of(&o(r#"{"configuration":"planning","ego":3,"rangeM":50}"#)).unwrap_err().to_string();
+    assert!(e.contains("needs the ego's plan"), "{e}");
+    assert!(serde_json::from_str::<Options>(r#"{"configuration":"rbp","rangeKm":5}"#).is_err(), "unknown fields are refused");
+}
+
+#[test]
+fn the_embedded_weights_predict_in_metres() {
+    let models = embedded_models().unwrap();
+    let (_, rbp) = models.iter().find(|(n, _)| *n == "rbp").unwrap();
+    let scene = SceneInput { agents: (0..6).map(|i| agent(i + 1, 1.8 + 3.66 * (i % 3) as f32, 5)).collect(), frame: 0 };
+    let opts: Options = serde_json::from_str(r#"{"configuration":"rbp","allModes":true}"#).unwrap();
+    let out = predict(&Cv::default(), rbp, &scene, &opts).unwrap();
+    assert_eq!(out.len(), 6);
+    for a in &out {
+        assert_eq!((a.level, a.policy.as_str()), (1, "FC-CSP"));
+        assert_eq!(a.modes.as_ref().unwrap().len(), 6);
+        // About 20 m/s ahead: the 5 s point is tens of metres down the road, not hundreds of feet.
+        let y5 = a.mean[24][1];
+        assert!(y5 > 50.0 && y5 < 150.0, "5 s ahead: {y5} m");
+    }
+}
