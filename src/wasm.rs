@@ -6,6 +6,60 @@ use wasm_bindgen::prelude::*;
 use crate::api::{self, embedded_models, Models, Options, SceneInput};
 use crate::policy::Cv;
 
+#[wasm_bindgen(typescript_custom_section)]
+const TYPES: &'static str = r#"
+/** Metres in NGSIM's road-following frame: x lateral (grows to the right), y along the road. */
+export type Point = [number, number];
+export interface AgentInput {
+  id: number;
+  /** 16 points at 5 Hz or 31 at 10 Hz (3 s), oldest first; the last is the current position. */
+  history: Point[];
+  /** 1 = leftmost; derived from x (12 ft lanes from x = 0) when absent. */
+  lane?: number;
+  /** Metres. */
+  length?: number;
+  width?: number;
+}
+export interface SceneInput {
+  agents: AgentInput[];
+  frame?: number;
+}
+export interface PredictOptions {
+  configuration: "rbp" | "mfrbp" | "planning";
+  /** Vehicle id of the ego (mfrbp, planning). */
+  ego?: number;
+  /** Sensor range in metres (mfrbp, planning). */
+  rangeM?: number;
+  /** The ego's plan (planning): 1 to 25 points at 5 Hz from t + 0.2 s. */
+  plan?: Point[];
+  /** Default 1, at most 8. */
+  maxLevel?: number;
+  /** Include the 6 maneuver modes of CSP and FC-CSP. */
+  allModes?: boolean;
+}
+export interface ModePrediction {
+  /** 0 keep lane, 1 left, 2 right. */
+  lat: number;
+  /** 0 normal, 1 braking. */
+  lon: number;
+  probability: number;
+  mean: Point[];
+  sigma: [number, number, number][];
+}
+export interface AgentPrediction {
+  id: number;
+  level: number;
+  policy: "CV" | "CSP" | "FC-CSP" | "plan";
+  /** 25 points at 5 Hz from t + 0.2 s, metres. */
+  mean: Point[];
+  /** Per point: sigma_x, sigma_y (metres), rho. */
+  sigma: [number, number, number][];
+  latProbs: [number, number, number] | null;
+  lonProbs: [number, number] | null;
+  modes: ModePrediction[] | null;
+}
+"#;
+
 fn js_error(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
 }
@@ -42,7 +96,12 @@ impl Predictor {
     /// `scene`: { agents: [{ id, history: [[x, y], ...] (metres), lane?, length?, width? }] };
     /// `options`: { configuration: "rbp" | "mfrbp" | "planning", ego?, rangeM?, plan?,
     /// maxLevel?, allModes? }. Returns one object per predicted agent (see the README).
-    pub fn predict(&self, scene: JsValue, options: JsValue) -> Result<JsValue, JsError> {
+    #[wasm_bindgen(unchecked_return_type = "AgentPrediction[]")]
+    pub fn predict(
+        &self,
+        #[wasm_bindgen(unchecked_param_type = "SceneInput")] scene: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "PredictOptions")] options: JsValue,
+    ) -> Result<JsValue, JsError> {
         let scene: SceneInput = serde_wasm_bindgen::from_value(scene).map_err(|e| js_error(format!("scene: {e}")))?;
         let options: Options = serde_wasm_bindgen::from_value(options).map_err(|e| js_error(format!("options: {e}")))?;
         let name = options.configuration.as_str();

@@ -16,4 +16,7 @@ cargo build --release --target wasm32-unknown-unknown --lib --no-default-feature
 echo "== wasm tests in Node (wasm-pack test --node)"
 wasm-pack test --node --release --no-default-features
 
+echo "== the npm package as a user imports it (node --test, tsc --noEmit)"
+bash tests/npm.sh
+
 echo "all tests passed"

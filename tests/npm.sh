@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The npm package as a user gets it: build it for Node and for the web, install the Node
+# build by its name into a temporary project, run a node --test file that imports it, and
+# type-check a usage file against its TypeScript definitions.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+export PATH="$HOME/.cargo/bin:$PATH"
+wasm-pack build --release --target nodejs --out-dir pkg/node --no-default-features
+wasm-pack build --release --target web --out-dir pkg/web --no-default-features
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+cp tests/npm/import.test.cjs tests/npm/usage.ts "$tmp/"
+cd "$tmp"
+npm init -y >/dev/null
+npm install --no-audit --no-fund --silent "$root/pkg/node" typescript@5
+node --test import.test.cjs
+npx tsc --noEmit --strict --module commonjs --moduleResolution node --target es2022 --lib esnext,dom usage.ts
+echo "npm package: import test and type check passed"

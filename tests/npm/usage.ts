@@ -1,0 +1,15 @@
+// Type-checked by tsc --noEmit against the package's own definitions.
+import { Predictor, SceneInput, PredictOptions, AgentPrediction } from "mfrbp";
+
+const scene: SceneInput = { agents: [{ id: 1, history: Array.from({ length: 16 }, (_, k) => [1.8, 4 * (k - 15)] as [number, number]) }] };
+const options: PredictOptions = { configuration: "rbp", maxLevel: 1 };
+const out: AgentPrediction[] = new Predictor().predict(scene, options);
+const first: number = out[0].mean[24][1];
+const level: number = out[0].level;
+console.log(first, level);
+// The definitions are real types, not `any`: these must be rejected.
+// @ts-expect-error: configuration is one of "rbp" | "mfrbp" | "planning"
+const wrong: PredictOptions = { configuration: "fast" };
+// @ts-expect-error: a prediction's level is a number
+const notALevel: string = out[0].level;
+console.log(wrong, notALevel);
