@@ -3,7 +3,7 @@
 #![cfg(target_arch = "wasm32")]
 
 use mfrbp::wasm::Predictor;
-use wasm_bindgen::JsValue;
+use wasm_bindgen::{JsCast, JsValue};
 use wasm_bindgen_test::wasm_bindgen_test;
 
 fn js(text: &str) -> JsValue {
@@ -80,4 +80,20 @@ fn bad_inputs_are_js_errors_with_messages() {
     assert!(message(p.predict(js(&dup), js(r#"{"configuration":"rbp"}"#)).unwrap_err()).contains("appears twice"));
     // The instance still works after every error.
     assert!(p.predict(js(&ok_scene), js(r#"{"configuration":"rbp"}"#)).is_ok());
+}
+
+#[wasm_bindgen_test]
+fn a_thousand_predictions_do_not_grow_wasm_memory() {
+    let p = Predictor::new().unwrap();
+    let scene = scene_json(4);
+    let opts = r#"{"configuration":"mfrbp","ego":2,"rangeM":60}"#;
+    let pages = || wasm_bindgen::memory().unchecked_into::<js_sys::WebAssembly::Memory>().buffer().unchecked_into::<js_sys::ArrayBuffer>().byte_length();
+    for _ in 0..20 {
+        p.predict(js(&scene), js(opts)).unwrap();
+    }
+    let before = pages();
+    for _ in 0..1000 {
+        p.predict(js(&scene), js(opts)).unwrap();
+    }
+    assert_eq!(pages(), before, "wasm memory grew over 1,000 predictions");
 }
