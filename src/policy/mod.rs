@@ -45,7 +45,7 @@ pub struct Mode {
 pub struct Prediction {
     /// The most likely mode (the one the paper uses), or the only one.
     pub steps: Vec<Gaussian>,
-    /// P(keep, left, right) and P(normal, brake); uniform-free policies (CV) leave them None.
+    /// P(keep, left, right) and P(normal, brake); policies without maneuvers (CV, plan) leave them None.
     pub lat_probs: Option<[f32; 3]>,
     pub lon_probs: Option<[f32; 2]>,
     /// All maneuver modes, for the multimodal policies; empty otherwise.
