@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The npm package as a user gets it: build it for Node and for the web, install the Node
-# build by its name into a temporary project, run a node --test file that imports it, and
-# type-check a usage file against its TypeScript definitions.
+# build by its name into a temporary project, run node --test files that import it (one
+# compares its predictions with the native library's), and type-check a usage file against
+# its TypeScript definitions.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -10,10 +11,12 @@ wasm-pack build --release --target nodejs --out-dir pkg/node --no-default-featur
 wasm-pack build --release --target web --out-dir pkg/web --no-default-features
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-cp tests/npm/import.test.cjs tests/npm/usage.ts "$tmp/"
+cargo build --release --bin mfrbp
+export MFRBP_BIN="$root/target/release/mfrbp"
+cp tests/npm/import.test.cjs tests/npm/native.test.cjs tests/npm/usage.ts "$tmp/"
 cd "$tmp"
 npm init -y >/dev/null
 npm install --no-audit --no-fund --silent "$root/pkg/node" typescript@5
-node --test import.test.cjs
+node --test import.test.cjs native.test.cjs
 npx tsc --noEmit --strict --module commonjs --moduleResolution node --target es2022 --lib esnext,dom usage.ts
 echo "npm package: import test and type check passed"

@@ -59,6 +59,15 @@ enum Command {
     Train(TrainArgs),
     /// Print the paper's Table 1 (RMSE in metres at 1..5 s, NLL, counts) on a split
     Eval(EvalArgs),
+    /// Predict a scene given as JSON (the JS API's types, metres) with the embedded weights; prints JSON
+    Predict {
+        /// Scene JSON file: { "agents": [{ "id", "history": [[x, y], ...], "lane"?, ... }] }
+        #[arg(long)]
+        scene: PathBuf,
+        /// Options JSON: { "configuration": "rbp" | "mfrbp" | "planning", "ego"?, "rangeM"?, "plan"?, "maxLevel"?, "allModes"? }
+        #[arg(long)]
+        options: String,
+    },
     /// Write an f16 copy of an experiment's weights (compare with `eval` before shipping it)
     F16 {
         /// Experiment directory (csp.safetensors, fccsp.safetensors, config.json)
@@ -193,6 +202,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(args) => train(&args),
         Command::Eval(args) => eval(&args),
         Command::F16 { input, out } => to_f16(&input, &out),
+        Command::Predict { scene, options } => predict_json(&scene, &options),
         Command::Bench(Bench::Train { batch, steps, threads }) => bench_train(batch, steps, threads),
         Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
         Command::Serve => {
@@ -628,5 +638,16 @@ fn to_f16(input: &Path, out: &Path) -> Result<()> {
         println!("{}: {} bytes", out.join(name).display(), std::fs::metadata(out.join(name))?.len());
     }
     std::fs::copy(input.join("config.json"), out.join("config.json"))?;
+    Ok(())
+}
+
+fn predict_json(scene: &Path, options: &str) -> Result<()> {
+    use mfrbp::api::{embedded_models, predict, Options, SceneInput};
+    let text = std::fs::read_to_string(scene).with_context(|| format!("reading {}", scene.display()))?;
+    let scene: SceneInput = serde_json::from_str(&text).with_context(|| format!("{}: not a scene", scene.display()))?;
+    let options: Options = serde_json::from_str(options).context("--options: not valid options")?;
+    let models = embedded_models()?;
+    let (_, m) = models.iter().find(|(n, _)| *n == options.configuration).with_context(|| format!("unknown configuration {:?}", options.configuration))?;
+    println!("{}", serde_json::to_string(&predict(&mfrbp::policy::Cv::default(), m, &scene, &options)?)?);
     Ok(())
 }

@@ -1,0 +1,57 @@
+// The package's predictions equal the native library's (`mfrbp predict`) within 1e-4 m.
+const { test } = require("node:test");
+const assert = require("node:assert");
+const { execFileSync } = require("node:child_process");
+const fs = require("node:fs");
+const path = require("node:path");
+const { Predictor } = require("mfrbp");
+
+// A scene made in code: 30 agents on 5 lanes with curving, accelerating histories.
+function scene() {
+  const agents = [];
+  for (let i = 0; i < 30; i++) {
+    const lane = (i % 5) + 1;
+    const y0 = 12 * Math.floor(i / 5) + 3 * Math.sin(i);
+    const v = 15 + (i % 7);
+    const history = Array.from({ length: 16 }, (_, k) => {
+      const t = (k - 15) * 0.2;
+      return [3.66 * lane - 1.83 + 0.05 * t * t * ((i % 3) - 1), y0 + v * t + 0.3 * t * t];
+    });
+    agents.push({ id: 100 + i, history, lane, length: 4.5, width: 1.8 });
+  }
+  return { agents };
+}
+
+// The ego's plan: 10 points at 5 Hz straight ahead at 20 m/s.
+function planAhead(agent) {
+  const [x, y] = agent.history[15];
+  return Array.from({ length: 10 }, (_, k) => [x, y + 4 * (k + 1)]);
+}
+
+test("wasm predictions equal native predictions within 1e-4", () => {
+  const s = scene();
+  const file = path.join(process.cwd(), "scene.json");
+  fs.writeFileSync(file, JSON.stringify(s));
+  const p = new Predictor();
+  for (const options of [
+    { configuration: "rbp", allModes: true },
+    { configuration: "mfrbp", ego: 112, rangeM: 40 },
+    { configuration: "planning", ego: 112, rangeM: 40, plan: planAhead(s.agents[12]) },
+  ]) {
+    const native = JSON.parse(execFileSync(process.env.MFRBP_BIN, ["predict", "--scene", file, "--options", JSON.stringify(options)]).toString());
+    const wasm = p.predict(s, options);
+    assert.strictEqual(wasm.length, native.length);
+    let worst = 0;
+    const cmp = (a, b) => { for (let i = 0; i < a.length; i++) for (let j = 0; j < a[i].length; j++) worst = Math.max(worst, Math.abs(a[i][j] - b[i][j])); };
+    wasm.forEach((a, i) => {
+      const b = native[i];
+      assert.strictEqual(a.id, b.id);
+      assert.strictEqual(a.level, b.level);
+      assert.strictEqual(a.policy, b.policy);
+      cmp(a.mean, b.mean);
+      cmp(a.sigma, b.sigma);
+      (a.modes || []).forEach((m, k) => { cmp(m.mean, b.modes[k].mean); worst = Math.max(worst, Math.abs(m.probability - b.modes[k].probability)); });
+    });
+    assert.ok(worst < 1e-4, `${options.configuration}: wasm and native differ by ${worst}`);
+  }
+});
