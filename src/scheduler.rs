@@ -167,25 +167,48 @@ impl Configuration {
             }
             Configuration::Mfrbp { ego, range_ft, max_level } | Configuration::Planning { ego, range_ft, max_level, .. } => {
                 let (sub, ego_at) = within_range(scene, *ego, *range_ft)?;
-                let ego_pos = sub.agents[ego_at].position();
                 let mut plan = Plan::new();
                 if let Configuration::Planning { plan: points, .. } = self {
                     plan.insert(*ego, points.clone())?;
                 }
-                let planning = matches!(self, Configuration::Planning { .. });
-                let agents = run(&sub, |s, i| {
-                    if planning && i == ego_at {
-                        Assignment { level: 0, policies: vec![&plan] }
-                    } else if is_peripheral(s.agents[i].position(), ego_pos, *range_ft) {
-                        Assignment { level: 0, policies: vec![policies.cv] }
-                    } else {
-                        rbp(*max_level)
-                    }
+                let roles = ego_roles(&sub, ego_at, *range_ft, matches!(self, Configuration::Planning { .. }));
+                let agents = run(&sub, |_, i| match roles[i] {
+                    EgoRole::Plan => Assignment { level: 0, policies: vec![&plan] },
+                    EgoRole::Periphery => Assignment { level: 0, policies: vec![policies.cv] },
+                    EgoRole::Full => rbp(*max_level),
                 })?;
                 Ok(ScenePrediction { scene: sub, agents })
             }
         }
     }
+}
+
+/// What an agent of an ego-centric scene (MFRBP, planning) is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EgoRole {
+    /// The ego of planning-aware MFRBP: its plan is its level-0 and only prediction.
+    Plan,
+    /// At the periphery of the sensor range: level 0, CV.
+    Periphery,
+    /// Everyone else: the full level-k assignment.
+    Full,
+}
+
+/// The roles of the agents of `sub`, a scene within range of its ego (index `ego_at`).
+/// The one rule inference, training and evaluation share.
+pub fn ego_roles(sub: &Scene, ego_at: usize, range_ft: f32, planning: bool) -> Vec<EgoRole> {
+    let ego_pos = sub.agents[ego_at].position();
+    (0..sub.len())
+        .map(|i| {
+            if planning && i == ego_at {
+                EgoRole::Plan
+            } else if is_peripheral(sub.agents[i].position(), ego_pos, range_ft) {
+                EgoRole::Periphery
+            } else {
+                EgoRole::Full
+            }
+        })
+        .collect()
 }
 
 /// The scene restricted to the agents within `range_ft` of the ego, and the ego's index in it.

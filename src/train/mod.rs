@@ -24,7 +24,7 @@ use crate::ngsim::{Scene, Split};
 use crate::policy::batch::{Inputs, Part};
 use crate::policy::{cv, Csp, CspConfig, FcCsp, Plan, Policy};
 use crate::rng::Rng;
-use crate::scheduler::{is_peripheral, within_range};
+use crate::scheduler::{ego_roles, within_range, EgoRole};
 use adam::Adam;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -224,21 +224,17 @@ impl Trainer {
                 }
                 let ego = scene.agents[candidates[rng.below(candidates.len())]].id;
                 let (sub, e) = within_range(scene, ego, self.cfg.range_ft)?;
-                let ego_pos = sub.agents[e].position();
                 let mut plan = Plan::new();
                 if planning {
                     plan.insert(ego, sub.agents[e].fut.clone())?;
                 }
                 let mut level1 = Vec::new();
                 let mut fixed = vec![None; sub.len()];
-                for i in 0..sub.len() {
-                    if planning && i == e {
-                        let p = plan.predict(&sub, &[e], &[])?;
-                        fixed[i] = Some(p[0].means().collect());
-                    } else if is_peripheral(sub.agents[i].position(), ego_pos, self.cfg.range_ft) {
-                        fixed[i] = Some(cv::extrapolate(&sub.agents[i]).to_vec());
-                    } else {
-                        level1.push(i);
+                for (i, role) in ego_roles(&sub, e, self.cfg.range_ft, planning).into_iter().enumerate() {
+                    match role {
+                        EgoRole::Plan => fixed[i] = Some(plan.predict(&sub, &[e], &[])?[0].means().collect()),
+                        EgoRole::Periphery => fixed[i] = Some(cv::extrapolate(&sub.agents[i]).to_vec()),
+                        EgoRole::Full => level1.push(i),
                     }
                 }
                 (sub, level1, fixed)
