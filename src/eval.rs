@@ -138,8 +138,8 @@ pub fn eval_ego_pass(
                 .filter(|&e| {
                     let a = &s.agents[e];
                     let pe = a.position();
-                    let within = (pu[0] - pe[0]).powi(2) + (pu[1] - pe[1]).powi(2) <= range_ft * range_ft;
-                    within && !is_peripheral(pu, pe, range_ft) && (!planning || (e != u && !a.fut.is_empty()))
+                    // Not peripheral implies within range: the grid's far corner is inside it.
+                    !is_peripheral(pu, pe, range_ft) && (!planning || (e != u && !a.fut.is_empty()))
                 })
                 .collect();
             if egos.is_empty() {

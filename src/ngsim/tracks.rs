@@ -209,7 +209,7 @@ impl RecordingBuilder {
         }
         for g in merged.iter_mut() {
             let rec = &mut recordings[cluster(g)];
-            let us101 = rec.location == "us-101";
+            let us101 = rec.is_us101();
             rec.rows += g.points.len() as u64;
             if rec.start_ms == 0 {
                 rec.start_ms = g.start_ms;

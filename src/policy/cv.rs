@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Gaussian, Policy, Prediction};
 use crate::error::{Error, Result};
-use crate::ngsim::samples::{DT, FUT_LEN, HIST_LEN};
+use crate::ngsim::samples::{FUT_LEN, HIST_LEN};
 use crate::ngsim::{Agent, Scene};
 
 /// 5 Hz history steps in one second.
@@ -112,9 +112,4 @@ impl Policy for Cv {
         super::check_targets(scene, targets)?;
         Ok(targets.iter().map(|&i| self.predict_agent(&scene.agents[i])).collect())
     }
-}
-
-/// Seconds of the future step `k` (0-based).
-pub fn step_time(k: usize) -> f32 {
-    (k + 1) as f32 * DT
 }

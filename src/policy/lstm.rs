@@ -33,13 +33,10 @@ impl Lstm {
         Ok(Lstm { w_ih_t: w_ih.t()?, w_hh, b_ih, b_hh, hidden })
     }
 
-    pub fn hidden(&self) -> usize {
-        self.hidden
-    }
-
-    /// Input projection `x W_ih^T + b` of inputs shaped (..., in_dim).
+    /// Input projection `x W_ih^T + b` of inputs shaped (..., in_dim); the two biases are
+    /// summed first (4H values), so the (B, T, 4H) projection gets one add, not two.
     pub fn project(&self, xs: &Tensor) -> Result<Tensor> {
-        xs.broadcast_matmul(&self.w_ih_t)?.broadcast_add(&self.b_ih)?.broadcast_add(&self.b_hh)
+        xs.broadcast_matmul(&self.w_ih_t)?.broadcast_add(&(&self.b_ih + &self.b_hh)?)
     }
 
     /// Every hidden state (B, T, H) from projected inputs (B, T, 4H), zero initial state.

@@ -45,6 +45,10 @@ pub struct SocialPooling {
     b1: Tensor,
     w2: Tensor,
     b2: Tensor,
+    /// Gather indices, fixed by the grid's shape: the 9 cells of each 3x3 patch (11 x 9)
+    /// and the 3 rows of each 3x1 patch (9 x 3).
+    cells: Tensor,
+    rows: Tensor,
     slope: f64,
 }
 
@@ -63,15 +67,6 @@ impl SocialPooling {
         };
         let (w1, b1) = get(channels, conv, 3, 3, vb.pp("conv"))?;
         let (w2, b2) = get(conv, conv_3x1, 3, 1, vb.pp("conv_3x1"))?;
-        Ok(SocialPooling { w1, b1, w2, b2, slope })
-    }
-
-    /// `encodings` (M, C); `grid` (B * 39,) u32 rows of `encodings`, M meaning empty.
-    pub fn forward(&self, encodings: &Tensor, grid: &Tensor) -> Result<Tensor> {
-        let (_, c) = encodings.dims2()?;
-        let b = grid.dim(0)? / (GRID_LANES * GRID_ROWS);
-        let empty = Tensor::zeros((1, c), encodings.dtype(), encodings.device())?;
-        let table = Tensor::cat(&[encodings, &empty], 0)?;
         // Patch of output row r: (lane, kh) for lane in 0..3, kh in 0..3 -> cell r + kh.
         let mut cells = Vec::with_capacity(ROWS1 * 9);
         for r in 0..ROWS1 {
@@ -81,17 +76,26 @@ impl SocialPooling {
                 }
             }
         }
-        let cells = Tensor::from_vec(cells, ROWS1 * 9, grid.device())?;
-        let patch_rows = grid.reshape((b, GRID_LANES * GRID_ROWS))?.index_select(&cells, 1)?.flatten_all()?;
+        let rows: Vec<u32> = (0..ROWS2).flat_map(|r| (0..3).map(move |kh| (r + kh) as u32)).collect();
+        let cells = Tensor::from_vec(cells, ROWS1 * 9, vb.device())?;
+        let rows = Tensor::from_vec(rows, ROWS2 * 3, vb.device())?;
+        Ok(SocialPooling { w1, b1, w2, b2, cells, rows, slope })
+    }
+
+    /// `encodings` (M, C); `grid` (B * 39,) u32 rows of `encodings`, M meaning empty.
+    pub fn forward(&self, encodings: &Tensor, grid: &Tensor) -> Result<Tensor> {
+        let (_, c) = encodings.dims2()?;
+        let b = grid.dim(0)? / (GRID_LANES * GRID_ROWS);
+        let empty = Tensor::zeros((1, c), encodings.dtype(), encodings.device())?;
+        let table = Tensor::cat(&[encodings, &empty], 0)?;
+        let patch_rows = grid.reshape((b, GRID_LANES * GRID_ROWS))?.index_select(&self.cells, 1)?.flatten_all()?;
         let patches = table.index_select(&patch_rows, 0)?.reshape((b * ROWS1, 9 * c))?;
         // PyTorch's (out, in, kh, kw) -> (out, kw, kh, in), the patches' order.
         let w1 = self.w1.permute((0, 3, 2, 1))?.reshape((self.w1.dim(0)?, 9 * c))?;
         let x = patches.matmul(&w1.t()?)?.broadcast_add(&self.b1)?;
         let x = leaky(&x, self.slope)?.reshape((b, ROWS1, ()))?; // (B, 11, conv)
         let conv = x.dim(2)?;
-        let rows: Vec<u32> = (0..ROWS2).flat_map(|r| (0..3).map(move |kh| (r + kh) as u32)).collect();
-        let rows = Tensor::from_vec(rows, ROWS2 * 3, grid.device())?;
-        let patches = x.index_select(&rows, 1)?.reshape((b * ROWS2, 3 * conv))?;
+        let patches = x.index_select(&self.rows, 1)?.reshape((b * ROWS2, 3 * conv))?;
         // (out, in, kh, 1) -> (out, kh, in).
         let w2 = self.w2.squeeze(3)?.permute((0, 2, 1))?.reshape((self.w2.dim(0)?, 3 * conv))?;
         let x = leaky(&patches.matmul(&w2.t()?)?.broadcast_add(&self.b2)?, self.slope)?.reshape((b, ROWS2, ()))?; // (B, 9, C')
