@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::ngsim::samples::{HIST_LEN, STEP};
-use crate::ngsim::{Agent, Scene, M_PER_FT};
+use crate::ngsim::replay::FRAME_S;
+use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene, M_PER_FT};
 use crate::policy::{Csp, CspConfig, Cv, FcCsp, Gaussian};
 use crate::scheduler::{Configuration, Policies};
 
@@ -225,4 +226,29 @@ pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> R
             AgentOutput { id: a.id, level: a.level, policy: a.policy().to_string(), mean, sigma, lat_probs: p.lat_probs, lon_probs: p.lon_probs, modes }
         })
         .collect())
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+pub struct ReadNgsimOptions {
+    /// Keep, per recording, the window of at most this many seconds with the most traffic.
+    pub max_seconds: Option<f32>,
+    /// Skip malformed rows instead of failing on the first.
+    #[serde(default)]
+    pub lenient: bool,
+    /// Location of files that carry none (.txt), e.g. "us-101"; guessed from the name if absent.
+    pub location: Option<String>,
+}
+
+/// The replays (one per recording, busiest first) of an NGSIM file's bytes.
+pub fn read_ngsim(bytes: &[u8], name: &str, o: &ReadNgsimOptions) -> Result<Vec<Replay>> {
+    let max_frames = match o.max_seconds {
+        Some(s) if !(s.is_finite() && s >= FRAME_S) => {
+            return Err(Error::invalid(format!("maxSeconds must be a number of seconds >= {FRAME_S}, got {s}")))
+        }
+        Some(s) => Some((s / FRAME_S).round() as u32),
+        None => None,
+    };
+    let opts = ReadOptions { lenient: o.lenient, location: o.location.clone() };
+    read_replays(bytes, name, &opts, max_frames)
 }

@@ -17,7 +17,6 @@ pub mod rng;
 pub mod scheduler;
 #[cfg(all(feature = "cli", not(target_arch = "wasm32")))]
 pub mod train;
-#[cfg(not(target_arch = "wasm32"))]
 pub mod synth;
 
 #[cfg(target_arch = "wasm32")]

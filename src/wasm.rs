@@ -3,7 +3,7 @@
 
 use wasm_bindgen::prelude::*;
 
-use crate::api::{self, embedded_models, Models, Options, SceneInput};
+use crate::api::{self, embedded_models, Models, Options, ReadNgsimOptions, SceneInput};
 use crate::policy::Cv;
 
 #[wasm_bindgen(typescript_custom_section)]
@@ -57,6 +57,33 @@ export interface AgentPrediction {
   latProbs: [number, number, number] | null;
   lonProbs: [number, number] | null;
   modes: ModePrediction[] | null;
+}
+
+/** A recording as the page replays it (see `readNgsim`). Metres, NGSIM's 10 Hz frames. */
+export interface Replay {
+  /** The file name, plus location and period when the file holds several recordings. */
+  name: string;
+  file: string;
+  location: string;
+  /** True for traffic from `mfrbp simulate` (its file names say "simulated"). */
+  simulated: boolean;
+  /** Seconds per frame (0.1). */
+  frameS: number;
+  /** NGSIM Frame_ID of frame 0. */
+  firstFrame: number;
+  frames: number;
+  /** Left to right; lateral extent and median position in metres. */
+  lanes: { id: number; left: number; center: number; right: number }[];
+  /** One per contiguous track: positions per frame from `start`. */
+  vehicles: { id: number; length: number; width: number; start: number; x: number[]; y: number[]; lane: number[] }[];
+}
+export interface ReadNgsimOptions {
+  /** Keep, per recording, the window of at most this many seconds with the most traffic. */
+  maxSeconds?: number;
+  /** Skip malformed rows instead of failing on the first. */
+  lenient?: boolean;
+  /** Location of .txt files (they carry none), e.g. "us-101"; guessed from the name if absent. */
+  location?: string;
 }
 "#;
 
@@ -115,4 +142,28 @@ impl Predictor {
         let ser = serde_wasm_bindgen::Serializer::json_compatible();
         serde::Serialize::serialize(&out, &ser).map_err(js_error)
     }
+}
+
+#[wasm_bindgen]
+extern "C" {
+    /// The TypeScript type of `readNgsim`'s optional options.
+    #[wasm_bindgen(typescript_type = "ReadNgsimOptions")]
+    pub type ReadNgsimOptionsJs;
+}
+
+/// Reads an NGSIM file (CSV export or .txt, plain or gzip; `name` is its file name, used in
+/// messages and to guess a .txt file's location) into its replays, busiest first.
+#[wasm_bindgen(js_name = readNgsim, unchecked_return_type = "Replay[]")]
+pub fn read_ngsim(
+    bytes: &[u8],
+    name: &str,
+    options: Option<ReadNgsimOptionsJs>,
+) -> Result<JsValue, JsError> {
+    let options: ReadNgsimOptions = match options.map(JsValue::from) {
+        Some(o) if !o.is_null() && !o.is_undefined() => serde_wasm_bindgen::from_value(o).map_err(|e| js_error(format!("options: {e}")))?,
+        _ => ReadNgsimOptions::default(),
+    };
+    let replays = api::read_ngsim(bytes, name, &options).map_err(js_error)?;
+    let ser = serde_wasm_bindgen::Serializer::json_compatible();
+    serde::Serialize::serialize(&replays, &ser).map_err(js_error)
 }

@@ -2,7 +2,8 @@
 //! every bad input a JS Error with a message.
 #![cfg(target_arch = "wasm32")]
 
-use mfrbp::wasm::Predictor;
+use mfrbp::synth::{csv_bytes, SynthConfig};
+use mfrbp::wasm::{read_ngsim, Predictor};
 use wasm_bindgen::{JsCast, JsValue};
 use wasm_bindgen_test::wasm_bindgen_test;
 
@@ -96,4 +97,32 @@ fn a_thousand_predictions_do_not_grow_wasm_memory() {
         p.predict(js(&scene), js(opts)).unwrap();
     }
     assert_eq!(pages(), before, "wasm memory grew over 1,000 predictions");
+}
+
+#[wasm_bindgen_test]
+fn ngsim_bytes_become_replays_that_predict() {
+    let bytes = csv_bytes(&SynthConfig { rows: 5_000, location: "us-101".into(), ..Default::default() });
+    let replays = js_sys::Array::from(&read_ngsim(&bytes, "synth.csv", None).unwrap_or_else(|e| panic!("{}", message(e))));
+    assert_eq!(replays.length(), 1);
+    let r = replays.get(0);
+    assert_eq!(prop(&r, "location").as_string().as_deref(), Some("us-101"));
+    assert_eq!(js_sys::Array::from(&prop(&r, "lanes")).length(), 6);
+    // The first frame where a vehicle has 3 s of track: a scene the page would send.
+    let vehicles = js_sys::Array::from(&prop(&r, "vehicles"));
+    let v = vehicles.get(0);
+    let (xs, ys) = (js_sys::Array::from(&prop(&v, "x")), js_sys::Array::from(&prop(&v, "y")));
+    assert!(xs.length() > 30);
+    let history: Vec<String> = (0..31).map(|k| format!("[{},{}]", xs.get(k).as_f64().unwrap(), ys.get(k).as_f64().unwrap())).collect();
+    let scene = format!(r#"{{"agents":[{{"id":1,"history":[{}]}}]}}"#, history.join(","));
+    let out = Predictor::new().unwrap().predict(js(&scene), js(r#"{"configuration":"rbp"}"#)).unwrap();
+    assert_eq!(js_sys::Array::from(&out).length(), 1);
+    // Errors name the file and line, and bad options are refused.
+    let mut broken = bytes.clone();
+    let third = broken.iter().enumerate().filter(|(_, &b)| b == b'\n').nth(1).unwrap().0 + 1;
+    broken[third] = b'x';
+    let e = message(read_ngsim(&broken, "broken.csv", None).unwrap_err());
+    assert!(e.starts_with("broken.csv:3:"), "{e}");
+    let opts = js(r#"{"maxSeconds":-1}"#).unchecked_into();
+    assert!(message(read_ngsim(&bytes, "a.csv", Some(opts)).unwrap_err()).contains("maxSeconds"));
+    assert!(message(read_ngsim(b"", "empty.csv", None).unwrap_err()).contains("empty.csv"));
 }

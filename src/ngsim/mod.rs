@@ -1,12 +1,14 @@
 //! NGSIM input: file -> rows -> recordings of tracks -> samples and scenes.
 
 pub mod reader;
+pub mod replay;
 pub mod samples;
 pub mod scene;
 pub mod stats;
 pub mod tracks;
 
 pub use reader::{read_rows, Format, ReadOptions, ReadReport, Row};
+pub use replay::{read_replays, Replay};
 pub use samples::{prepare, Maneuver, Prepared, Sample, SceneRef, Split};
 pub use scene::{Agent, Scene};
 pub use stats::Stats;

@@ -7,6 +7,8 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+mod serve;
+
 use mfrbp::ngsim::{self, LoadedFile, ReadOptions, Split, Stats};
 use mfrbp::policy::CvConfig;
 
@@ -79,8 +81,51 @@ enum Command {
     /// Benchmarks that print figures
     #[command(subcommand)]
     Bench(Bench),
-    /// Build nothing, serve the demo page (not built yet: see README)
-    Serve,
+    /// Write the web page's replays: per recording its busiest window, as JSON, plus index.json
+    ExportScenes {
+        #[command(flatten)]
+        data: DataArgs,
+        #[arg(long, default_value = "www/scenes")]
+        out: PathBuf,
+        /// Seconds kept per recording (the window with the most traffic)
+        #[arg(long, default_value_t = 120.0)]
+        max_seconds: f32,
+    },
+    /// The demo: build the wasm package for the web (www/pkg), export scenes from the data
+    /// directory when there is one (www/scenes), and serve www/ on localhost
+    Serve {
+        #[command(flatten)]
+        data: DataArgs,
+        #[arg(long, default_value_t = 8000)]
+        port: u16,
+        /// Address to listen on (0.0.0.0 to reach it from other machines)
+        #[arg(long, default_value = "127.0.0.1")]
+        addr: String,
+        /// Serve what www/pkg already holds instead of running wasm-pack
+        #[arg(long)]
+        no_build: bool,
+        /// Keep www/scenes as it is instead of exporting from the data directory
+        #[arg(long)]
+        no_export: bool,
+        /// Seconds kept per recording when exporting
+        #[arg(long, default_value_t = 120.0)]
+        max_seconds: f32,
+        /// Where replays are exported to and served from (as /scenes/)
+        #[arg(long, default_value = "www/scenes")]
+        scenes: PathBuf,
+    },
+    /// Write synthetic traffic in the NGSIM CSV format (made in code; test fixtures, not a traffic model)
+    #[command(hide = true)]
+    Synth {
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 20_000)]
+        rows: u64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "us-101")]
+        location: String,
+    },
 }
 
 #[derive(clap::Args)]
@@ -205,9 +250,34 @@ fn run(cli: Cli) -> Result<()> {
         Command::Predict { scene, options } => predict_json(&scene, &options),
         Command::Bench(Bench::Train { batch, steps, threads }) => bench_train(batch, steps, threads),
         Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
-        Command::Serve => {
-            println!("The demo page is not built yet (see the README's roadmap); nothing to serve.");
+        Command::ExportScenes { data, out, max_seconds } => {
+            let files = ngsim::data_files(&data_dir(&data)?)?;
+            let n = serve::export_scenes(&files, &read_options(&data), &out, max_seconds)?;
+            println!("wrote {n} replays and index.json to {}", out.display());
             Ok(())
+        }
+        Command::Synth { out, rows, seed, location } => {
+            let cfg = mfrbp::synth::SynthConfig { rows, seed, location, ..Default::default() };
+            std::fs::write(&out, mfrbp::synth::csv_bytes(&cfg)).with_context(|| format!("writing {}", out.display()))?;
+            Ok(())
+        }
+        Command::Serve { data, port, addr, no_build, no_export, max_seconds, scenes } => {
+            let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+            let www = root.join("www");
+            if !no_build {
+                serve::build_web_package(root)?;
+            }
+            match (no_export, data.data.clone().or_else(ngsim::default_data_dir)) {
+                (false, Some(_)) => {
+                    let files = ngsim::data_files(&data_dir(&data)?)?;
+                    let _ = std::fs::remove_dir_all(&scenes);
+                    let n = serve::export_scenes(&files, &read_options(&data), &scenes, max_seconds)?;
+                    println!("exported {n} replays of {} NGSIM files to {}", files.len(), scenes.display());
+                }
+                _ if scenes.join("index.json").is_file() => println!("replays: {} as it is", scenes.display()),
+                _ => println!("no NGSIM data (give --data DIR or NGSIM_DIR): the page offers its file input and the simulated default scene"),
+            }
+            serve::serve_dir(&www, &scenes, &format!("{addr}:{port}"))
         }
     }
 }
@@ -218,6 +288,10 @@ fn data_dir(args: &DataArgs) -> Result<PathBuf> {
         Some(d) => bail!("{}: no such directory (give NGSIM data with --data DIR or NGSIM_DIR)", d.display()),
         None => bail!("no NGSIM data: give --data DIR or set NGSIM_DIR (see the README's Data section)"),
     }
+}
+
+fn read_options(args: &DataArgs) -> ReadOptions {
+    ReadOptions { lenient: args.lenient, location: args.location.clone() }
 }
 
 fn bytes_bar(total: u64, what: &str) -> ProgressBar {
@@ -235,8 +309,7 @@ fn bytes_bar(total: u64, what: &str) -> ProgressBar {
 fn load(files: &[PathBuf], args: &DataArgs) -> Result<Vec<LoadedFile>> {
     let total = files.iter().map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0)).sum();
     let bar = bytes_bar(total, "reading");
-    let opts = ReadOptions { lenient: args.lenient, location: args.location.clone() };
-    let loaded = ngsim::load_files(files, &opts, &|n| bar.inc(n));
+    let loaded = ngsim::load_files(files, &read_options(args), &|n| bar.inc(n));
     bar.finish_and_clear();
     let loaded = loaded?;
     for f in &loaded {

@@ -1,0 +1,153 @@
+//! The demo: `export-scenes` (NGSIM files -> the page's replay JSON) and `serve` (build the
+//! wasm package for the web, export scenes when data exists, serve www/ on localhost).
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Component, Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+
+use mfrbp::ngsim::{self, read_replays, ReadOptions, Replay};
+
+/// One line of `index.json`: what the page's scene menu lists.
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct IndexEntry {
+    /// The replay's JSON file, relative to the index.
+    path: String,
+    name: String,
+    location: String,
+    simulated: bool,
+    frames: u32,
+    vehicles: usize,
+    mean_vehicles: f64,
+}
+
+/// A file name of a replay's name: letters, digits and '-' only.
+fn slug(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' }).collect();
+    s.split('-').filter(|p| !p.is_empty()).collect::<Vec<_>>().join("-")
+}
+
+/// Writes one JSON per recording (its busiest `max_seconds`) and `index.json`, busiest first.
+pub fn export_scenes(files: &[PathBuf], opts: &ReadOptions, out: &Path, max_seconds: f32) -> Result<usize> {
+    if !(max_seconds.is_finite() && max_seconds >= 1.0) {
+        bail!("--max-seconds must be at least 1, got {max_seconds}");
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let max_frames = Some((max_seconds / ngsim::replay::FRAME_S).round() as u32);
+    let mut replays: Vec<Replay> = Vec::new();
+    for f in files {
+        let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
+        let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        replays.extend(read_replays(&bytes, &name, opts, max_frames)?);
+    }
+    replays.sort_by(|a, b| b.mean_vehicles().total_cmp(&a.mean_vehicles()));
+    let mut index = Vec::new();
+    for r in &replays {
+        let path = format!("{}.json", slug(&r.name));
+        std::fs::write(out.join(&path), serde_json::to_vec(r)?).with_context(|| format!("writing {}", out.join(&path).display()))?;
+        index.push(IndexEntry {
+            path,
+            name: r.name.clone(),
+            location: r.location.clone(),
+            simulated: r.simulated,
+            frames: r.frames,
+            vehicles: r.vehicles.len(),
+            mean_vehicles: (r.mean_vehicles() * 10.0).round() / 10.0,
+        });
+    }
+    std::fs::write(out.join("index.json"), serde_json::to_vec_pretty(&index)?)?;
+    Ok(index.len())
+}
+
+/// `wasm-pack build --target web` into www/pkg, the package the page imports.
+pub fn build_web_package(root: &Path) -> Result<()> {
+    let status = Command::new("wasm-pack")
+        .args(["build", "--release", "--target", "web", "--out-dir", "www/pkg", "--no-default-features"])
+        .current_dir(root)
+        .status();
+    match status {
+        Ok(s) if s.success() => Ok(()),
+        Ok(s) => bail!("wasm-pack build failed ({s}); its output above says why"),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            bail!("wasm-pack is not installed: run `bash tests/setup.sh` (installs the wasm32 target, wasm-pack and wasm-bindgen-cli), or pass --no-build")
+        }
+        Err(e) => bail!("running wasm-pack: {e}"),
+    }
+}
+
+fn content_type(path: &Path) -> &'static str {
+    match path.extension().and_then(|e| e.to_str()).unwrap_or("") {
+        "html" => "text/html; charset=utf-8",
+        "js" | "mjs" => "text/javascript; charset=utf-8",
+        "wasm" => "application/wasm",
+        "json" => "application/json",
+        "css" => "text/css; charset=utf-8",
+        "png" => "image/png",
+        "svg" => "image/svg+xml",
+        "gz" => "application/gzip",
+        "txt" | "csv" | "md" | "ts" => "text/plain; charset=utf-8",
+        _ => "application/octet-stream",
+    }
+}
+
+/// The file a request path names: under `scenes` for /scenes/..., else under `root`; `None`
+/// for anything leaving them.
+fn resolve(root: &Path, scenes: &Path, url_path: &str) -> Option<PathBuf> {
+    let path = url_path.split(['?', '#']).next().unwrap_or("/");
+    let rel = Path::new(path.trim_start_matches('/'));
+    if rel.components().any(|c| !matches!(c, Component::Normal(_))) {
+        return None;
+    }
+    let p = match rel.strip_prefix("scenes") {
+        Ok(r) => scenes.join(r),
+        Err(_) => root.join(rel),
+    };
+    Some(if p.is_dir() { p.join("index.html") } else { p })
+}
+
+fn respond(mut stream: TcpStream, root: &Path, scenes: &Path) -> std::io::Result<()> {
+    let mut line = String::new();
+    let mut reader = BufReader::new(stream.try_clone()?);
+    reader.read_line(&mut line)?;
+    // Drain the headers: nothing in them matters to a static server.
+    let mut h = String::new();
+    while reader.read_line(&mut h)? > 2 {
+        h.clear();
+    }
+    let mut parts = line.split_whitespace();
+    let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or("/"));
+    let found = (method == "GET" || method == "HEAD").then(|| resolve(root, scenes, target)).flatten().and_then(|p| Some((std::fs::read(&p).ok()?, p)));
+    let (status, body, ctype) = match found {
+        Some((body, p)) => ("200 OK", body, content_type(&p)),
+        None if method != "GET" && method != "HEAD" => ("405 Method Not Allowed", b"GET only\n".to_vec(), "text/plain"),
+        None => ("404 Not Found", format!("not found: {target}\n").into_bytes(), "text/plain"),
+    };
+    write!(
+        stream,
+        "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n",
+        body.len()
+    )?;
+    if method != "HEAD" {
+        stream.write_all(&body)?;
+    }
+    stream.flush()
+}
+
+/// Serves `root` (and `scenes` as /scenes/) over HTTP on `addr` until killed, one thread
+/// per connection.
+pub fn serve_dir(root: &Path, scenes: &Path, addr: &str) -> Result<()> {
+    let listener = TcpListener::bind(addr).with_context(|| format!("listening on {addr} (is the port taken? try --port)"))?;
+    let local = listener.local_addr()?;
+    println!("serving {} at http://{local}/ (Ctrl-C stops)", root.display());
+    for stream in listener.incoming().flatten() {
+        let (root, scenes) = (root.to_path_buf(), scenes.to_path_buf());
+        std::thread::spawn(move || {
+            let _ = respond(stream, &root, &scenes);
+        });
+    }
+    Ok(())
+}
