@@ -12,13 +12,13 @@ use crate::error::{Error, Result};
 use crate::ngsim::samples::{HIST_LEN, STEP};
 use crate::ngsim::replay::FRAME_S;
 use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene, M_PER_FT};
-use crate::policy::{Csp, CspConfig, Cv, FcCsp, Gaussian};
+use crate::policy::{Csp, CspConfig, Cv, FcCsp, Gaussian, Modes};
 use crate::scheduler::{Configuration, Policies};
 
 /// NGSIM lanes are about 12 ft wide; used where an agent comes without a lane.
 const LANE_WIDTH_FT: f32 = 12.0;
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct AgentInput {
     pub id: u32,
@@ -31,7 +31,7 @@ pub struct AgentInput {
     pub width: Option<f32>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct SceneInput {
     pub agents: Vec<AgentInput>,
@@ -207,7 +207,10 @@ pub fn embedded_models() -> Result<Vec<(&'static str, Models)>> {
 pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> Result<Vec<AgentOutput>> {
     let scene = scene_of(scene)?;
     let config = configuration_of(options)?;
-    let out = config.predict(&scene, Policies { cv, csp: &ms.csp, fccsp: &ms.fccsp })?;
+    // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
+    let modes = if options.all_modes { Modes::All } else { Modes::MostLikely };
+    let (csp, fccsp) = (ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes));
+    let out = config.predict(&scene, Policies { cv, csp: &csp, fccsp: &fccsp })?;
     Ok(out
         .agents
         .iter()

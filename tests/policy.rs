@@ -9,7 +9,7 @@ use common::{cv_agent, traffic};
 use mfrbp::ngsim::samples::FUT_LEN;
 use mfrbp::ngsim::Scene;
 use mfrbp::policy::lstm::{candle_nn_lstm, Lstm};
-use mfrbp::policy::{Csp, CspConfig, Cv, FcCsp, Policy, Prediction};
+use mfrbp::policy::{Csp, CspConfig, Cv, FcCsp, Modes, Policy, Prediction};
 
 fn random_vars() -> (VarMap, Device) {
     (VarMap::new(), Device::Cpu)
@@ -80,22 +80,42 @@ fn cv_context(scene: &Scene) -> Vec<Prediction> {
     Cv::default().predict(scene, &all, &vec![None; scene.len()]).unwrap()
 }
 
+/// The most-likely-only decode (the default) is the best mode of the all-modes decode.
+fn check_most_likely(one: &[Prediction], all: &[Prediction]) {
+    assert_eq!(one.len(), all.len());
+    for (p, q) in one.iter().zip(all) {
+        assert_eq!(p.modes.len(), 1);
+        let best = q.modes.iter().max_by(|a, b| a.probability.total_cmp(&b.probability)).unwrap();
+        assert_eq!((p.modes[0].lat, p.modes[0].lon), (best.lat, best.lon));
+        assert!((p.modes[0].probability - best.probability).abs() < 1e-5);
+        assert_eq!((p.lat_probs.is_some(), p.lon_probs.is_some()), (true, true));
+        for (g, h) in p.steps.iter().zip(&q.steps) {
+            let pairs = [(g.mean[0], h.mean[0]), (g.mean[1], h.mean[1]), (g.sigma_x, h.sigma_x), (g.sigma_y, h.sigma_y), (g.rho, h.rho)];
+            assert!(pairs.iter().all(|(x, y)| (x - y).abs() <= 1e-4 * x.abs().max(1.0)), "{g:?} vs {h:?}");
+        }
+    }
+}
+
 #[test]
 fn csp_and_fccsp_output_shapes() {
     let scene = traffic(30);
     let (vm, dev) = random_vars();
     let cfg = CspConfig::default();
     let all: Vec<usize> = (0..scene.len()).collect();
-    let out = csp(&vm, &dev, &cfg).predict(&scene, &all, &vec![None; scene.len()]).unwrap();
+    let model = csp(&vm, &dev, &cfg);
+    let out = model.clone().with_modes(Modes::All).predict(&scene, &all, &vec![None; scene.len()]).unwrap();
     assert_eq!(out.len(), scene.len());
     out.iter().for_each(check_prediction);
+    check_most_likely(&model.predict(&scene, &all, &vec![None; scene.len()]).unwrap(), &out);
 
     let (vm, dev) = random_vars();
     let ctx = cv_context(&scene);
     let others: Vec<Option<&Prediction>> = ctx.iter().map(Some).collect();
-    let out = fccsp(&vm, &dev, &cfg).predict(&scene, &all, &others).unwrap();
+    let model = fccsp(&vm, &dev, &cfg);
+    let out = model.clone().with_modes(Modes::All).predict(&scene, &all, &others).unwrap();
     assert_eq!(out.len(), scene.len());
     out.iter().for_each(check_prediction);
+    check_most_likely(&model.predict(&scene, &all, &others).unwrap(), &out);
 }
 
 /// Largest difference of two predictions, relative above magnitude 1: positions are
@@ -123,7 +143,9 @@ fn batched_scene_inference_equals_per_agent_inference() {
     // cv_residual and pos_scale exercise the non-reference output path too.
     for cfg in [CspConfig::default(), CspConfig { pos_scale: 10.0, cv_residual: true, ..CspConfig::default() }] {
         let (vm, dev) = random_vars();
-        let policies: Vec<Box<dyn Policy>> = vec![Box::new(csp(&vm, &dev, &cfg)), Box::new(fccsp(&VarMap::new(), &dev, &cfg))];
+        let (c, f) = (csp(&vm, &dev, &cfg), fccsp(&VarMap::new(), &dev, &cfg));
+        let policies: Vec<Box<dyn Policy>> =
+            vec![Box::new(c.clone()), Box::new(c.with_modes(Modes::All)), Box::new(f.clone()), Box::new(f.with_modes(Modes::All))];
         for policy in &policies {
             let batched = policy.predict(&scene, &all, &others).unwrap();
             for &i in &all {
@@ -202,34 +224,52 @@ fn lstm_matches_candle_nn_lstm_on_the_same_weights() {
 #[test]
 fn fused_lstm_backward_matches_finite_differences() {
     use candle_core::Var;
+    use mfrbp::policy::lstm::LstmRecurrence;
     let dev = Device::Cpu;
     let (b, t, h) = (3, 5, 4);
-    let gx = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, t, 4 * h), &dev).unwrap()).unwrap();
-    let w = Var::from_tensor(&Tensor::randn(0f32, 0.5, (4 * h, h), &dev).unwrap()).unwrap();
-    let r = Tensor::randn(0f32, 1.0, (b, t, h), &dev).unwrap();
-    let loss = |gx: &Tensor, w: &Tensor| -> f32 {
-        let hs = gx.apply_op2(w, mfrbp::policy::lstm::LstmRecurrence::default()).unwrap();
-        (hs * &r).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap()
-    };
-    let hs = gx.as_tensor().apply_op2(w.as_tensor(), mfrbp::policy::lstm::LstmRecurrence::default()).unwrap();
-    let grads = (hs * &r).unwrap().sum_all().unwrap().backward().unwrap();
-    for (var, name) in [(&gx, "gx"), (&w, "W_hh")] {
-        let analytic: Vec<f32> = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
-        let base: Vec<f32> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
-        let shape = var.as_tensor().shape().clone();
-        for k in (0..base.len()).step_by(7) {
-            let eps = 1e-2f32;
-            let at = |d: f32| {
-                let mut v = base.clone();
-                v[k] += d;
-                let t = Tensor::from_vec(v, shape.clone(), &dev).unwrap();
-                if name == "gx" { loss(&t, w.as_tensor()) } else { loss(gx.as_tensor(), &t) }
-            };
-            let numeric = (at(eps) - at(-eps)) / (2.0 * eps);
-            let err = (numeric - analytic[k]).abs();
-            assert!(err < 2e-3 + 2e-2 * numeric.abs(), "{name}[{k}]: analytic {} numeric {numeric}", analytic[k]);
+    // A sequence input, and one input repeated at every step (the decoder's).
+    for repeated in [false, true] {
+        let op = || if repeated { LstmRecurrence::repeated(t) } else { LstmRecurrence::new() };
+        let gx = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, if repeated { 1 } else { t }, 4 * h), &dev).unwrap()).unwrap();
+        let w = Var::from_tensor(&Tensor::randn(0f32, 0.5, (4 * h, h), &dev).unwrap()).unwrap();
+        let r = Tensor::randn(0f32, 1.0, (b, t, h), &dev).unwrap();
+        let loss = |gx: &Tensor, w: &Tensor| -> f32 {
+            let hs = gx.apply_op2(w, op()).unwrap();
+            (hs * &r).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap()
+        };
+        let hs = gx.as_tensor().apply_op2(w.as_tensor(), op()).unwrap();
+        let grads = (hs * &r).unwrap().sum_all().unwrap().backward().unwrap();
+        for (var, name) in [(&gx, "gx"), (&w, "W_hh")] {
+            let analytic: Vec<f32> = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+            let base: Vec<f32> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+            let shape = var.as_tensor().shape().clone();
+            for k in (0..base.len()).step_by(if repeated { 3 } else { 7 }) {
+                let eps = 1e-2f32;
+                let at = |d: f32| {
+                    let mut v = base.clone();
+                    v[k] += d;
+                    let t = Tensor::from_vec(v, shape.clone(), &dev).unwrap();
+                    if name == "gx" { loss(&t, w.as_tensor()) } else { loss(gx.as_tensor(), &t) }
+                };
+                let numeric = (at(eps) - at(-eps)) / (2.0 * eps);
+                let err = (numeric - analytic[k]).abs();
+                assert!(err < 2e-3 + 2e-2 * numeric.abs(), "repeated {repeated}, {name}[{k}]: analytic {} numeric {numeric}", analytic[k]);
+            }
         }
     }
+}
+
+#[test]
+fn fast_tanh_is_within_a_few_ulp_of_tanh() {
+    let mut worst = 0f32;
+    for k in -200_000..=200_000 {
+        let x = k as f32 * 1e-4; // [-20, 20]
+        let (a, b) = (mfrbp::policy::lstm::fast_tanh(x), x.tanh());
+        worst = worst.max((a - b).abs() / b.abs().max(1e-30).max(f32::EPSILON));
+    }
+    assert!(worst < 8.0 * f32::EPSILON, "relative error {worst}");
+    assert_eq!(mfrbp::policy::lstm::fast_tanh(0.0), 0.0);
+    assert!((mfrbp::policy::lstm::fast_tanh(1e4) - 1.0).abs() < 4.0 * f32::EPSILON);
 }
 
 /// The reference formulation: scatter into (B, 64, 13, 3), Conv2d, Conv2d(3x1), MaxPool2d((2,1), pad (1,0)).

@@ -66,6 +66,15 @@ impl CspConfig {
     }
 }
 
+/// Which maneuver modes inference decodes: the most likely one (the policy's prediction,
+/// a sixth of the decoder's work) or all 6 (for users who show them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Modes {
+    #[default]
+    MostLikely,
+    All,
+}
+
 /// Raw network output for B targets.
 #[derive(Debug, Clone)]
 pub struct Output {
@@ -75,6 +84,8 @@ pub struct Output {
     /// (K, B, 25, 5): mu_x, mu_y (feet, relative to the target's position at t), 1/sigma_x,
     /// 1/sigma_y (1/feet), rho. K = 6 (all modes, index lon * 3 + lat) or the given modes.
     pub traj: Tensor,
+    /// Where only the most likely mode was decoded (K = 1): its index per target.
+    pub most_likely: Option<Vec<usize>>,
 }
 
 /// Maneuver heads and the LSTM decoder: context -> trajectory distribution.
@@ -146,6 +157,7 @@ pub struct Csp {
     dec: Decoder,
     cfg: CspConfig,
     device: Device,
+    modes: Modes,
 }
 
 impl Csp {
@@ -169,7 +181,14 @@ impl Csp {
             dec: Decoder::new(context, cfg.decoder, vb.pp("dec"))?,
             cfg: cfg.clone(),
             device: vb.device().clone(),
+            modes: Modes::default(),
         })
+    }
+
+    /// The same model decoding `modes` in [`Policy::predict`].
+    pub fn with_modes(mut self, modes: Modes) -> Self {
+        self.modes = modes;
+        self
     }
 
     pub fn config(&self) -> &CspConfig {
@@ -209,7 +228,28 @@ impl Csp {
         } else {
             traj
         };
-        Ok(Output { lat_logits, lon_logits, traj })
+        Ok(Output { lat_logits, lon_logits, traj, most_likely: None })
+    }
+
+    /// The targets' predictions from their context, decoding the modes this model is set to.
+    pub(crate) fn predict_context(&self, inp: &Inputs, parts: &[Part], ctx: &Tensor) -> Result<Vec<Prediction>> {
+        if self.modes == Modes::All {
+            return self.decode(inp, ctx, None)?.predictions(inp, parts);
+        }
+        // The reference's most likely mode: argmax lat, argmax lon (of the logits, as of
+        // their softmax).
+        let (lat, lon) = self.maneuver_logits(ctx)?;
+        let (lat, lon): (Vec<Vec<f32>>, Vec<Vec<f32>>) = (lat.to_vec2()?, lon.to_vec2()?);
+        let best: Vec<usize> = lat.iter().zip(&lon).map(|(la, lo)| argmax(lo) * LAT_MODES + argmax(la)).collect();
+        let mut onehot = vec![0f32; best.len() * 5];
+        for (row, &m) in onehot.chunks_exact_mut(5).zip(&best) {
+            row[m % LAT_MODES] = 1.0;
+            row[LAT_MODES + m / LAT_MODES] = 1.0;
+        }
+        let onehot = Tensor::from_vec(onehot, (best.len(), 5), ctx.device())?.to_dtype(ctx.dtype())?;
+        let mut out = self.decode(inp, ctx, Some(&onehot))?;
+        out.most_likely = Some(best);
+        out.predictions(inp, parts)
     }
 
     /// The network on prepared inputs. `maneuvers`: (K * B, 5) one-hot lat|lon rows,
@@ -234,13 +274,16 @@ fn cv_offsets(hist: &Tensor) -> Result<Tensor> {
 }
 
 impl Output {
-    /// Per target: the 6 modes with their probabilities and the most likely one, in the
-    /// scene's absolute frame (feet).
+    /// Per target: the decoded modes with their probabilities and the most likely one, in
+    /// the scene's absolute frame (feet). Needs all 6 modes or `most_likely`.
     pub fn predictions(&self, inp: &Inputs, parts: &[Part]) -> Result<Vec<Prediction>> {
         let softmax = |t: &Tensor| -> Result<Vec<Vec<f32>>> { Ok(candle_nn::ops::softmax(t, D::Minus1)?.to_vec2()?) };
         let lat = softmax(&self.lat_logits)?;
         let lon = softmax(&self.lon_logits)?;
         let (k, b, _, _) = self.traj.dims4()?;
+        if k != MODES && self.most_likely.is_none() {
+            return Err(crate::Error::invalid(format!("{k} decoded modes without their labels")));
+        }
         let traj: Vec<f32> = self.traj.flatten_all()?.to_vec1()?;
         Ok((0..b)
             .map(|i| {
@@ -257,12 +300,13 @@ impl Output {
                                 rho: s[4],
                             })
                             .collect();
-                        let (la, lo) = (m % LAT_MODES, m / LAT_MODES);
+                        let index = self.most_likely.as_ref().map_or(m, |best| best[i]);
+                        let (la, lo) = (index % LAT_MODES, index / LAT_MODES);
                         Mode { lat: la as u8, lon: lo as u8, probability: lat[i][la] * lon[i][lo], steps }
                     })
                     .collect();
                 // The reference's most likely mode: argmax lat, argmax lon.
-                let best = if k == MODES { argmax(&lon[i]) * LAT_MODES + argmax(&lat[i]) } else { 0 };
+                let best = if self.most_likely.is_some() { 0 } else { argmax(&lon[i]) * LAT_MODES + argmax(&lat[i]) };
                 Prediction {
                     steps: modes[best].steps.clone(),
                     lat_probs: Some([lat[i][0], lat[i][1], lat[i][2]]),
@@ -288,6 +332,6 @@ impl Policy for Csp {
         }
         let parts = [Part { scene, targets }];
         let inp = Inputs::new(&parts, &self.device)?;
-        self.forward(&inp, None)?.predictions(&inp, &parts)
+        self.predict_context(&inp, &parts, &self.context(&inp)?)
     }
 }

@@ -10,7 +10,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
 
 use super::batch::{Inputs, Part};
-use super::csp::{Csp, CspConfig, Output};
+use super::csp::{Csp, CspConfig, Modes, Output};
 use super::social::{SocialPooling, TrackEncoder};
 use super::{Policy, Prediction};
 use crate::error::{Error, Result};
@@ -39,6 +39,12 @@ impl FcCsp {
 
     pub fn config(&self) -> &CspConfig {
         self.base.config()
+    }
+
+    /// The same model decoding `modes` in [`Policy::predict`].
+    pub fn with_modes(mut self, modes: Modes) -> Self {
+        self.base = self.base.with_modes(modes);
+        self
     }
 
     /// History and future context of each target: (B, 80 + 32 + 80). `inp.fut` must hold
@@ -74,6 +80,6 @@ impl Policy for FcCsp {
         }
         let parts = [Part { scene, targets }];
         let inp = Inputs::new(&parts, self.base.device())?.with_predictions(&parts, &[others])?;
-        self.forward(&inp, None)?.predictions(&inp, &parts)
+        self.base.predict_context(&inp, &parts, &self.context(&inp)?)
     }
 }

@@ -44,7 +44,14 @@ impl Lstm {
         if !FUSED.load(Ordering::Relaxed) {
             return self.recurrence_per_step(gx);
         }
-        gx.contiguous()?.apply_op2(&self.w_hh.contiguous()?, LstmRecurrence::default())
+        self.fused(gx, None)
+    }
+
+    /// The fused op; `repeat`: gx is (B, 1, 4H), the same input at each of `repeat` steps.
+    fn fused(&self, gx: &Tensor, repeat: Option<usize>) -> Result<Tensor> {
+        // Gate activations are kept for the backward only where a gradient can flow.
+        let keep = gx.track_op() || self.w_hh.track_op();
+        gx.contiguous()?.apply_op2(&self.w_hh.contiguous()?, LstmRecurrence { repeat, keep, saved: Mutex::new(None) })
     }
 
     /// The same recurrence as plain candle ops, one small graph per step (the baseline the
@@ -76,8 +83,11 @@ impl Lstm {
     /// The constant input is projected once.
     pub fn repeat_input(&self, x: &Tensor, steps: usize) -> Result<Tensor> {
         let gx = self.project(x)?.unsqueeze(1)?;
-        let (b, _, g) = gx.dims3()?;
-        self.recurrence(&gx.broadcast_as((b, steps, g))?)
+        if !FUSED.load(Ordering::Relaxed) {
+            let (b, _, g) = gx.dims3()?;
+            return self.recurrence_per_step(&gx.broadcast_as((b, steps, g))?);
+        }
+        self.fused(&gx, Some(steps))
     }
 }
 
@@ -95,10 +105,30 @@ pub fn candle_nn_lstm(in_dim: usize, hidden: usize, vb: VarBuilder) -> Result<ca
 }
 
 /// The LSTM recurrence as one op: (gx (B, T, 4H), W_hh (4H, H)) -> hs (B, T, H), with
-/// h_0 = c_0 = 0. The forward keeps the gate activations and cell states for the backward.
-#[derive(Default)]
+/// h_0 = c_0 = 0; or gx (B, 1, 4H) fed at each of `repeat` steps (a constant input, not
+/// copied T times). Where `keep`, the forward keeps the gate activations and cell states
+/// for the backward.
 pub struct LstmRecurrence {
+    repeat: Option<usize>,
+    keep: bool,
     saved: Mutex<Option<Saved>>,
+}
+
+impl LstmRecurrence {
+    /// The op on a (B, T, 4H) input, keeping what its backward needs.
+    pub fn new() -> Self {
+        LstmRecurrence { repeat: None, keep: true, saved: Mutex::new(None) }
+    }
+    /// The op on a (B, 1, 4H) input fed at each of `steps` steps.
+    pub fn repeated(steps: usize) -> Self {
+        LstmRecurrence { repeat: Some(steps), ..Self::new() }
+    }
+}
+
+impl Default for LstmRecurrence {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 struct Saved {
@@ -108,8 +138,26 @@ struct Saved {
     cells: Vec<f32>,
 }
 
+/// tanh as a rational function (odd degree-13 over even degree-6 polynomial, the minimax
+/// fit Eigen uses for float), clamped where tanh is 1 in f32: within a few ulp, branch-free
+/// so the gate loops vectorise. libm's tanhf was half of all inference time.
+#[inline(always)]
+pub fn fast_tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    const A: [f32; 7] = [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_671_5e-11, 2.000_187_9e-13, -2.760_768_5e-16];
+    const B: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    // Plain multiply-adds: mul_add is a libm call where the target has no FMA.
+    let p = ((((((A[6] * x2 + A[5]) * x2 + A[4]) * x2 + A[3]) * x2 + A[2]) * x2 + A[1]) * x2) + A[0];
+    let q = ((B[3] * x2 + B[2]) * x2 + B[1]) * x2 + B[0];
+    x * p / q
+}
+
+/// sigmoid(x) = (1 + tanh(x / 2)) / 2.
+#[inline(always)]
 fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+    0.5 * fast_tanh(0.5 * x) + 0.5
 }
 
 /// `dst (m x n) += lhs (m x k) * rhs (k x n)`, row/column strides in elements.
@@ -170,37 +218,63 @@ impl CustomOp2 for LstmRecurrence {
         }
         let gx = f32_slice(s1, l1, "the projected input")?;
         let w = f32_slice(s2, l2, "W_hh")?;
-        let mut gates = vec![0f32; b * t * g4];
+        // Steps of the input, and the row of gx step s reads.
+        let (t_in, t) = match self.repeat {
+            Some(n) if t == 1 && n > 0 => (1, n),
+            Some(_) => candle_core::bail!("LSTM recurrence: a repeated input has one step and repeats at least once"),
+            None => (t, t),
+        };
+        let gx_row = |i: usize, s: usize| (i * t_in + s.min(t_in - 1)) * g4;
+        // Activated gates are only stored where the backward will need them.
+        let mut gates = if self.keep { vec![0f32; b * t * g4] } else { Vec::new() };
         let mut cells = vec![0f32; b * t * h];
         let mut hs = vec![0f32; b * t * h];
         let mut pre = vec![0f32; b * g4];
         for s in 0..t {
             for i in 0..b {
-                pre[i * g4..(i + 1) * g4].copy_from_slice(&gx[(i * t + s) * g4..(i * t + s + 1) * g4]);
+                pre[i * g4..(i + 1) * g4].copy_from_slice(&gx[gx_row(i, s)..][..g4]);
             }
             if s > 0 {
                 // pre += h_{s-1} W_hh^T: W_hh^T (H x 4H) has element (k, n) at n * H + k.
                 gemm_acc(b, g4, h, &mut pre, g4, &hs[(s - 1) * h..], t * h, 1, w, 1, h);
             }
             for i in 0..b {
+                let p = &mut pre[i * g4..(i + 1) * g4];
+                // Activations in place, one gate at a time (vectorised loops).
+                let (ifg, go) = p.split_at_mut(2 * h);
+                let (g, o) = go.split_at_mut(h);
+                ifg.iter_mut().chain(o.iter_mut()).for_each(|v| *v = sigmoid(*v));
+                g.iter_mut().for_each(|v| *v = fast_tanh(*v));
                 let p = &pre[i * g4..(i + 1) * g4];
-                let out = &mut gates[(i * t + s) * g4..(i * t + s + 1) * g4];
+                let row = (i * t + s) * h;
+                if s > 0 {
+                    let (prev, cur) = cells.split_at_mut(row);
+                    let prev = &prev[row - h..];
+                    for j in 0..h {
+                        cur[j] = p[h + j] * prev[j] + p[j] * p[2 * h + j];
+                    }
+                } else {
+                    for j in 0..h {
+                        cells[row + j] = p[j] * p[2 * h + j];
+                    }
+                }
                 for j in 0..h {
-                    let (ig, fg, gg, og) = (sigmoid(p[j]), sigmoid(p[h + j]), p[2 * h + j].tanh(), sigmoid(p[3 * h + j]));
-                    (out[j], out[h + j], out[2 * h + j], out[3 * h + j]) = (ig, fg, gg, og);
-                    let c_prev = if s > 0 { cells[(i * t + s - 1) * h + j] } else { 0.0 };
-                    let c = fg * c_prev + ig * gg;
-                    cells[(i * t + s) * h + j] = c;
-                    hs[(i * t + s) * h + j] = og * c.tanh();
+                    hs[row + j] = p[3 * h + j] * fast_tanh(cells[row + j]);
+                }
+                if self.keep {
+                    gates[(i * t + s) * g4..][..g4].copy_from_slice(p);
                 }
             }
         }
-        *self.saved.lock().expect("no poisoned lock") = Some(Saved { gates, cells });
+        if self.keep {
+            *self.saved.lock().expect("no poisoned lock") = Some(Saved { gates, cells });
+        }
         Ok((CpuStorage::F32(hs), Shape::from((b, t, h))))
     }
 
     fn bwd(&self, gx: &Tensor, w_hh: &Tensor, hs: &Tensor, grad: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
-        let (b, t, g4) = gx.dims3()?;
+        let (b, _, g4) = gx.dims3()?;
+        let t = hs.dim(1)?;
         let h = g4 / 4;
         let guard = self.saved.lock().expect("no poisoned lock");
         let saved = guard.as_ref().ok_or_else(|| candle_core::Error::Msg("LSTM recurrence: backward before forward".into()))?;
@@ -217,7 +291,7 @@ impl CustomOp2 for LstmRecurrence {
                     let (ig, fg, gg, og) = (gate[j], gate[h + j], gate[2 * h + j], gate[3 * h + j]);
                     let c = saved.cells[(i * t + s) * h + j];
                     let c_prev = if s > 0 { saved.cells[(i * t + s - 1) * h + j] } else { 0.0 };
-                    let tc = c.tanh();
+                    let tc = fast_tanh(c);
                     let dh = dhs[(i * t + s) * h + j] + dh_next[i * h + j];
                     let dc = dh * og * (1.0 - tc * tc) + dc_next[i * h + j];
                     dc_next[i * h + j] = dc * fg;
@@ -233,11 +307,15 @@ impl CustomOp2 for LstmRecurrence {
                 gemm_acc(b, h, g4, &mut dh_next, h, &dgx[s * g4..], t * g4, 1, &w, h, 1);
             }
         }
-        let dgx = Tensor::from_vec(dgx, (b, t, g4), gx.device())?;
+        let mut dgx = Tensor::from_vec(dgx, (b, t, g4), gx.device())?;
         // dW_hh = sum over steps of dgates_s^T h_{s-1}: one matmul over all (sample, step) rows.
         let zeros = Tensor::zeros((b, 1, h), hs.dtype(), hs.device())?;
         let h_prev = if t > 1 { Tensor::cat(&[&zeros, &hs.narrow(1, 0, t - 1)?], 1)? } else { zeros };
         let dw = dgx.reshape((b * t, g4))?.t()?.matmul(&h_prev.reshape((b * t, h))?)?;
+        if self.repeat.is_some() {
+            // One input fed at every step: its gradient is the sum over the steps.
+            dgx = dgx.sum_keepdim(1)?;
+        }
         Ok((Some(dgx), Some(dw)))
     }
 }

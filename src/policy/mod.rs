@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::ngsim::Scene;
 
-pub use csp::{Csp, CspConfig};
+pub use csp::{Csp, CspConfig, Modes};
 pub use cv::{Cv, CvConfig};
 pub use fccsp::FcCsp;
 pub use plan::Plan;
@@ -48,7 +48,8 @@ pub struct Prediction {
     /// P(keep, left, right) and P(normal, brake); policies without maneuvers (CV, plan) leave them None.
     pub lat_probs: Option<[f32; 3]>,
     pub lon_probs: Option<[f32; 2]>,
-    /// All maneuver modes, for the multimodal policies; empty otherwise.
+    /// The decoded maneuver modes of the multimodal policies (all 6 with `Modes::All`, else
+    /// the most likely only); empty for the others.
     pub modes: Vec<Mode>,
 }
 

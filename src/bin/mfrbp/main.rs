@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+mod bench;
 mod serve;
 
 use mfrbp::ngsim::{self, LoadedFile, ReadOptions, Split, Stats};
@@ -231,6 +232,20 @@ enum Bench {
         #[arg(long, default_value = "target/bench-ngsim")]
         dir: PathBuf,
     },
+    /// Latency of one prediction (median, p90) of a dense scene under L1-RBP and L1-MFRBP, native;
+    /// tests/bench/predict.sh times the same scene in WebAssembly (Node)
+    Predict {
+        #[arg(long, default_value_t = 40)]
+        agents: usize,
+        #[arg(long, default_value_t = 50)]
+        runs: usize,
+        /// Sensor range of L1-MFRBP, metres
+        #[arg(long, default_value_t = 60.0)]
+        range_m: f32,
+        /// Also write the scene (the JS API's JSON) to this file
+        #[arg(long, value_name = "FILE")]
+        scene_out: Option<PathBuf>,
+    },
 }
 
 fn main() {
@@ -250,6 +265,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Predict { scene, options } => predict_json(&scene, &options),
         Command::Bench(Bench::Train { batch, steps, threads }) => bench_train(batch, steps, threads),
         Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
+        Command::Bench(Bench::Predict { agents, runs, range_m, scene_out }) => bench::bench_predict(agents, runs, range_m, scene_out.as_deref()),
         Command::ExportScenes { data, out, max_seconds } => {
             let files = ngsim::data_files(&data_dir(&data)?)?;
             let n = serve::export_scenes(&files, &read_options(&data), &out, max_seconds)?;
