@@ -188,12 +188,14 @@ impl Models {
     }
 }
 
+// The 8-bit copies of `mfrbp store --as q8` (weights/embedded/, a quarter of the f32
+// size; the model card gives their measured RMSE change).
 macro_rules! embedded {
     ($exp:literal) => {
         Models::from_bytes(
-            include_str!(concat!("../weights/", $exp, "/config.json")),
-            include_bytes!(concat!("../weights/", $exp, "/csp.safetensors")),
-            include_bytes!(concat!("../weights/", $exp, "/fccsp.safetensors")),
+            include_str!(concat!("../weights/embedded/", $exp, "/config.json")),
+            include_bytes!(concat!("../weights/embedded/", $exp, "/csp.safetensors")),
+            include_bytes!(concat!("../weights/embedded/", $exp, "/fccsp.safetensors")),
         )
     };
 }

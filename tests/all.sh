@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Every test of the project: native unit and integration tests, the wasm32 library build and
-# the wasm tests in Node. Installs what it needs first (tests/setup.sh).
+# Every test of the project: native unit and integration tests, the wasm32 library build,
+# the wasm tests in Node, the npm package as a user imports it, and the web page in headless
+# Chromium. Installs what it needs first (tests/setup.sh; tests/browser.sh adds Chromium).
 # Run from the repository root: bash tests/all.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,5 +19,8 @@ wasm-pack test --node --release --no-default-features
 
 echo "== the npm package as a user imports it (node --test, tsc --noEmit)"
 bash tests/npm.sh
+
+echo "== the web page in a real browser (headless Chromium, playwright-core)"
+bash tests/browser.sh
 
 echo "all tests passed"

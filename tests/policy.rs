@@ -300,3 +300,40 @@ fn social_pooling_equals_the_reference_convolutions() {
     let d = (ours - reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
     assert!(d < 1e-4, "social pooling differs from the reference convolutions by {d}");
 }
+
+#[test]
+fn stored_weights_load_back_within_their_precision() {
+    use mfrbp::policy::weights::{load, store, Storage};
+    let dev = Device::Cpu;
+    let mut tensors = std::collections::HashMap::new();
+    tensors.insert("w".to_string(), Tensor::randn(0f32, 0.3, (16, 3, 5), &dev).unwrap());
+    tensors.insert("b".to_string(), Tensor::randn(0f32, 0.3, 16, &dev).unwrap());
+    tensors.insert("zero".to_string(), Tensor::zeros((4, 4), DType::F32, &dev).unwrap());
+    let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    for storage in [Storage::F32, Storage::F16, Storage::Q8] {
+        let back = load(store(&tensors, storage).unwrap()).unwrap();
+        assert_eq!(back.len(), 3, "{storage:?}: scales are not weights");
+        for (name, t) in &tensors {
+            let (a, b) = (flat(t), flat(&back[name]));
+            assert_eq!(back[name].dims(), t.dims());
+            // q8: half a step of the row's scale (max |w| / 127); biases stay f32.
+            let rows = t.dim(0).unwrap();
+            for (r, (ra, rb)) in a.chunks(a.len() / rows).zip(b.chunks(b.len() / rows)).enumerate() {
+                let max = ra.iter().fold(0f32, |m, v| m.max(v.abs()));
+                let tol = match storage {
+                    Storage::F32 => 0.0,
+                    Storage::F16 => max * 1e-3,
+                    Storage::Q8 if t.rank() == 1 => 0.0,
+                    Storage::Q8 => max / 127.0 / 2.0 + 1e-7,
+                };
+                let err = ra.iter().zip(rb).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+                assert!(err <= tol, "{storage:?} {name} row {r}: error {err} > {tol}");
+            }
+        }
+    }
+    // An 8-bit tensor without its scales is refused with its name.
+    let mut q = store(&tensors, Storage::Q8).unwrap();
+    q.remove("w.q8_scale");
+    let e = load(q).unwrap_err().to_string();
+    assert!(e.contains("w.q8_scale"), "{e}");
+}

@@ -5,7 +5,7 @@
 //! Weights (VarBuilder prefixes): `enc.{ip_emb,lstm}`, `dyn_emb`, `soc.{conv,conv_3x1}`,
 //! `dec.{op_lat,op_lon,lstm,op}`.
 
-use candle_core::{DType, Device, Module, Tensor, D};
+use candle_core::{Device, Module, Tensor, D};
 use candle_nn::{linear, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
@@ -165,9 +165,9 @@ impl Csp {
         Self::with_extra_context(cfg, 0, vb)
     }
 
-    /// Loads weights from safetensors bytes (as `mfrbp train` writes them).
+    /// Loads weights from safetensors bytes (as `mfrbp train` or `mfrbp store` writes them).
     pub fn from_safetensors(cfg: &CspConfig, bytes: &[u8], device: &Device) -> Result<Self> {
-        Self::new(cfg, VarBuilder::from_slice_safetensors(bytes, DType::F32, device)?)
+        Self::new(cfg, super::weights::var_builder(bytes, device)?)
     }
 
     /// A CSP whose decoder takes `extra` more context features (FC-CSP's future block).

@@ -6,7 +6,7 @@
 //! Weights: CSP's (`enc`, `dyn_emb`, `soc`, `dec`; the decoder is wider) plus
 //! `fut_enc.{ip_emb,lstm}` and `fut_soc.{conv,conv_3x1}`.
 
-use candle_core::{DType, Device, Tensor};
+use candle_core::{Device, Tensor};
 use candle_nn::VarBuilder;
 
 use super::batch::{Inputs, Part};
@@ -34,7 +34,7 @@ impl FcCsp {
     }
 
     pub fn from_safetensors(cfg: &CspConfig, bytes: &[u8], device: &Device) -> Result<Self> {
-        Self::new(cfg, VarBuilder::from_slice_safetensors(bytes, DType::F32, device)?)
+        Self::new(cfg, super::weights::var_builder(bytes, device)?)
     }
 
     pub fn config(&self) -> &CspConfig {

@@ -10,6 +10,7 @@ pub mod fccsp;
 pub mod lstm;
 pub mod plan;
 pub mod social;
+pub mod weights;
 
 use serde::{Deserialize, Serialize};
 

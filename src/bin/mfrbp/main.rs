@@ -71,13 +71,17 @@ enum Command {
         #[arg(long)]
         options: String,
     },
-    /// Write an f16 copy of an experiment's weights (compare with `eval` before shipping it)
-    F16 {
+    /// Copy an experiment's weights in another storage: f32, f16 or q8 (8-bit per-row; see
+    /// src/policy/weights.rs). Compare with `eval --weights` before shipping a copy
+    Store {
         /// Experiment directory (csp.safetensors, fccsp.safetensors, config.json)
         #[arg(long = "in")]
         input: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// f32, f16 or q8
+        #[arg(long = "as")]
+        storage: mfrbp::policy::weights::Storage,
     },
     /// Benchmarks that print figures
     #[command(subcommand)]
@@ -261,7 +265,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::FitCv { data, out } => fit_cv(&data, &out),
         Command::Train(args) => train(&args),
         Command::Eval(args) => eval(&args),
-        Command::F16 { input, out } => to_f16(&input, &out),
+        Command::Store { input, out, storage } => store_weights(&input, &out, storage),
         Command::Predict { scene, options } => predict_json(&scene, &options),
         Command::Bench(Bench::Train { batch, steps, threads }) => bench_train(batch, steps, threads),
         Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
@@ -291,7 +295,7 @@ fn run(cli: Cli) -> Result<()> {
                     println!("exported {n} replays of {} NGSIM files to {}", files.len(), scenes.display());
                 }
                 _ if scenes.join("index.json").is_file() => println!("replays: {} as it is", scenes.display()),
-                _ => println!("no NGSIM data (give --data DIR or NGSIM_DIR): the page offers its file input and the simulated default scene"),
+                _ => println!("no NGSIM data (give --data DIR or NGSIM_DIR): the page says how to get it and offers its file input"),
             }
             serve::serve_dir(&www, &scenes, &format!("{addr}:{port}"))
         }
@@ -713,17 +717,15 @@ fn bench_train(batch: usize, steps: usize, threads: Option<usize>) -> Result<()>
     Ok(())
 }
 
-fn to_f16(input: &Path, out: &Path) -> Result<()> {
+fn store_weights(input: &Path, out: &Path, storage: mfrbp::policy::weights::Storage) -> Result<()> {
     std::fs::create_dir_all(out)?;
     for name in ["csp.safetensors", "fccsp.safetensors"] {
         if !input.join(name).exists() && name == "fccsp.safetensors" {
             continue; // the csp experiment has no FC-CSP
         }
-        let tensors = candle_core::safetensors::load(input.join(name), &candle_core::Device::Cpu)
-            .with_context(|| format!("reading {}", input.join(name).display()))?;
-        let half: std::collections::HashMap<String, candle_core::Tensor> =
-            tensors.into_iter().map(|(k, v)| Ok((k, v.to_dtype(candle_core::DType::F16)?))).collect::<Result<_>>()?;
-        candle_core::safetensors::save(&half, out.join(name))?;
+        let bytes = std::fs::read(input.join(name)).with_context(|| format!("reading {}", input.join(name).display()))?;
+        let tensors = mfrbp::policy::weights::load(candle_core::safetensors::load_buffer(&bytes, &candle_core::Device::Cpu)?)?;
+        candle_core::safetensors::save(&mfrbp::policy::weights::store(&tensors, storage)?, out.join(name))?;
         println!("{}: {} bytes", out.join(name).display(), std::fs::metadata(out.join(name))?.len());
     }
     std::fs::copy(input.join("config.json"), out.join("config.json"))?;

@@ -1,0 +1,448 @@
+// The demo page (www/) in headless Chromium, driven with playwright-core; run by
+// tests/browser.sh, which serves the page and sets:
+//   MFRBP_URL          the page (mfrbp serve)
+//   MFRBP_ROOT         the repository (its www/pkg is loaded here too, to check the page's
+//                      levels and policies against the library's for the very same scene)
+//   MFRBP_SCREENSHOTS  where the screenshots go
+//   MFRBP_UPLOAD_FILE  a small NGSIM CSV (mfrbp synth) to open through the file input
+//   CHROMIUM           the browser binary (default /usr/bin/chromium)
+// The tests run in order on one page; each step's state is the next one's start.
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { pathToFileURL } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const URL_ = process.env.MFRBP_URL || 'http://127.0.0.1:8000/';
+const ROOT = process.env.MFRBP_ROOT || path.resolve(import.meta.dirname, '../..');
+const SHOTS = process.env.MFRBP_SCREENSHOTS || path.join(ROOT, 'target/browser-screenshots');
+const UPLOAD = process.env.MFRBP_UPLOAD_FILE;
+const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+const TIMEOUT = 60_000;
+
+let browser, page, predictor, index;
+const problems = []; // console errors, page errors, failed requests, HTTP errors
+const timings = {};
+
+function watch(p) {
+  p.on('console', (m) => { if (m.type() === 'error') problems.push(`console error: ${m.text()}`); });
+  p.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  p.on('requestfailed', (r) => problems.push(`request failed: ${r.url()} (${r.failure()?.errorText})`));
+  p.on('response', (r) => { if (r.status() >= 400) problems.push(`HTTP ${r.status()}: ${r.url()}`); });
+  p.on('worker', (w) => w.on('console', (m) => { if (m.type() === 'error') problems.push(`worker console error: ${m.text()}`); }));
+}
+
+const state = (p = page) => p.evaluate(() => {
+  const s = window.mfrbpState;
+  return {
+    replayName: s.replayName, sceneKey: s.sceneKey, frame: s.frame, ego: s.ego, rangeM: s.rangeM,
+    configuration: s.configuration, maxLevel: s.maxLevel, predictions: s.predictions, lastFrame: s.lastFrame,
+    lastNotice: s.lastNotice, lastPredictMs: s.lastPredictMs, playing: s.playing, speed: s.speed,
+  };
+});
+
+/** Waits until the page's prediction answers its current settings (none in flight). */
+async function settled(p = page) {
+  await p.waitForFunction(() => window.mfrbpState && window.mfrbpState.settled, null, { timeout: TIMEOUT });
+}
+
+async function shot(name, p = page) {
+  await p.waitForTimeout(120); // the canvas draws on the next animation frame
+  await p.screenshot({ path: path.join(SHOTS, `${name}.png`), fullPage: true });
+}
+
+async function stageShot(name) {
+  await page.waitForTimeout(120);
+  await page.locator('.stage').screenshot({ path: path.join(SHOTS, `${name}.png`) });
+}
+
+/** The DOM table of predicted agents: id, level, policy, from its data attributes. */
+const tableRows = () => page.$$eval('#agents tbody tr[data-id]', (rows) => rows.map((r) => ({
+  id: Number(r.dataset.id), level: Number(r.dataset.level), policy: r.dataset.policy,
+})));
+
+const byId = (a, b) => a.id - b.id;
+
+/** The library's answer for the page's last scene and options, checked against the DOM and the page. */
+async function checkAgainstLibrary() {
+  const { scene, options, preds } = await page.evaluate(() => ({
+    scene: window.mfrbpState.lastScene, options: window.mfrbpState.lastOptions, preds: window.mfrbpState.lastPredictions,
+  }));
+  assert.ok(scene && scene.agents.length > 0, 'the page sent a scene');
+  const want = predictor.predict(scene, options);
+  const rows = (await tableRows()).sort(byId);
+  const lib = want.map((p) => ({ id: p.id, level: p.level, policy: p.policy })).sort(byId);
+  assert.deepEqual(rows, lib, 'the table shows the levels and policies the library assigns to this scene');
+  // And the page's predictions are the library's, numerically.
+  const mine = new Map(preds.map((p) => [p.id, p]));
+  let worst = 0;
+  for (const p of want) {
+    const q = mine.get(p.id);
+    assert.ok(q, `the page has a prediction for agent ${p.id}`);
+    p.mean.forEach(([x, y], k) => { worst = Math.max(worst, Math.abs(x - q.mean[k][0]), Math.abs(y - q.mean[k][1])); });
+  }
+  assert.ok(worst < 1e-3, `the page's means equal the library's (worst difference ${worst} m)`);
+  return { scene, options, want };
+}
+
+async function setRangeNumber(v) {
+  await page.fill('#range-number', String(v));
+  await page.press('#range-number', 'Enter');
+}
+
+before(async () => {
+  fs.mkdirSync(SHOTS, { recursive: true });
+  const pkg = path.join(ROOT, 'www/pkg');
+  const lib = await import(pathToFileURL(path.join(pkg, 'mfrbp.js')).href);
+  lib.initSync({ module: fs.readFileSync(path.join(pkg, 'mfrbp_bg.wasm')) });
+  predictor = new lib.Predictor();
+  const res = await fetch(new URL('scenes/index.json', URL_));
+  assert.equal(res.status, 200, 'the server lists exported scenes');
+  index = await res.json();
+  assert.ok(index.length > 0, 'at least one scene was exported');
+  browser = await chromium.launch({
+    executablePath: CHROMIUM,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking'],
+  });
+  page = await browser.newPage({ viewport: { width: 1440, height: 900 } });
+  watch(page);
+});
+
+after(async () => {
+  if (Object.keys(timings).length) {
+    fs.writeFileSync(path.join(SHOTS, 'timings.json'), JSON.stringify(timings, null, 2));
+  }
+  await browser?.close();
+});
+
+test('opens on the first exported scene and predicts it', async () => {
+  await page.goto(URL_);
+  await page.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  await page.evaluate(() => window.mfrbpReady);
+  await settled();
+  const s = await state();
+  assert.equal(s.replayName, index[0].name, 'the first scene of index.json is open');
+  assert.equal(await page.inputValue('#scene'), `scene:${index[0].path}`);
+  assert.ok(s.predictions >= 1);
+  assert.ok(s.lastPredictMs > 0, 'the time of the prediction is known');
+  assert.notEqual(s.ego, null, 'an ego is chosen');
+  const rows = await tableRows();
+  assert.ok(rows.length > 0, 'the table lists the predicted agents');
+  assert.equal(rows.length, (await page.evaluate(() => window.mfrbpState.lastPredictions.length)));
+  const options = await page.$$eval('#scene option', (os) => os.map((o) => o.textContent));
+  for (const [k, e] of index.entries()) {
+    assert.equal(options[k].includes('simulated'), !!e.simulated, `scene ${e.name}: labelled simulated exactly when it is`);
+  }
+  // The time, the RMSE per horizon and the prediction time are shown.
+  assert.match(await page.textContent('#time'), /t = \d+\.\d s/);
+  assert.match(await page.textContent('#perf'), /\d+ ms in the worker/);
+  assert.match(await page.textContent('#accuracy'), /1 s/);
+  await shot('01-open');
+});
+
+test('clicking a vehicle makes it the ego', async () => {
+  const before_ = await state();
+  const target = await page.evaluate(() => {
+    const s = window.mfrbpState;
+    const ids = new Set(s.lastScene.agents.map((a) => a.id));
+    const road = document.getElementById('road').getBoundingClientRect();
+    const cands = s.visibleIds().filter((id) => ids.has(id) && id !== s.ego).map((id) => ({ id, at: s.screenOf(id) }))
+      .filter(({ at }) => at && at.x > road.left + 60 && at.x < road.right - 60);
+    const ego = s.screenOf(s.ego);
+    cands.sort((a, b) => Math.hypot(b.at.x - ego.x, b.at.y - ego.y) - Math.hypot(a.at.x - ego.x, a.at.y - ego.y));
+    return cands[Math.floor(cands.length / 2)] || null;
+  });
+  assert.ok(target, 'a predictable vehicle other than the ego is on the canvas');
+  await page.mouse.move(target.at.x, target.at.y);
+  await page.waitForSelector('#tooltip:not([hidden])');
+  assert.match(await page.textContent('#tooltip'), new RegExp(`Vehicle ${target.id}(?!\\d)`));
+  await page.mouse.click(target.at.x, target.at.y);
+  await page.waitForFunction((id) => window.mfrbpState.ego === id, target.id, { timeout: TIMEOUT });
+  await settled();
+  const s = await state();
+  assert.notEqual(s.ego, before_.ego);
+  assert.equal(s.ego, target.id);
+  assert.equal((await page.evaluate(() => window.mfrbpState.lastOptions)).ego, target.id, 'the prediction is for the new ego');
+  assert.match(await page.textContent('#focus-body'), new RegExp(`Vehicle ${target.id}(?!\\d)`));
+  await shot('02-ego-clicked');
+});
+
+test('L1-RBP predicts every agent with FC-CSP at level 1, as the library does', async () => {
+  await page.click('#config button[data-config="rbp"]');
+  await page.waitForFunction(() => window.mfrbpState.configuration === 'rbp');
+  await settled();
+  const { scene, want } = await checkAgainstLibrary();
+  assert.equal(want.length, scene.agents.length, 'RBP predicts every agent with 3 s of history');
+  const rows = await tableRows();
+  assert.ok(rows.every((r) => r.level === 1 && r.policy === 'FC-CSP'), 'all level 1, FC-CSP');
+  assert.match(await page.textContent('#config button[aria-checked="true"]'), /L1-RBP/);
+  await shot('03-rbp');
+});
+
+test('L1-MFRBP with a changed sensor range shows the library\'s levels and policies', async () => {
+  await page.click('#config button[data-config="mfrbp"]');
+  await setRangeNumber(45);
+  await page.waitForFunction(() => window.mfrbpState.configuration === 'mfrbp' && window.mfrbpState.rangeM === 45);
+  await settled();
+  let { scene, options, want } = await checkAgainstLibrary();
+  assert.equal(options.configuration, 'mfrbp');
+  assert.equal(options.rangeM, 45);
+  const ego = scene.agents.find((a) => a.id === options.ego);
+  const at = (a) => a.history[a.history.length - 1];
+  for (const p of want) {
+    const a = scene.agents.find((x) => x.id === p.id);
+    assert.ok(Math.hypot(at(a)[0] - at(ego)[0], at(a)[1] - at(ego)[1]) <= 45 + 1e-3, `agent ${p.id} is within range`);
+  }
+  const egoRow = (await tableRows()).find((r) => r.id === options.ego);
+  assert.deepEqual(egoRow, { id: options.ego, level: 1, policy: 'FC-CSP' }, 'the ego gets the full level');
+  assert.equal(await page.inputValue('#range-slider'), '45', 'slider and number agree');
+  // The slider drives the same setting.
+  await page.fill('#range-slider', '90');
+  await page.waitForFunction(() => window.mfrbpState.rangeM === 90);
+  await settled();
+  ({ options } = await checkAgainstLibrary());
+  assert.equal(options.rangeM, 90);
+  assert.equal(await page.inputValue('#range-number'), '90');
+  const policies = new Set((await tableRows()).map((r) => r.policy));
+  assert.ok(policies.has('FC-CSP'));
+  await shot('04-mfrbp-range');
+  await stageShot('04b-mfrbp-road');
+});
+
+/** Makes the predicted agent that stays longest on the road the ego (through its table row). */
+async function egoWithFuture() {
+  const id = await page.evaluate(() => {
+    const s = window.mfrbpState;
+    const ids = [...document.querySelectorAll('#agents tbody tr[data-id]')].map((r) => Number(r.dataset.id));
+    ids.sort((a, b) => s.remainingFrames(b) - s.remainingFrames(a));
+    return ids.length ? ids[0] : null;
+  });
+  assert.notEqual(id, null, 'the table lists agents');
+  await page.click(`#agents tbody tr[data-id="${id}"]`);
+  await page.waitForFunction((i) => window.mfrbpState.ego === i, id);
+  await settled();
+  return id;
+}
+
+test('planning-aware L1-MFRBP: the ego follows its plan, the others as the library says', async () => {
+  await egoWithFuture();
+  await page.click('#config button[data-config="planning"]');
+  await page.waitForFunction(() => window.mfrbpState.configuration === 'planning');
+  await settled();
+  assert.equal((await state()).lastNotice, null);
+  const { options } = await checkAgainstLibrary();
+  assert.equal(options.configuration, 'planning');
+  assert.ok(options.plan.length >= 1 && options.plan.length <= 25, 'a plan of 1 to 25 points');
+  const egoRow = (await tableRows()).find((r) => r.id === options.ego);
+  assert.deepEqual(egoRow, { id: options.ego, level: 0, policy: 'plan' });
+  assert.match(await page.textContent('#config button[aria-checked="true"]'), /Planning-aware L1-MFRBP/);
+  await shot('05-planning');
+});
+
+test('a higher maximum level reaches the table', async () => {
+  await page.selectOption('#max-level', '3');
+  await page.waitForFunction(() => window.mfrbpState.maxLevel === 3);
+  await settled();
+  if (!(await state()).lastNotice) {
+    const { options } = await checkAgainstLibrary();
+    assert.equal(options.maxLevel, 3);
+    assert.ok((await tableRows()).some((r) => r.level === 3), 'some agent reasons at level 3');
+  }
+  assert.match(await page.textContent('#config button[data-config="mfrbp"]'), /L3-MFRBP/);
+  await page.selectOption('#max-level', '1');
+  await page.click('#config button[data-config="mfrbp"]');
+  await page.waitForFunction(() => window.mfrbpState.maxLevel === 1 && window.mfrbpState.configuration === 'mfrbp');
+  await settled();
+});
+
+test('the timeline, the step keys and play/pause move the replay', async () => {
+  const s0 = await state();
+  const frames = await page.evaluate(() => window.mfrbpState.frames);
+  const target = Math.min(frames - 1, s0.frame + 37);
+  await page.fill('#timeline', String(target));
+  await page.waitForFunction((f) => window.mfrbpState.frame === f, target);
+  await settled();
+  let s = await state();
+  assert.equal(s.lastFrame, target, 'the shown prediction is of the new frame');
+  assert.ok(s.predictions > s0.predictions || s.lastNotice, 'a new prediction arrived (or the page says why not)');
+  assert.match(await page.textContent('#time'), new RegExp(`frame ${target}\\b`));
+  await page.locator('#road').focus().catch(() => {});
+  await page.click('.footer'); // focus out of the inputs
+  await page.keyboard.press('ArrowRight');
+  await page.waitForFunction((f) => window.mfrbpState.frame === f, target + 1);
+  await page.keyboard.press('ArrowLeft');
+  await page.waitForFunction((f) => window.mfrbpState.frame === f, target);
+  await page.keyboard.press('Shift+ArrowRight');
+  await page.waitForFunction((f) => window.mfrbpState.frame === f, target + 10);
+  await page.keyboard.press('+');
+  assert.equal((await state()).speed, 2);
+  await page.keyboard.press('-');
+  await page.keyboard.press('-');
+  assert.equal((await state()).speed, 0.5);
+  await page.keyboard.press('+');
+  await page.keyboard.press(' ');
+  await page.waitForFunction(() => window.mfrbpState.playing);
+  const f0 = (await state()).frame;
+  await page.waitForFunction((f) => window.mfrbpState.frame >= f + 5, f0, { timeout: TIMEOUT });
+  await page.keyboard.press(' ');
+  await page.waitForFunction(() => !window.mfrbpState.playing);
+  await settled();
+  s = await state();
+  assert.equal(s.lastFrame, s.frame, 'after pausing, the shown prediction is of the shown frame');
+  // Space with the focus on the play button toggles once (not also the button's own click).
+  await page.click('#play');
+  await page.waitForFunction(() => window.mfrbpState.playing);
+  await page.keyboard.press(' ');
+  await page.waitForTimeout(150);
+  assert.equal((await state()).playing, false, 'space on the focused play button pauses');
+  await settled();
+  await shot('06-scrubbed');
+});
+
+test('prediction times while playing, per configuration (first scene)', async () => {
+  // Start where the replay has traffic for a while (the busiest 20 s window).
+  const counts = await page.evaluate(() => window.mfrbpState.predictableCounts);
+  const win = Math.min(200, counts.length);
+  let best = 0, bestSum = -1, sum = 0;
+  for (let f = 0; f < counts.length; f++) {
+    sum += counts[f] - (f >= win ? counts[f - win] : 0);
+    if (f >= win - 1 && sum > bestSum) { bestSum = sum; best = f - win + 1; }
+  }
+  while (best < counts.length - 1 && counts[best] === 0) best++;
+  // The defaults: range 60 m, level 1, 1x.
+  await page.click('#config button[data-config="rbp"]');
+  await setRangeNumber(60);
+  await page.selectOption('#max-level', '1');
+  await page.fill('#timeline', String(best));
+  await page.selectOption('#speed', '1');
+  await settled();
+  await egoWithFuture(); // so that the ego-centric configurations keep their ego while playing
+  for (const config of ['rbp', 'mfrbp', 'planning']) {
+    await page.click(`#config button[data-config="${config}"]`);
+    await page.fill('#timeline', String(best));
+    await settled();
+    const n0 = await page.evaluate((c) => window.mfrbpState.predictTimes[c].length, config);
+    await page.click('#play');
+    await page.waitForFunction(({ c, n }) => {
+      const s = window.mfrbpState;
+      return s.predictTimes[c].length >= n + 20 || !s.playing || /^Ego/.test(s.lastNotice || '');
+    }, { c: config, n: n0 }, { timeout: 90_000 });
+    await page.click('#play');
+    await page.waitForFunction(() => !window.mfrbpState.playing);
+    await settled();
+    const all = (await page.evaluate((c) => window.mfrbpState.predictTimes[c], config)).slice(n0).filter((t) => t.playing);
+    assert.ok(all.length >= 5, `${config}: predictions arrived while playing (${all.length})`);
+    const med = (xs) => { const s = [...xs].sort((a, b) => a - b); return s[s.length >> 1]; };
+    timings[config] = {
+      scene: index[0].name, rangeM: 60, maxLevel: 1, startFrame: best, predictions: all.length,
+      medianMs: Math.round(med(all.map((t) => t.ms)) * 10) / 10,
+      medianAgentsInScene: med(all.map((t) => t.agents)), medianPredictedAgents: med(all.map((t) => t.predicted)),
+      framesCovered: all[all.length - 1].frame - all[0].frame,
+    };
+    console.log(`# timing ${config}: ${JSON.stringify(timings[config])}`);
+  }
+  // Playing skips frames rather than queueing them: at 4x (a frame every 25 ms) L1-RBP
+  // answers fewer frames than are shown, always a later one than the last.
+  await page.click('#config button[data-config="rbp"]');
+  await page.fill('#timeline', String(best));
+  await settled();
+  await page.selectOption('#speed', '4');
+  const n0 = await page.evaluate(() => window.mfrbpState.predictTimes.rbp.length);
+  const f0 = (await state()).frame;
+  await page.click('#play');
+  await page.waitForTimeout(2500);
+  await page.click('#play');
+  await settled();
+  const f1 = (await state()).frame;
+  const runs = (await page.evaluate(() => window.mfrbpState.predictTimes.rbp)).slice(n0);
+  const frames = runs.map((t) => t.frame);
+  assert.ok(f1 - f0 >= 30, `4x advanced the replay (${f1 - f0} frames)`);
+  assert.ok(runs.length < f1 - f0, `frames were skipped: ${runs.length} predictions for ${f1 - f0} frames`);
+  assert.ok(frames.every((f, k) => k === 0 || f > frames[k - 1]), `each prediction is of a later frame: ${frames}`);
+  await page.selectOption('#speed', '1');
+  await page.click('#config button[data-config="mfrbp"]');
+  await settled();
+});
+
+test('an NGSIM file opened through the file input is read and predicted', async () => {
+  assert.ok(UPLOAD && fs.existsSync(UPLOAD), 'MFRBP_UPLOAD_FILE names a generated NGSIM file');
+  const n0 = (await state()).predictions;
+  await page.setInputFiles('#file', UPLOAD);
+  await page.waitForFunction((name) => (window.mfrbpState.replayName || '').includes(name), path.basename(UPLOAD), { timeout: TIMEOUT });
+  await settled();
+  const s = await state();
+  assert.ok(s.sceneKey.startsWith('file:'));
+  assert.match(await page.inputValue('#scene'), /^file:/);
+  if (!s.lastNotice) {
+    assert.ok(s.predictions > n0, 'the opened file was predicted');
+    await checkAgainstLibrary();
+  }
+  assert.equal(await page.locator('.error').count(), 0, 'no error shown');
+  await shot('07-file-opened');
+  // The same file dropped on the page: a second entry under "Opened files".
+  const options0 = await page.locator('#scene option[value^="file:"]').count();
+  await page.evaluate(async (text) => {
+    const dt = new DataTransfer();
+    dt.items.add(new File([text], 'dropped-us101.csv', { type: 'text/csv' }));
+    for (const type of ['dragenter', 'dragover', 'drop']) {
+      document.body.dispatchEvent(new DragEvent(type, { dataTransfer: dt, bubbles: true, cancelable: true }));
+    }
+  }, fs.readFileSync(UPLOAD, 'utf8'));
+  await page.waitForFunction(() => (window.mfrbpState.replayName || '').includes('dropped-us101.csv'), null, { timeout: TIMEOUT });
+  await settled();
+  assert.equal(await page.locator('#scene option[value^="file:"]').count(), options0 + 1);
+  assert.ok(await page.locator('#drop').isHidden(), 'the drop overlay is gone');
+});
+
+test('a malformed file is reported in the page', async () => {
+  await page.setInputFiles('#file', { name: 'broken.csv', mimeType: 'text/csv', buffer: Buffer.from('Vehicle_ID,Frame_ID\n1,2,3\n') });
+  await page.waitForSelector('.error', { timeout: TIMEOUT });
+  const text = await page.textContent('.error');
+  assert.match(text, /broken\.csv/, `the message names the file: ${text}`);
+  await shot('08-parse-error');
+  await page.click('.error button');
+  assert.equal(await page.locator('.error').count(), 0);
+});
+
+test('the URL restores scene, frame, ego, range, configuration and level', async () => {
+  await page.selectOption('#scene', `scene:${index[0].path}`);
+  await page.waitForFunction((name) => window.mfrbpState.replayName === name, index[0].name);
+  await settled();
+  await page.click('#config button[data-config="mfrbp"]');
+  await page.selectOption('#max-level', '2');
+  await setRangeNumber(70);
+  await page.fill('#timeline', String((await state()).frame + 12));
+  await settled();
+  // A different ego, from the table (its rows make an agent the ego).
+  const other = await page.evaluate(() => {
+    const s = window.mfrbpState;
+    const row = [...document.querySelectorAll('#agents tbody tr[data-id]')].find((r) => Number(r.dataset.id) !== s.ego);
+    return row ? Number(row.dataset.id) : null;
+  });
+  if (other !== null) {
+    await page.click(`#agents tbody tr[data-id="${other}"]`);
+    await page.waitForFunction((id) => window.mfrbpState.ego === id, other);
+  }
+  await settled();
+  const want = await state();
+  await page.waitForFunction(() => /range=70/.test(location.hash) && /level=2/.test(location.hash) && new RegExp(`ego=${window.mfrbpState.ego}\\b`).test(location.hash));
+  const url = page.url();
+  const second = await browser.newPage({ viewport: { width: 1440, height: 900 } });
+  watch(second);
+  await second.goto(url);
+  await second.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  await settled(second);
+  const got = await state(second);
+  for (const k of ['replayName', 'frame', 'ego', 'rangeM', 'configuration', 'maxLevel']) {
+    assert.deepEqual(got[k], want[k], `${k} restored from ${url}`);
+  }
+  assert.equal(await second.inputValue('#range-number'), '70');
+  await shot('09-restored-from-url', second);
+  await second.close();
+});
+
+test('no console errors, page errors or failed requests', () => {
+  assert.deepEqual(problems, []);
+});

@@ -1,0 +1,53 @@
+// The page's inference worker (a module Web Worker): loads the wasm package with its
+// embedded weights once, then answers
+//   { type: 'predict', id, scene, options } -> { type: 'prediction', id, predictions, ms }
+//   { type: 'parse', id, name, bytes }      -> { type: 'replays', id, replays, ms }
+// and { type: 'error', id, op, message } when the library throws. `ms` is measured here,
+// around the library call only (no messaging, no serialisation to the page).
+
+import init, { Predictor, readNgsim } from './pkg/mfrbp.js';
+
+let predictor = null;
+
+const ready = (async () => {
+  const t0 = performance.now();
+  await init({ module_or_path: new URL('./pkg/mfrbp_bg.wasm', import.meta.url) });
+  const t1 = performance.now();
+  predictor = new Predictor();
+  postMessage({ type: 'ready', compileMs: t1 - t0, modelMs: performance.now() - t1 });
+})().catch((e) => {
+  postMessage({ type: 'fatal', message: messageOf(e) });
+  throw e;
+});
+
+function messageOf(e) {
+  if (e instanceof Error) return e.message || String(e);
+  return String(e);
+}
+
+self.onmessage = async (ev) => {
+  const msg = ev.data;
+  try {
+    await ready;
+  } catch {
+    return; // 'fatal' was posted
+  }
+  if (msg.type === 'predict') {
+    try {
+      const t0 = performance.now();
+      const predictions = predictor.predict(msg.scene, msg.options);
+      const ms = performance.now() - t0;
+      postMessage({ type: 'prediction', id: msg.id, predictions, ms });
+    } catch (e) {
+      postMessage({ type: 'error', id: msg.id, op: 'predict', message: messageOf(e) });
+    }
+  } else if (msg.type === 'parse') {
+    try {
+      const t0 = performance.now();
+      const replays = readNgsim(new Uint8Array(msg.bytes), msg.name, { maxSeconds: 120 });
+      postMessage({ type: 'replays', id: msg.id, name: msg.name, replays, ms: performance.now() - t0 });
+    } catch (e) {
+      postMessage({ type: 'error', id: msg.id, op: 'parse', message: messageOf(e) }); // the library's message names the file and line
+    }
+  }
+};
