@@ -12,7 +12,7 @@ wasm-pack build --release --target web --out-dir pkg/web --no-default-features
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cargo build --release --bin mfrbp
-export MFRBP_BIN="$root/target/release/mfrbp"
+export MFRBP_BIN="$root/target/release/mfrbp" MFRBP_ROOT="$root"
 cp tests/npm/import.test.cjs tests/npm/native.test.cjs tests/npm/usage.ts "$tmp/"
 cd "$tmp"
 npm init -y >/dev/null

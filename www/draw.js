@@ -181,18 +181,23 @@ function drawRange(ctx, view, ego, rangeM) {
   const inner = fullFidelityOutline(rangeM);
   if (inner) {
     ctx.save();
-    ctx.beginPath();
-    inner.forEach(([dx, dy], k) => {
-      const px = view.sx(ego.y + dy), py = view.sy(ego.x + dx);
-      if (k === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
-    });
-    ctx.closePath();
+    traceOutline(ctx, view, ego, inner);
     ctx.setLineDash([6, 5]);
     ctx.lineWidth = 1.2;
     ctx.strokeStyle = COLORS.rangeLineOff;
     ctx.stroke();
     ctx.restore();
   }
+}
+
+/** The full-fidelity region's outline (offsets from the ego, metres) as the current path. */
+function traceOutline(ctx, view, ego, outline) {
+  ctx.beginPath();
+  outline.forEach(([dx, dy], k) => {
+    const px = view.sx(ego.y + dy), py = view.sy(ego.x + dx);
+    if (k === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
+  });
+  ctx.closePath();
 }
 
 function drawRangeOnRoad(ctx, view, index, ego, rangeM) {
@@ -210,12 +215,7 @@ function drawRangeOnRoad(ctx, view, index, ego, rangeM) {
   ctx.stroke();
   const inner = fullFidelityOutline(rangeM);
   if (inner) {
-    ctx.beginPath();
-    inner.forEach(([dx, dy], k) => {
-      const px = view.sx(ego.y + dy), py = view.sy(ego.x + dx);
-      if (k === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
-    });
-    ctx.closePath();
+    traceOutline(ctx, view, ego, inner);
     ctx.setLineDash([6, 5]);
     ctx.lineWidth = 1.2;
     ctx.strokeStyle = 'rgba(255, 255, 255, 0.55)';

@@ -28,30 +28,78 @@ function planAhead(agent) {
   return Array.from({ length: 10 }, (_, k) => [x, y + 4 * (k + 1)]);
 }
 
-test("wasm predictions equal native predictions within 1e-4", () => {
-  const s = scene();
+// The agents of a replay (readNgsim's output) with 3 s of track at `frame`, as the page sends them.
+function sceneOfReplay(replay, frame) {
+  const agents = [];
+  for (const v of replay.vehicles) {
+    const i = frame - v.start;
+    if (i < 30 || i >= v.x.length) continue;
+    const history = [];
+    for (let k = i - 30; k <= i; k++) history.push([v.x[k], v.y[k]]);
+    agents.push({ id: v.id, history, lane: v.lane[i], length: v.length, width: v.width });
+  }
+  return { agents };
+}
+
+// Real scenes where NGSIM data is present: the busiest frame of the busiest replay of each file.
+function realScenes() {
+  const dir = process.env.NGSIM_DIR || path.join(process.env.MFRBP_ROOT || "", "..", "shared", "ngsim");
+  if (!fs.existsSync(dir)) {
+    console.log(`# no NGSIM data in ${dir}: real scenes skipped`);
+    return [];
+  }
+  const { readNgsim } = require("mfrbp");
+  return fs.readdirSync(dir).filter((n) => /\.(csv|txt)(\.gz)?$/i.test(n)).map((name) => {
+    const replay = readNgsim(fs.readFileSync(path.join(dir, name)), name, { maxSeconds: 60 })[0];
+    let best = { agents: [] };
+    for (let f = 30; f < replay.frames; f += 25) {
+      const s = sceneOfReplay(replay, f);
+      if (s.agents.length > best.agents.length) best = s;
+    }
+    return [name, best];
+  }).filter(([, s]) => s.agents.length > 1);
+}
+
+function compare(label, s, options, p) {
   const file = path.join(process.cwd(), "scene.json");
   fs.writeFileSync(file, JSON.stringify(s));
+  const native = JSON.parse(execFileSync(process.env.MFRBP_BIN, ["predict", "--scene", file, "--options", JSON.stringify(options)]).toString());
+  const wasm = p.predict(s, options);
+  assert.strictEqual(wasm.length, native.length);
+  let worst = 0;
+  const cmp = (a, b) => { for (let i = 0; i < a.length; i++) for (let j = 0; j < a[i].length; j++) worst = Math.max(worst, Math.abs(a[i][j] - b[i][j])); };
+  wasm.forEach((a, i) => {
+    const b = native[i];
+    assert.strictEqual(a.id, b.id);
+    assert.strictEqual(a.level, b.level);
+    assert.strictEqual(a.policy, b.policy);
+    cmp(a.mean, b.mean);
+    cmp(a.sigma, b.sigma);
+    (a.modes || []).forEach((m, k) => { cmp(m.mean, b.modes[k].mean); worst = Math.max(worst, Math.abs(m.probability - b.modes[k].probability)); });
+  });
+  assert.ok(worst < 1e-4, `${label}, ${options.configuration}: wasm and native differ by ${worst}`);
+}
+
+test("wasm predictions equal native predictions within 1e-4", (t) => {
   const p = new Predictor();
+  const s = scene();
   for (const options of [
     { configuration: "rbp", allModes: true },
     { configuration: "mfrbp", ego: 112, rangeM: 40 },
     { configuration: "planning", ego: 112, rangeM: 40, plan: planAhead(s.agents[12]) },
   ]) {
-    const native = JSON.parse(execFileSync(process.env.MFRBP_BIN, ["predict", "--scene", file, "--options", JSON.stringify(options)]).toString());
-    const wasm = p.predict(s, options);
-    assert.strictEqual(wasm.length, native.length);
-    let worst = 0;
-    const cmp = (a, b) => { for (let i = 0; i < a.length; i++) for (let j = 0; j < a[i].length; j++) worst = Math.max(worst, Math.abs(a[i][j] - b[i][j])); };
-    wasm.forEach((a, i) => {
-      const b = native[i];
-      assert.strictEqual(a.id, b.id);
-      assert.strictEqual(a.level, b.level);
-      assert.strictEqual(a.policy, b.policy);
-      cmp(a.mean, b.mean);
-      cmp(a.sigma, b.sigma);
-      (a.modes || []).forEach((m, k) => { cmp(m.mean, b.modes[k].mean); worst = Math.max(worst, Math.abs(m.probability - b.modes[k].probability)); });
-    });
-    assert.ok(worst < 1e-4, `${options.configuration}: wasm and native differ by ${worst}`);
+    compare("made in code", s, options, p);
+  }
+  const reals = realScenes();
+  t.diagnostic(`real NGSIM scenes compared: ${reals.map(([n, r]) => `${n} (${r.agents.length} agents)`).join(", ") || "none"}`);
+  for (const [name, real] of reals) {
+    const ego = real.agents[Math.floor(real.agents.length / 2)];
+    for (const options of [
+      { configuration: "rbp" },
+      { configuration: "mfrbp", ego: ego.id, rangeM: 60 },
+      { configuration: "planning", ego: ego.id, rangeM: 60, plan: planAhead(ego) },
+    ]) {
+      compare(`${name} (${real.agents.length} agents)`, real, options, p);
+    }
   }
 });

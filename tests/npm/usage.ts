@@ -1,5 +1,5 @@
 // Type-checked by tsc --noEmit against the package's own definitions.
-import { Predictor, SceneInput, PredictOptions, AgentPrediction } from "mfrbp";
+import { Predictor, SceneInput, PredictOptions, AgentPrediction, readNgsim, Replay } from "mfrbp";
 
 const scene: SceneInput = { agents: [{ id: 1, history: Array.from({ length: 16 }, (_, k) => [1.8, 4 * (k - 15)] as [number, number]) }] };
 const options: PredictOptions = { configuration: "rbp", maxLevel: 1 };
@@ -13,3 +13,10 @@ const wrong: PredictOptions = { configuration: "fast" };
 // @ts-expect-error: a prediction's level is a number
 const notALevel: string = out[0].level;
 console.log(wrong, notALevel);
+// NGSIM bytes -> replays, options optional.
+const replays: Replay[] = readNgsim(new Uint8Array(0), "empty.csv");
+const lanes: number = replays[0].lanes[0].right - replays[0].lanes[0].left;
+const firstX: number = replays[0].vehicles[0].x[0];
+console.log(lanes, firstX, readNgsim(new Uint8Array(0), "a.txt", { maxSeconds: 60, location: "us-101" }));
+// @ts-expect-error: maxSeconds is a number
+readNgsim(new Uint8Array(0), "a.csv", { maxSeconds: "60" });
