@@ -120,7 +120,12 @@ fn respond(mut stream: TcpStream, root: &Path, scenes: &Path) -> std::io::Result
     }
     let mut parts = line.split_whitespace();
     let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or("/"));
-    let found = (method == "GET" || method == "HEAD").then(|| resolve(root, scenes, target)).flatten().and_then(|p| Some((std::fs::read(&p).ok()?, p)));
+    let found = (method == "GET" || method == "HEAD").then(|| resolve(root, scenes, target)).flatten().and_then(|p| match std::fs::read(&p) {
+        Ok(body) => Some((body, p)),
+        // No scenes exported: an empty list, so the page says how to get data (not a 404).
+        Err(_) if p == scenes.join("index.json") => Some((b"[]".to_vec(), p)),
+        Err(_) => None,
+    });
     let (status, body, ctype) = match found {
         Some((body, p)) => ("200 OK", body, content_type(&p)),
         None if method != "GET" && method != "HEAD" => ("405 Method Not Allowed", b"GET only\n".to_vec(), "text/plain"),
@@ -150,4 +155,19 @@ pub fn serve_dir(root: &Path, scenes: &Path, addr: &str) -> Result<()> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requests_stay_inside_www_and_scenes() {
+        let (root, scenes) = (Path::new("/srv/www"), Path::new("/data/scenes"));
+        assert_eq!(resolve(root, scenes, "/app.js?v=2"), Some(PathBuf::from("/srv/www/app.js")));
+        assert_eq!(resolve(root, scenes, "/scenes/index.json"), Some(PathBuf::from("/data/scenes/index.json")));
+        assert_eq!(resolve(root, scenes, "/../etc/passwd"), None);
+        assert_eq!(resolve(root, scenes, "/scenes/../../etc/passwd"), None);
+        assert_eq!(slug("us101 [us-101 07:50]"), "us101-us-101-07-50");
+    }
 }
