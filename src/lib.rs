@@ -15,6 +15,8 @@ pub mod ngsim;
 pub mod policy;
 pub mod rng;
 pub mod scheduler;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod sim;
 #[cfg(all(feature = "cli", not(target_arch = "wasm32")))]
 pub mod train;
 pub mod synth;

@@ -162,3 +162,24 @@ fn nll_stays_finite_when_rho_saturates_and_masked_steps_overflow() {
     let nll = scalar(masked_nll(&pred, &fut, &mask).unwrap());
     assert!(nll.is_finite(), "{nll}");
 }
+
+#[test]
+fn a_finished_run_continues_to_a_higher_nll_cap() {
+    let train = vec![training_scene(12)];
+    let val: Vec<Scene> = train
+        .iter()
+        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let mut t = Trainer::new(TrainConfig { experiment: Experiment::Csp, ..tiny() }).unwrap();
+    t.fit(&train, &val, dir.path(), None, &mut |_, _, _, _, _| {}).unwrap();
+    assert!(t.state.finished && t.state.log.len() == 3);
+    let mut more = Trainer::resume(&dir.path().join("checkpoint")).unwrap();
+    more.extend(None, Some(1), None);
+    assert!(more.state.finished, "the same cap: nothing to continue");
+    more.extend(None, Some(3), None);
+    assert!(!more.state.finished);
+    more.fit(&train, &val, dir.path(), None, &mut |_, _, _, _, _| {}).unwrap();
+    let nll = more.state.log.iter().filter(|l| l.phase == Phase::Nll).count();
+    assert_eq!((more.state.log.len(), nll, more.state.finished), (5, 3, true));
+}

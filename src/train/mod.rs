@@ -502,6 +502,18 @@ impl Trainer {
         std::fs::write(dir.join("state.json"), state).map_err(|e| io(dir, e))
     }
 
+    /// New epoch caps and patience for a resumed run; a run that finished its NLL phase at
+    /// the old cap (still improving) continues up to the new one.
+    pub fn extend(&mut self, mse_epochs: Option<usize>, nll_epochs: Option<usize>, patience: Option<usize>) {
+        self.cfg.mse_epochs = mse_epochs.unwrap_or(self.cfg.mse_epochs);
+        self.cfg.nll_epochs = nll_epochs.unwrap_or(self.cfg.nll_epochs);
+        self.cfg.patience = patience.unwrap_or(self.cfg.patience);
+        let nll_done = self.state.log.iter().filter(|l| l.phase == Phase::Nll).count();
+        if self.state.finished && self.state.phase == Phase::Nll && nll_done < self.cfg.nll_epochs && self.state.stale < self.cfg.patience {
+            self.state.finished = false;
+        }
+    }
+
     /// A trainer continuing from `dir` (a `checkpoint/` written by [`Trainer::fit`]).
     pub fn resume(dir: &Path) -> Result<Self> {
         let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| io(&dir.join(f), e));

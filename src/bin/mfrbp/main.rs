@@ -146,15 +146,16 @@ struct TrainArgs {
     /// Only use files whose name contains this (repeatable), e.g. --only commonroad
     #[arg(long)]
     only: Vec<String>,
-    /// Epochs of masked-MSE pretraining (upper bound; early stopping on validation)
-    #[arg(long, default_value_t = 5)]
-    mse_epochs: usize,
-    /// Epochs of NLL + maneuver cross-entropy (upper bound)
-    #[arg(long, default_value_t = 3)]
-    nll_epochs: usize,
-    /// Epochs without a better validation loss before a phase stops
-    #[arg(long, default_value_t = 3)]
-    patience: usize,
+    /// Epochs of masked-MSE pretraining (upper bound; early stopping on validation) [default: 5]
+    #[arg(long)]
+    mse_epochs: Option<usize>,
+    /// Epochs of NLL + maneuver cross-entropy (upper bound; with --resume, a run that
+    /// reached its old cap still improving continues to this one) [default: 3]
+    #[arg(long)]
+    nll_epochs: Option<usize>,
+    /// Epochs without a better validation loss before a phase stops [default: 3]
+    #[arg(long)]
+    patience: Option<usize>,
     #[arg(long, default_value_t = 128)]
     batch_size: usize,
     #[arg(long, default_value_t = 1e-3)]
@@ -498,7 +499,12 @@ fn train(args: &TrainArgs) -> Result<()> {
     let train_scenes = scenes_for(&prepared, Split::Train);
     let val_scenes = scenes_for(&prepared, Split::Val);
     let mut trainer = if args.resume {
-        let t = Trainer::resume(&out.join("checkpoint")).with_context(|| format!("resuming from {}/checkpoint", out.display()))?;
+        let mut t = Trainer::resume(&out.join("checkpoint")).with_context(|| format!("resuming from {}/checkpoint", out.display()))?;
+        t.extend(args.mse_epochs, args.nll_epochs, args.patience);
+        if t.state.finished {
+            println!("the run in {} is finished; more --nll-epochs continue one that stopped at its cap", out.display());
+            return Ok(());
+        }
         println!("resuming after epoch {} ({:?} phase)", t.state.epochs_done, t.state.phase);
         t
     } else {
@@ -506,9 +512,9 @@ fn train(args: &TrainArgs) -> Result<()> {
             experiment,
             batch_size: args.batch_size,
             lr: args.lr,
-            mse_epochs: args.mse_epochs,
-            nll_epochs: args.nll_epochs,
-            patience: args.patience,
+            mse_epochs: args.mse_epochs.unwrap_or(5),
+            nll_epochs: args.nll_epochs.unwrap_or(3),
+            patience: args.patience.unwrap_or(3),
             seed: args.seed,
             range_ft: args.range_m / ngsim::M_PER_FT,
             detach_futures: !args.no_detach,
