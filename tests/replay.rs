@@ -120,3 +120,22 @@ fn a_scene_from_a_replay_equals_the_librarys_scene() {
     }
     assert!(checked > 3, "{checked} frames compared");
 }
+
+#[test]
+fn the_committed_default_scene_is_simulated_traffic_under_1_mb() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/www/default-scene/us101-simulated-36s-seed1.csv.gz");
+    let bytes = std::fs::read(path).unwrap();
+    assert!(bytes.len() < 1_000_000, "{} bytes", bytes.len());
+    let replays = read_ngsim(&bytes, "us101-simulated-36s-seed1.csv.gz", &ReadNgsimOptions::default()).unwrap();
+    assert_eq!(replays.len(), 1);
+    let r = &replays[0];
+    assert!(r.simulated && r.location == "us-101");
+    assert!(r.vehicles.len() > 100 && r.frames >= 300, "{} vehicles, {} frames", r.vehicles.len(), r.frames);
+    // A scene of it predicts like any other.
+    let scene = page_scene(r, r.frames / 2);
+    assert!(scene.agents.len() > 10);
+    let models = mfrbp::api::embedded_models().unwrap();
+    let opts = serde_json::from_str(r#"{"configuration":"rbp"}"#).unwrap();
+    let out = mfrbp::api::predict(&mfrbp::policy::Cv::default(), &models[0].1, &scene, &opts).unwrap();
+    assert_eq!(out.len(), scene.agents.len());
+}

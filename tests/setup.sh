@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# What the tests need that a fresh machine lacks: the wasm32 target, wasm-pack, and the
-# wasm-bindgen CLI of the version in Cargo.lock (wasm-pack would try to download it).
+# What the tests need that a fresh machine lacks: the wasm32 target, wasm-pack, the
+# wasm-bindgen CLI of the version in Cargo.lock (wasm-pack would try to download it), and
+# Eclipse SUMO from PyPI for `mfrbp simulate` (its tests skip, saying so, without it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
@@ -11,4 +12,9 @@ have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)
 if [ -n "$want" ] && [ "$have" != "$want" ]; then
   # Without --locked: one of its locked dependencies is not on the registry mirror.
   cargo install wasm-bindgen-cli --version "=$want" --force
+fi
+if ! command -v sumo >/dev/null && ! python3 -c 'import sumo' 2>/dev/null; then
+  python3 -m pip install --quiet eclipse-sumo 2>/dev/null \
+    || python3 -m pip install --quiet --break-system-packages eclipse-sumo \
+    || echo "note: could not install eclipse-sumo (pip); the SUMO tests will be skipped"
 fi

@@ -120,8 +120,8 @@ fn gz_output_is_gzip() {
 
 fn types() -> Vec<VehicleType> {
     vec![
-        VehicleType { id: "car".into(), class: Class::Auto, length_m: 4.572, width_m: 1.8288, hov: false, probability: 0.9 },
-        VehicleType { id: "lorry".into(), class: Class::Truck, length_m: 12.192, width_m: 2.4384, hov: false, probability: 0.1 },
+        VehicleType { id: "car".into(), class: Class::Auto, length_m: 4.572, width_m: 1.8288, hov: false, tau_s: 1.4, probability: 0.9 },
+        VehicleType { id: "lorry".into(), class: Class::Truck, length_m: 12.192, width_m: 2.4384, hov: false, tau_s: 1.7, probability: 0.1 },
     ]
 }
 
@@ -182,7 +182,8 @@ fn fcd_round_trips_through_the_reader() {
     let b = &rec.tracks[1];
     assert_eq!((b.first_frame, b.len(), b.length, b.width, b.class), (1, 2, 40.0, 8.0, 3));
     let d = &rec.tracks[2];
-    assert_eq!((d.lane[0], d.x[0], d.y[0]), (7, 66.0, 492.126)); // the on-ramp (lane 7); 150 m = 492.126 ft
+    // The on-ramp, 150 m = 492.126 ft along; the reader merges US-101's lane 7 into 6.
+    assert_eq!((d.lane[0], d.x[0], d.y[0]), (6, 66.0, 492.126));
     assert!(!prepare(rec.clone()).recording.tracks.is_empty());
 
     // The columns the reader does not keep, frame 1: a follows b (lane 3) by 100 ft, at
@@ -191,11 +192,14 @@ fn fcd_round_trips_through_the_reader() {
     assert!(rows.iter().all(|r| r.len() == 25));
     let col = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
     let pick = |r: &Vec<&str>, names: &[&str]| names.iter().map(|n| r[col(n)].to_string()).collect::<Vec<_>>().join(" ");
-    let cols = ["Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "v_Vel", "v_Acc", "Preceding", "Following", "Space_Headway", "Time_Headway", "Location"];
-    assert_eq!(pick(&rows[0], &cols), "1 1 2 1118847000100 32.81 1.64 2 0 100.00 3.05 us-101");
-    assert_eq!(pick(&rows[1], &cols), "1 2 2 1118847000200 32.81 0.00 0 0 0.00 0.00 us-101"); // now alone in lane 4
-    assert_eq!(pick(&rows[2], &cols), "2 1 2 1118847000100 40.00 -1.00 0 1 0.00 0.00 us-101");
-    assert_eq!(pick(&rows[4], &cols), "3 1 1 1118847000100 0.00 0.00 0 0 0.00 0.00 us-101");
+    let cols = [
+        "Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "v_Vel", "v_Acc", "Lane_ID", "Preceding", "Following",
+        "Space_Headway", "Time_Headway", "Location",
+    ];
+    assert_eq!(pick(&rows[0], &cols), "1 1 2 1118847000100 32.81 1.64 3 2 0 100.00 3.05 us-101");
+    assert_eq!(pick(&rows[1], &cols), "1 2 2 1118847000200 32.81 0.00 4 0 0 0.00 0.00 us-101"); // alone in lane 4
+    assert_eq!(pick(&rows[2], &cols), "2 1 2 1118847000100 40.00 -1.00 3 0 1 0.00 0.00 us-101");
+    assert_eq!(pick(&rows[4], &cols), "3 1 1 1118847000100 0.00 0.00 7 0 0 0.00 0.00 us-101");
 }
 
 #[test]
@@ -296,7 +300,7 @@ fn connections_join_lanes_of_the_same_slot() {
     assert!(con.contains(r#"<connection from="main_up" to="weave" fromLane="0" toLane="1"/>"#));
     assert!(con.contains(r#"<connection from="onramp" to="weave" fromLane="0" toLane="0"/>"#));
     assert!(con.contains(r#"<connection from="weave" to="offramp" fromLane="0" toLane="0"/>"#));
-    assert!(con.contains(r#"<delete from="approach" to="onramp"/>"#));
+    assert!(!con.contains(r#"from="approach" to="onramp""#));
     // I-80's acceleration lane (merge lane 0, slot 7) ends: no connection leaves it.
     let i80 = Site::I80.road().connections_xml();
     assert!(!i80.contains(r#"from="merge" to="main_down" fromLane="0""#));
@@ -314,7 +318,7 @@ fn demand_draws_sizes_per_seed() {
     assert!((trucks - 0.038).abs() < 1e-9);
     let i80 = Demand::of(Site::I80, 1);
     let hov: f64 = i80.types.iter().filter(|t| t.hov).map(|t| t.probability).sum();
-    assert!((hov - 0.15 * (1.0 - 0.038 - 0.005)).abs() < 1e-9, "{hov}");
+    assert!((hov - 0.3 * (1.0 - 0.038 - 0.005)).abs() < 1e-9, "{hov}");
     let xml = a.routes_xml(60.0);
     assert!(xml.contains(r#"<flow id="through" route="through" type="fleet" begin="0" end="60.0""#), "{xml}");
 }
@@ -336,10 +340,21 @@ fn missing_sumo_says_how_to_install_it() {
 // Realism figures
 // ---------------------------------------------------------------------------------------
 
-/// A CSV of `vehicles` (id, lane, Local_Y at frame 1 in ft, ft/s, lane from frame k on).
-fn csv_of(vehicles: &[(u32, u8, f32, f32, Option<(u32, u8)>)], frames: u32) -> String {
+/// A vehicle at constant speed for [`csv_of`].
+struct Driver {
+    id: u32,
+    lane: u8,
+    /// Local_Y at frame 1, ft; speed, ft/s.
+    y0: f32,
+    v: f32,
+    /// (frame, lane): the lane from that frame on.
+    change: Option<(u32, u8)>,
+}
+
+/// An NGSIM CSV of `drivers` over frames 1..=frames, each in its lane's centre.
+fn csv_of(drivers: &[Driver], frames: u32) -> String {
     let mut s = format!("{CSV_HEADER}\n");
-    for &(id, lane, y0, v, change) in vehicles {
+    for &Driver { id, lane, y0, v, change } in drivers {
         for f in 1..=frames {
             let l = match change {
                 Some((k, to)) if f >= k => to,
@@ -356,10 +371,13 @@ fn csv_of(vehicles: &[(u32, u8, f32, f32, Option<(u32, u8)>)], frames: u32) -> S
 fn figures_match_hand_computed_ones() {
     // Lane 2: three vehicles 100 ft apart at 50 ft/s (15.24 m/s). Lane 1: one at 30 ft/s,
     // far ahead, that changes to lane 2 at frame 51. 101 frames = 10 s.
-    let text = csv_of(
-        &[(1, 2, 0.0, 50.0, None), (2, 2, 100.0, 50.0, None), (3, 2, 200.0, 50.0, None), (4, 1, 1000.0, 30.0, Some((51, 2)))],
-        101,
-    );
+    let drivers = [
+        Driver { id: 1, lane: 2, y0: 0.0, v: 50.0, change: None },
+        Driver { id: 2, lane: 2, y0: 100.0, v: 50.0, change: None },
+        Driver { id: 3, lane: 2, y0: 200.0, v: 50.0, change: None },
+        Driver { id: 4, lane: 1, y0: 1000.0, v: 30.0, change: Some((51, 2)) },
+    ];
+    let text = csv_of(&drivers, 101);
     let (recs, _) = read_recordings(text.as_bytes(), "t.csv", &ReadOptions::default()).unwrap();
     let f = realism::figures(&recs);
     assert_eq!(f.vehicles, 4);
@@ -383,17 +401,25 @@ fn figures_match_hand_computed_ones() {
     assert!(table.contains("lane 2 speed (m/s)") && table.contains("time headway median (s)") && table.contains("real  simulated"), "{table}");
 }
 
-/// Prints the realism table of a 3-minute US-101 run against the dense real file
-/// (`cargo test --release --test sim -- --ignored --nocapture`).
+/// Prints the realism tables of 3-minute runs against the real files in `NGSIM_DIR` (else
+/// ../shared/ngsim): US-101 against the dense 07:50 file, I-80 against the 16:00 pairs file
+/// (its speeds; its headways and density span unrecorded vehicles). Run with
+/// `cargo test --release --test sim -- --ignored --nocapture`.
 #[test]
 #[ignore]
-fn realism_table_us101() {
-    let Some(_) = sumo_or_skip("realism_table_us101") else { return };
+fn realism_tables() {
+    let Some(_) = sumo_or_skip("realism_tables") else { return };
     let data = std::env::var_os("NGSIM_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("../shared/ngsim"));
-    let real = data.join("us101-0750-0805-commonroad.csv.gz");
-    let out = std::env::temp_dir().join("us101-simulated-realism.csv.gz");
-    let report = simulate(&SimOptions::new(Site::Us101, 3.0, 1, &out), &|m| eprintln!("{m}")).unwrap();
-    let real = realism::figures(&realism::load(&real, Some("us-101")).unwrap());
-    println!("{}", realism::table(&[("real", &real), ("simulated", &report.figures)]));
-    println!("{} vehicles, {} rows, {} bytes, {:.1} s wall ({:.1} s sumo)", report.vehicles, report.rows, report.bytes, report.wall_s, report.sumo_s);
+    for (site, file) in [(Site::Us101, "us101-0750-0805-commonroad.csv.gz"), (Site::I80, "i80-1600-1615-pairs-sparse.csv.gz")] {
+        let out = std::env::temp_dir().join(mfrbp::sim::default_file_name(site, 3.0, 1));
+        let report = simulate(&SimOptions::new(site, 3.0, 1, &out), &|m| eprintln!("{m}")).unwrap();
+        let real = realism::figures(&realism::load(&data.join(file), Some(site.location())).unwrap());
+        println!("{} ({file} vs {}):", site.name(), out.display());
+        println!("{}", realism::table(&[("real", &real), ("simulated", &report.figures)]));
+        println!(
+            "{} vehicles, {} rows, {} bytes, {:.1} s wall ({:.1} s in sumo)\n",
+            report.vehicles, report.rows, report.bytes, report.wall_s, report.sumo_s
+        );
+        std::fs::remove_file(&out).unwrap();
+    }
 }

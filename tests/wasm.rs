@@ -126,3 +126,13 @@ fn ngsim_bytes_become_replays_that_predict() {
     assert!(message(read_ngsim(&bytes, "a.csv", Some(opts)).unwrap_err()).contains("maxSeconds"));
     assert!(message(read_ngsim(b"", "empty.csv", None).unwrap_err()).contains("empty.csv"));
 }
+
+#[wasm_bindgen_test]
+fn the_default_scene_loads_in_the_wasm_library() {
+    let bytes = include_bytes!("../www/default-scene/us101-simulated-36s-seed1.csv.gz");
+    let replays = js_sys::Array::from(&read_ngsim(bytes, "us101-simulated-36s-seed1.csv.gz", None).unwrap_or_else(|e| panic!("{}", message(e))));
+    assert_eq!(replays.length(), 1);
+    let r = replays.get(0);
+    assert_eq!(prop(&r, "simulated").as_bool(), Some(true));
+    assert!(js_sys::Array::from(&prop(&r, "vehicles")).length() > 100);
+}

@@ -35,13 +35,15 @@ pub struct FcdReader<R> {
     input: R,
     name: String,
     line: u64,
+    /// Reused buffers: the current tag, and the text before it.
     tag: Vec<u8>,
+    gap: Vec<u8>,
 }
 
 impl<R: BufRead> FcdReader<R> {
     /// `name` is used in error messages.
     pub fn new(input: R, name: &str) -> Self {
-        FcdReader { input, name: name.to_string(), line: 1, tag: Vec::new() }
+        FcdReader { input, name: name.to_string(), line: 1, tag: Vec::new(), gap: Vec::new() }
     }
 
     fn error(&self, message: impl Into<String>, text: &[u8]) -> Error {
@@ -62,13 +64,15 @@ impl<R: BufRead> FcdReader<R> {
 
     /// The next tag's text between `<` and `>`, or None at the end of input.
     fn next_tag(&mut self) -> Result<Option<Vec<u8>>> {
-        let mut skipped = Vec::new();
-        if !self.read_until(b'<', &mut skipped)? {
-            return if skipped.iter().all(u8::is_ascii_whitespace) {
-                Ok(None)
-            } else {
-                Err(self.error("text after the last element", &skipped))
-            };
+        let mut gap = std::mem::take(&mut self.gap);
+        gap.clear();
+        let found = self.read_until(b'<', &mut gap)?;
+        if !found && !gap.iter().all(u8::is_ascii_whitespace) {
+            return Err(self.error("text after the last element", &gap));
+        }
+        self.gap = gap;
+        if !found {
+            return Ok(None);
         }
         let mut tag = std::mem::take(&mut self.tag);
         tag.clear();

@@ -116,7 +116,7 @@ fn write_input(dir: &Path, name: &'static str, text: &str) -> Result<&'static st
 
 /// Writes the network and routes into `dir` and runs netconvert; returns the SUMO
 /// arguments that load them.
-pub fn prepare_inputs(sumo: &Sumo, dir: &Path, road: &Road, demand: &Demand, end_s: f64) -> Result<Vec<String>> {
+fn prepare_inputs(sumo: &Sumo, dir: &Path, road: &Road, demand: &Demand, end_s: f64) -> Result<Vec<String>> {
     let nodes = write_input(dir, "road.nod.xml", &road.nodes_xml())?;
     let edges = write_input(dir, "road.edg.xml", &road.edges_xml())?;
     let connections = write_input(dir, "road.con.xml", &road.connections_xml())?;
@@ -163,7 +163,7 @@ fn sumo_args(seed: u64, end_s: f64, fcd: &str, study_edges: &str) -> Vec<String>
 /// Runs SUMO for `opts` and writes the NGSIM CSV; `progress` hears what it is doing.
 pub fn simulate(opts: &SimOptions, progress: &dyn Fn(&str)) -> Result<SimReport> {
     if !(opts.minutes.is_finite() && opts.minutes > 0.0 && opts.minutes <= 24.0 * 60.0) {
-        return Err(Error::invalid(format!("--minutes must be in (0, 1440], found {}", opts.minutes)));
+        return Err(Error::invalid(format!("the simulated minutes must be in (0, 1440], found {}", opts.minutes)));
     }
     if !(opts.warmup_s.is_finite() && opts.warmup_s >= 0.0) {
         return Err(Error::invalid(format!("the warm-up must be at least 0 s, found {}", opts.warmup_s)));

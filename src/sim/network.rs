@@ -14,6 +14,7 @@ use std::fmt::Write as _;
 
 use crate::error::{Error, Result};
 
+/// NGSIM works in feet, SUMO in metres.
 pub const M_PER_FT: f64 = 0.3048;
 /// NGSIM's lanes are about 12 ft wide; the project's API assumes 12 ft lanes from x = 0.
 pub const LANE_WIDTH_M: f64 = 12.0 * M_PER_FT;
@@ -90,8 +91,6 @@ pub struct Section {
     /// NGSIM Lane_ID of each lane, from SUMO index 0 (rightmost) leftwards.
     pub lanes: &'static [u8],
     pub speed_mps: f64,
-    /// Speed limit of the lane in slot 1, where it differs from the edge's.
-    pub median_speed_mps: Option<f64>,
     /// Inside the study area: its vehicles are written out.
     pub study: bool,
 }
@@ -151,7 +150,7 @@ impl Road {
         xs
     }
 
-    /// `nodes.nod.xml`: one node per section end, its shape a line across the lanes that
+    /// The nodes file: one node per section end, its shape a line across the lanes that
     /// meet there, so that edges end exactly at it (no junction area to jump over).
     pub fn nodes_xml(&self) -> String {
         let mut out = String::from("<nodes>\n");
@@ -169,7 +168,7 @@ impl Road {
         format!("n{i}")
     }
 
-    /// `edges.edg.xml`. An edge whose lanes do not start at the median (a ramp) gets an
+    /// The edges file. An edge whose lanes do not start at the median (a ramp) gets an
     /// explicit shape: SUMO's edge line is the left border of its leftmost lane.
     pub fn edges_xml(&self) -> String {
         let mut out = String::from("<edges>\n");
@@ -189,44 +188,26 @@ impl Road {
                 let y = -((left - 1) as f64) * LANE_WIDTH_M;
                 write!(out, r#" shape="{:.2},{y:.2} {:.2},{y:.2}""#, s.from_m, s.to_m).unwrap();
             }
-            let median = s.index_of_slot(1);
-            let median_speed = median.and(s.median_speed_mps);
-            let hov = median.filter(|_| self.hov_median);
-            if median_speed.is_none() && hov.is_none() {
-                out.push_str("/>\n");
-                continue;
+            match s.index_of_slot(1).filter(|_| self.hov_median) {
+                Some(i) => write!(out, ">\n    <lane index=\"{i}\" allow=\"hov motorcycle\"/>\n  </edge>\n").unwrap(),
+                None => out.push_str("/>\n"),
             }
-            out.push_str(">\n");
-            let i = median.expect("only a median lane gets attributes");
-            write!(out, r#"    <lane index="{i}""#).unwrap();
-            if let Some(v) = median_speed {
-                write!(out, r#" speed="{v:.2}""#).unwrap();
-            }
-            if hov.is_some() {
-                out.push_str(r#" allow="hov motorcycle""#);
-            }
-            out.push_str("/>\n  </edge>\n");
         }
         out.push_str("</edges>\n");
         out
     }
 
-    /// `connections.con.xml`: same-slot lanes of consecutive sections, and nothing else (a
-    /// `delete` for each pair of consecutive sections that share no slot, lest netconvert
-    /// guess a connection across a gore).
+    /// The connections file: same-slot lanes of consecutive sections. netconvert adds
+    /// none of its own between edges that share a node but no slot (the main road and a
+    /// ramp beside it), as the SUMO tests check.
     pub fn connections_xml(&self) -> String {
         let mut out = String::from("<connections>\n");
         for a in &self.sections {
             for b in self.sections.iter().filter(|b| b.from_m == a.to_m) {
-                let mut any = false;
                 for i in 0..a.lanes.len() {
                     if let Some(j) = b.index_of_slot(a.slot(i)) {
                         writeln!(out, r#"  <connection from="{}" to="{}" fromLane="{i}" toLane="{j}"/>"#, a.id, b.id).unwrap();
-                        any = true;
                     }
-                }
-                if !any {
-                    writeln!(out, r#"  <delete from="{}" to="{}"/>"#, a.id, b.id).unwrap();
                 }
             }
         }
@@ -241,18 +222,16 @@ const APPROACH_M: f64 = 400.0;
 const FREEWAY_MPS: f64 = 29.06;
 
 fn section(id: &'static str, from_m: f64, to_m: f64, right_slot: u8, lanes: &'static [u8], speed_mps: f64, study: bool) -> Section {
-    Section { id, from_m, to_m, right_slot, lanes, speed_mps, median_speed_mps: None, study }
-}
-
-/// Beyond the study area the traffic meets a bottleneck (the real sites' downstream
-/// congestion): a slower stretch whose queue spills back into the study area. The median
-/// lane's own limit gives it its own speed, as in the real data.
-fn bottleneck(id: &'static str, from_m: f64, to_m: f64, right_slot: u8, lanes: &'static [u8], speed_mps: f64, median_mps: f64) -> Section {
-    Section { median_speed_mps: Some(median_mps), ..section(id, from_m, to_m, right_slot, lanes, speed_mps, false) }
+    Section { id, from_m, to_m, right_slot, lanes, speed_mps, study }
 }
 
 /// US-101 as NGSIM's lane map has it: lanes 1-5; right of lane 5 the on-ramp (7) to Local_Y
 /// 620.8 ft, the auxiliary lane (6) to 1,325.3 ft, the off-ramp (8) after it.
+///
+/// Beyond the study area the traffic meets a bottleneck (the real site's downstream
+/// congestion): a slower stretch whose queue spills back into the study area. The median
+/// lane splits off there as a slower branch of its own, so that lane 1 queues on its own
+/// and is the slowest lane, as in the 07:50 data.
 fn us101() -> Road {
     const MAIN: &[u8] = &[5, 4, 3, 2, 1];
     const WEAVE: &[u8] = &[6, 5, 4, 3, 2, 1];
@@ -271,14 +250,16 @@ fn us101() -> Road {
             section("offramp", diverge, end, 6, &[8], 20.0, true),
             section("downstream", end, 700.0, 5, MAIN, FREEWAY_MPS, false),
             section("offramp_exit", end, 900.0, 6, &[8], 20.0, false),
-            bottleneck("bottleneck", 700.0, 1000.0, 5, MAIN, 15.0, 7.0),
-            section("exit", 1000.0, 1300.0, 5, MAIN, FREEWAY_MPS, false),
+            section("bottleneck", 700.0, 1000.0, 5, &[5, 4, 3, 2], 13.0, false),
+            section("left_branch", 700.0, 1000.0, 1, &[1], 6.0, false),
+            section("exit", 1000.0, 1300.0, 5, &[5, 4, 3, 2], FREEWAY_MPS, false),
         ],
     }
 }
 
 /// I-80 as NGSIM's lane map has it: lanes 1 (HOV) to 6, and the on-ramp (7) right of lane 6
-/// that runs beside the freeway, then becomes an acceleration lane and ends.
+/// that runs beside the freeway, then becomes an acceleration lane and ends. A slower
+/// stretch downstream makes the queue; the HOV lane, with fewer vehicles, moves faster.
 fn i80() -> Road {
     const MAIN: &[u8] = &[6, 5, 4, 3, 2, 1];
     const MERGE: &[u8] = &[7, 6, 5, 4, 3, 2, 1];
@@ -295,7 +276,7 @@ fn i80() -> Road {
             section("merge", joins, ends, 7, MERGE, FREEWAY_MPS, true),
             section("main_down", ends, end, 6, MAIN, FREEWAY_MPS, true),
             section("downstream", end, 560.0, 6, MAIN, FREEWAY_MPS, false),
-            bottleneck("bottleneck", 560.0, 860.0, 6, MAIN, 8.0, 13.0),
+            section("bottleneck", 560.0, 860.0, 6, MAIN, 7.0, false),
             section("exit", 860.0, 1160.0, 6, MAIN, FREEWAY_MPS, false),
         ],
     }

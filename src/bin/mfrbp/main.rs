@@ -119,6 +119,26 @@ enum Command {
         #[arg(long, default_value = "www/scenes")]
         scenes: PathBuf,
     },
+    /// Simulate NGSIM-like traffic with Eclipse SUMO (pip install eclipse-sumo); writes the NGSIM CSV format
+    Simulate {
+        /// Output .csv or .csv.gz [default: SITE-simulated-Mmin-seedS.csv.gz]
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Simulated minutes recorded (after a 90 s warm-up)
+        #[arg(long, default_value_t = 3.0)]
+        minutes: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// us101 or i80
+        #[arg(long, default_value = "us101", value_parser = |s: &str| mfrbp::sim::Site::parse(s).map_err(|e| e.to_string()))]
+        site: mfrbp::sim::Site,
+        /// Print realism figures real vs simulated against this NGSIM file or directory
+        #[arg(long, value_name = "DIR_OR_FILE")]
+        compare: Option<PathBuf>,
+        /// Keep SUMO's inputs and FCD output here
+        #[arg(long, value_name = "DIR")]
+        sumo_dir: Option<PathBuf>,
+    },
     /// Write synthetic traffic in the NGSIM CSV format (made in code; test fixtures, not a traffic model)
     #[command(hide = true)]
     Synth {
@@ -277,6 +297,31 @@ fn run(cli: Cli) -> Result<()> {
             println!("wrote {n} replays and index.json to {}", out.display());
             Ok(())
         }
+        Command::Simulate { out, minutes, seed, site, compare, sumo_dir } => {
+            use mfrbp::sim::{self, realism};
+            let out = out.unwrap_or_else(|| sim::default_file_name(site, minutes, seed).into());
+            let mut opts = sim::SimOptions::new(site, minutes, seed, &out);
+            opts.work_dir = sumo_dir;
+            let r = sim::simulate(&opts, &|m| eprintln!("{m}"))?;
+            println!(
+                "{}: {} vehicles, {} rows, {:.0} s simulated, {} bytes, {:.1} s ({:.1} s in sumo)",
+                r.out.display(),
+                r.vehicles,
+                r.rows,
+                r.simulated_s,
+                r.bytes,
+                r.wall_s,
+                r.sumo_s
+            );
+            match compare {
+                Some(p) => {
+                    let real = realism::figures(&realism::load(&p, Some(site.location()))?);
+                    print!("{}", realism::table(&[("real", &real), ("simulated", &r.figures)]));
+                }
+                None => print!("{}", realism::table(&[("simulated", &r.figures)])),
+            }
+            Ok(())
+        }
         Command::Synth { out, rows, seed, location } => {
             let cfg = mfrbp::synth::SynthConfig { rows, seed, location, ..Default::default() };
             std::fs::write(&out, mfrbp::synth::csv_bytes(&cfg)).with_context(|| format!("writing {}", out.display()))?;
@@ -288,15 +333,20 @@ fn run(cli: Cli) -> Result<()> {
             if !no_build {
                 serve::build_web_package(root)?;
             }
-            match (no_export, data.data.clone().or_else(ngsim::default_data_dir)) {
-                (false, Some(_)) => {
-                    let files = ngsim::data_files(&data_dir(&data)?)?;
-                    let _ = std::fs::remove_dir_all(&scenes);
-                    let n = serve::export_scenes(&files, &read_options(&data), &scenes, max_seconds)?;
-                    println!("exported {n} replays of {} NGSIM files to {}", files.len(), scenes.display());
-                }
-                _ if scenes.join("index.json").is_file() => println!("replays: {} as it is", scenes.display()),
-                _ => println!("no NGSIM data (give --data DIR or NGSIM_DIR): the page says how to get it and offers its file input"),
+            if !no_export {
+                let mut files = match data.data.clone().or_else(ngsim::default_data_dir) {
+                    Some(_) => ngsim::data_files(&data_dir(&data)?)?,
+                    None => {
+                        println!("no NGSIM data (give --data DIR or NGSIM_DIR): the page replays the simulated default scene");
+                        Vec::new()
+                    }
+                };
+                files.extend(serve::default_scenes(root));
+                let _ = std::fs::remove_dir_all(&scenes);
+                let n = serve::export_scenes(&files, &read_options(&data), &scenes, max_seconds)?;
+                println!("exported {n} replays of {} files to {}", files.len(), scenes.display());
+            } else {
+                println!("replays: {} as it is", scenes.display());
             }
             serve::serve_dir(&www, &scenes, &format!("{addr}:{port}"))
         }

@@ -31,7 +31,8 @@ fn slug(name: &str) -> String {
     s.split('-').filter(|p| !p.is_empty()).collect::<Vec<_>>().join("-")
 }
 
-/// Writes one JSON per recording (its busiest `max_seconds`) and `index.json`, busiest first.
+/// Writes one JSON per recording (its busiest `max_seconds`) and `index.json`: real
+/// recordings first, then simulated ones, the busiest first within each.
 pub fn export_scenes(files: &[PathBuf], opts: &ReadOptions, out: &Path, max_seconds: f32) -> Result<usize> {
     if !(max_seconds.is_finite() && max_seconds >= 1.0) {
         bail!("--max-seconds must be at least 1, got {max_seconds}");
@@ -44,7 +45,8 @@ pub fn export_scenes(files: &[PathBuf], opts: &ReadOptions, out: &Path, max_seco
         let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         replays.extend(read_replays(&bytes, &name, opts, max_frames)?);
     }
-    replays.sort_by(|a, b| b.mean_vehicles().total_cmp(&a.mean_vehicles()));
+    // Real recordings first, then simulated ones; the busiest first within each.
+    replays.sort_by(|a, b| a.simulated.cmp(&b.simulated).then(b.mean_vehicles().total_cmp(&a.mean_vehicles())));
     let mut index = Vec::new();
     for r in &replays {
         let path = format!("{}.json", slug(&r.name));
@@ -61,6 +63,16 @@ pub fn export_scenes(files: &[PathBuf], opts: &ReadOptions, out: &Path, max_seco
     }
     std::fs::write(out.join("index.json"), serde_json::to_vec_pretty(&index)?)?;
     Ok(index.len())
+}
+
+/// The committed simulated scenes (`mfrbp simulate`, under 1 MB each): what the page
+/// replays on a machine without NGSIM data, after any real recordings.
+pub fn default_scenes(root: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root.join("www/default-scene"))
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.to_string_lossy().ends_with(".csv.gz")).collect())
+        .unwrap_or_default();
+    files.sort();
+    files
 }
 
 /// `wasm-pack build --target web` into www/pkg, the package the page imports.
