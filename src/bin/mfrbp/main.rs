@@ -245,7 +245,7 @@ enum Bench {
         #[arg(long, hide = true)]
         threads: Option<usize>,
     },
-    /// Sample preparation on synthetic input the size of the full NGSIM data (rows/s, samples/s, peak memory)
+    /// Sample preparation on input the size of the full NGSIM data, synthetic or simulated by SUMO (rows/s, samples/s, peak memory)
     Prepare {
         /// Rows in all (the six full NGSIM files hold about 11.8 M)
         #[arg(long, default_value_t = 11_800_000)]
@@ -253,9 +253,12 @@ enum Bench {
         /// Number of files the rows are spread over
         #[arg(long, default_value_t = 6)]
         files: usize,
-        /// Where the synthetic files are written (reused when already there)
+        /// Where the input files are written (reused when already there)
         #[arg(long, default_value = "target/bench-ngsim")]
         dir: PathBuf,
+        /// synth (made in code, seconds) or sumo (`mfrbp simulate`'s US-101 traffic, minutes)
+        #[arg(long, default_value = "synth")]
+        source: String,
     },
     /// Latency of one prediction (median, p90) of a dense scene under L1-RBP and L1-MFRBP, native;
     /// tests/bench/predict.sh times the same scene in WebAssembly (Node)
@@ -289,7 +292,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Store { input, out, storage } => store_weights(&input, &out, storage),
         Command::Predict { scene, options } => predict_json(&scene, &options),
         Command::Bench(Bench::Train { batch, steps, threads }) => bench_train(batch, steps, threads),
-        Command::Bench(Bench::Prepare { rows, files, dir }) => bench_prepare(rows, files, &dir),
+        Command::Bench(Bench::Prepare { rows, files, dir, source }) => bench_prepare(rows, files, &dir, &source),
         Command::Bench(Bench::Predict { agents, runs, range_m, scene_out }) => bench::bench_predict(agents, runs, range_m, scene_out.as_deref()),
         Command::ExportScenes { data, out, max_seconds } => {
             let files = ngsim::data_files(&data_dir(&data)?)?;
@@ -478,20 +481,33 @@ fn peak_rss_mib() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
-fn bench_prepare(rows: u64, n_files: usize, dir: &Path) -> Result<()> {
+/// Rows per simulated minute of `mfrbp simulate --site us101` (measured: 214 k rows in 3 min).
+const SIM_ROWS_PER_MINUTE: f64 = 71_000.0;
+
+fn bench_prepare(rows: u64, n_files: usize, dir: &Path, source: &str) -> Result<()> {
     use mfrbp::synth::{write_csv, SynthConfig};
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let per_file = rows.div_ceil(n_files.max(1) as u64);
     let mut files = Vec::new();
-    let gen_bar = ProgressBar::new(n_files as u64).with_message("writing synthetic input");
+    let gen_bar = ProgressBar::new(n_files as u64).with_message(format!("writing {source} input"));
     for i in 0..n_files {
-        let path = dir.join(format!("synthetic-{i}-{per_file}.csv"));
+        let path = match source {
+            "synth" => dir.join(format!("synthetic-{i}-{per_file}.csv")),
+            "sumo" => dir.join(format!("us101-simulated-{i}-{per_file}.csv")),
+            _ => bail!("--source must be synth or sumo, got {source:?}"),
+        };
         if !path.exists() {
             let tmp = path.with_extension("partial");
-            let w = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(&tmp)?);
-            let cfg = SynthConfig { rows: per_file, seed: i as u64 + 1, location: "us-101".into(), ..Default::default() };
-            write_csv(w, &cfg)?;
-            std::fs::rename(&tmp, &path)?;
+            if source == "sumo" {
+                // SUMO writes a .partial of its own and renames it at the end.
+                let minutes = per_file as f64 / SIM_ROWS_PER_MINUTE;
+                mfrbp::sim::simulate(&mfrbp::sim::SimOptions::new(mfrbp::sim::Site::Us101, minutes, i as u64 + 1, &path), &|_| {})?;
+            } else {
+                let w = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(&tmp)?);
+                let cfg = SynthConfig { rows: per_file, seed: i as u64 + 1, location: "us-101".into(), ..Default::default() };
+                write_csv(w, &cfg)?;
+                std::fs::rename(&tmp, &path)?;
+            }
         }
         gen_bar.inc(1);
         files.push(path);
@@ -510,7 +526,7 @@ fn bench_prepare(rows: u64, n_files: usize, dir: &Path) -> Result<()> {
         }
     }
     let bytes: u64 = files.iter().map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0)).sum();
-    println!("prepare benchmark: {} files, {} rows, {:.0} MB of CSV, {} threads", n_files, total.rows, bytes as f64 / 1e6,
+    println!("prepare benchmark ({source} input): {} files, {} rows, {:.0} MB of CSV, {} threads", n_files, total.rows, bytes as f64 / 1e6,
         std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     println!("  wall time        {secs:.2} s (read, tracks, samples, grids, labels, split)");
     println!("  rows/s           {:.2} M", total.rows as f64 / secs / 1e6);
