@@ -341,7 +341,7 @@ impl Trainer {
     }
 
     /// Batches of scenes holding about `batch_size` loss targets, in `order`.
-    fn batches<'s>(&self, scenes: &'s [Scene], order: &[usize], split: Split, rng: &mut Rng) -> Result<Vec<Vec<PartData>>> {
+    fn batches(&self, scenes: &[Scene], order: &[usize], split: Split, rng: &mut Rng) -> Result<Vec<Vec<PartData>>> {
         let mut out = Vec::new();
         let mut cur: Vec<PartData> = Vec::new();
         let mut count = 0;

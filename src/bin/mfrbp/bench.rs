@@ -47,7 +47,7 @@ pub fn bench_predict(agents: usize, runs: usize, range_m: f32, scene_out: Option
     println!("native (threads: RAYON_NUM_THREADS={}), {agents} agents, {nbrs:.1} neighbours each on average, {runs} runs", std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into()));
     println!("{:<28} {:>10} {:>10} {:>8}", "configuration", "median ms", "p90 ms", "agents");
     for (name, options) in [
-        ("rbp", format!(r#"{{"configuration":"rbp"}}"#)),
+        ("rbp", r#"{"configuration":"rbp"}"#.to_string()),
         ("mfrbp", format!(r#"{{"configuration":"mfrbp","ego":{ego},"rangeM":{range_m}}}"#)),
     ] {
         let options: Options = serde_json::from_str(&options)?;
