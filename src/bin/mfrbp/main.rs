@@ -203,6 +203,10 @@ struct TrainArgs {
     /// Stop after this many epochs of this run (resume later with --resume)
     #[arg(long)]
     stop_after: Option<usize>,
+    /// Start from these weights (a directory of `mfrbp train`, e.g. pretrained on
+    /// `mfrbp simulate` traffic) instead of the seeded initialisation: fine-tuning
+    #[arg(long, value_name = "DIR")]
+    init_from: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -589,7 +593,12 @@ fn train(args: &TrainArgs) -> Result<()> {
         };
         cfg.model.pos_scale = args.pos_scale;
         cfg.model.cv_residual = args.cv_residual;
-        Trainer::new(cfg)?
+        let mut t = Trainer::new(cfg)?;
+        if let Some(dir) = &args.init_from {
+            t.load_weights(dir).with_context(|| format!("--init-from {}: weights of the same experiment and model sizes", dir.display()))?;
+            println!("starting from the weights in {}", dir.display());
+        }
+        t
     };
     let files_used: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
     println!("training {:?} on {}: {} training scenes, {} validation scenes -> {}", experiment, files_used.join(", "), train_scenes.len(), val_scenes.len(), out.display());
