@@ -138,15 +138,17 @@ impl Decoder {
 
 /// One-hot (lat | lon) rows of every mode for B targets, mode-major (index lon * 3 + lat).
 fn all_modes(b: usize, like: &Tensor) -> Result<Tensor> {
-    let mut onehot = vec![0f32; MODES * b * 5];
-    for m in 0..MODES {
-        for i in 0..b {
-            let row = &mut onehot[(m * b + i) * 5..][..5];
-            row[m % LAT_MODES] = 1.0;
-            row[LAT_MODES + m / LAT_MODES] = 1.0;
-        }
+    onehot_rows(&(0..MODES).flat_map(|m| std::iter::repeat_n(m, b)).collect::<Vec<_>>(), like)
+}
+
+/// One one-hot (lat | lon) row per mode index (lon * 3 + lat).
+fn onehot_rows(modes: &[usize], like: &Tensor) -> Result<Tensor> {
+    let mut onehot = vec![0f32; modes.len() * 5];
+    for (row, &m) in onehot.chunks_exact_mut(5).zip(modes) {
+        row[m % LAT_MODES] = 1.0;
+        row[LAT_MODES + m / LAT_MODES] = 1.0;
     }
-    Ok(Tensor::from_vec(onehot, (MODES * b, 5), like.device())?.to_dtype(like.dtype())?)
+    Ok(Tensor::from_vec(onehot, (modes.len(), 5), like.device())?.to_dtype(like.dtype())?)
 }
 
 #[derive(Debug, Clone)]
@@ -241,12 +243,7 @@ impl Csp {
         let (lat, lon) = self.maneuver_logits(ctx)?;
         let (lat, lon): (Vec<Vec<f32>>, Vec<Vec<f32>>) = (lat.to_vec2()?, lon.to_vec2()?);
         let best: Vec<usize> = lat.iter().zip(&lon).map(|(la, lo)| argmax(lo) * LAT_MODES + argmax(la)).collect();
-        let mut onehot = vec![0f32; best.len() * 5];
-        for (row, &m) in onehot.chunks_exact_mut(5).zip(&best) {
-            row[m % LAT_MODES] = 1.0;
-            row[LAT_MODES + m / LAT_MODES] = 1.0;
-        }
-        let onehot = Tensor::from_vec(onehot, (best.len(), 5), ctx.device())?.to_dtype(ctx.dtype())?;
+        let onehot = onehot_rows(&best, ctx)?;
         let mut out = self.decode(inp, ctx, Some(&onehot))?;
         out.most_likely = Some(best);
         out.predictions(inp, parts)

@@ -501,12 +501,12 @@ fn bench_prepare(rows: u64, n_files: usize, dir: &Path, source: &str) -> Result<
             _ => bail!("--source must be synth or sumo, got {source:?}"),
         };
         if !path.exists() {
-            let tmp = path.with_extension("partial");
             if source == "sumo" {
                 // SUMO writes a .partial of its own and renames it at the end.
                 let minutes = per_file as f64 / SIM_ROWS_PER_MINUTE;
                 mfrbp::sim::simulate(&mfrbp::sim::SimOptions::new(mfrbp::sim::Site::Us101, minutes, i as u64 + 1, &path), &|_| {})?;
             } else {
+                let tmp = path.with_extension("partial");
                 let w = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(&tmp)?);
                 let cfg = SynthConfig { rows: per_file, seed: i as u64 + 1, location: "us-101".into(), ..Default::default() };
                 write_csv(w, &cfg)?;
