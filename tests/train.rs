@@ -118,8 +118,9 @@ fn resuming_equals_uninterrupted_training() {
         .iter()
         .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
         .collect();
-    for experiment in [Experiment::Rbp, Experiment::Mfrbp] {
-        let cfg = TrainConfig { experiment, ..tiny() };
+    let regularised = TrainConfig { experiment: Experiment::Rbp, dropout: 0.3, weight_decay: 0.05, ..tiny() };
+    for cfg in [TrainConfig { experiment: Experiment::Rbp, ..tiny() }, TrainConfig { experiment: Experiment::Mfrbp, ..tiny() }, regularised] {
+        let experiment = cfg.experiment;
         let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
         let mut whole = Trainer::new(cfg.clone()).unwrap();
         whole.fit(&train, &val, a.path(), None, &mut |_, _, _, _, _| {}).unwrap();
@@ -182,4 +183,73 @@ fn a_finished_run_continues_to_a_higher_nll_cap() {
     more.fit(&train, &val, dir.path(), None, &mut |_, _, _, _, _| {}).unwrap();
     let nll = more.state.log.iter().filter(|l| l.phase == Phase::Nll).count();
     assert_eq!((more.state.log.len(), nll, more.state.finished), (5, 3, true));
+}
+
+fn tensors_of(dir: &std::path::Path) -> std::collections::HashMap<String, Tensor> {
+    candle_core::safetensors::load(dir.join("csp.safetensors"), &Device::Cpu).unwrap()
+}
+
+fn max_abs(t: Tensor) -> f32 {
+    t.abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap()
+}
+
+#[test]
+fn weight_decay_shrinks_weight_matrices_only() {
+    // The first Adam step is the same with and without decay (same seed, same gradients),
+    // so the difference is exactly lr * decay * the initial weights, and 0 for biases and
+    // for what got no gradient (the maneuver heads in the MSE phase), as PyTorch's AdamW.
+    let scenes = vec![training_scene(6)];
+    let (init, plain, decayed) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let cfg = TrainConfig { experiment: Experiment::Csp, ..tiny() };
+    let mut a = Trainer::new(cfg.clone()).unwrap();
+    a.save_weights(init.path()).unwrap();
+    a.step(&scenes, Phase::Mse).unwrap();
+    a.save_weights(plain.path()).unwrap();
+    let mut b = Trainer::new(TrainConfig { weight_decay: 0.5, ..cfg.clone() }).unwrap();
+    b.step(&scenes, Phase::Mse).unwrap();
+    b.save_weights(decayed.path()).unwrap();
+    let (w0, wa, wb) = (tensors_of(init.path()), tensors_of(plain.path()), tensors_of(decayed.path()));
+    let (mut decayed_n, mut kept_n) = (0, 0);
+    for (name, w) in &w0 {
+        let moved = max_abs((&wa[name] - w).unwrap()) > 0.0;
+        let want = if name.ends_with(".bias") || !moved {
+            kept_n += 1;
+            w.zeros_like().unwrap()
+        } else {
+            decayed_n += 1;
+            (w * (cfg.lr * 0.5)).unwrap()
+        };
+        let err = max_abs(((&wa[name] - &wb[name]).unwrap() - want).unwrap());
+        assert!(err < 1e-6, "{name}: off by {err}");
+    }
+    assert!(decayed_n > 5 && kept_n > 5, "{decayed_n} decayed, {kept_n} kept");
+}
+
+#[test]
+fn dropout_acts_in_training_only() {
+    let train = vec![training_scene(10)];
+    let val: Vec<Scene> = train
+        .iter()
+        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
+        .collect();
+    let cfg = TrainConfig { experiment: Experiment::Rbp, ..tiny() };
+    let (mut plain, mut dropped) = (Trainer::new(cfg.clone()).unwrap(), Trainer::new(TrainConfig { dropout: 0.5, ..cfg }).unwrap());
+    // Same initial weights: the same validation loss, dropout being off there.
+    let (va, vb) = (plain.evaluate_loss(&val, Split::Val, Phase::Mse).unwrap(), dropped.evaluate_loss(&val, Split::Val, Phase::Mse).unwrap());
+    assert_eq!(va, vb);
+    let (la, lb) = (plain.step(&train, Phase::Mse).unwrap().0, dropped.step(&train, Phase::Mse).unwrap().0);
+    assert!((la - lb).abs() > 1e-3 * la.abs(), "dropout did not change the training loss: {la} vs {lb}");
+}
+
+#[test]
+fn planning_keeps_an_ego_alone_in_range_without_a_plan() {
+    // One vehicle (as in the single-vehicle NGSIM files): with the ego planned nobody would
+    // be left to learn from; the scene is used as in MFRBP instead.
+    let mut t = Trainer::new(TrainConfig { experiment: Experiment::Planning, ..tiny() }).unwrap();
+    let (loss, n) = t.step(&[training_scene(1)], Phase::Mse).unwrap();
+    assert_eq!(n, 1);
+    assert!(loss.is_finite() && loss > 0.0, "{loss}");
+    // With neighbours the ego is planned and not a target.
+    let (_, n) = t.step(&[training_scene(8)], Phase::Mse).unwrap();
+    assert_eq!(n, 7);
 }

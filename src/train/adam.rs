@@ -11,6 +11,8 @@ pub struct Adam {
     v: Vec<Tensor>,
     pub step: u64,
     pub lr: f64,
+    /// Decoupled weight decay (AdamW) of the weight matrices; biases are not decayed.
+    pub weight_decay: f64,
     beta1: f64,
     beta2: f64,
     eps: f64,
@@ -22,7 +24,7 @@ impl Adam {
         let zeros = |v: &Var| v.as_tensor().zeros_like();
         let m = vars.iter().map(|(_, v)| zeros(v)).collect::<Result<_>>()?;
         let v = vars.iter().map(|(_, v)| zeros(v)).collect::<Result<_>>()?;
-        Ok(Adam { vars, m, v, step: 0, lr, beta1: 0.9, beta2: 0.999, eps: 1e-8 })
+        Ok(Adam { vars, m, v, step: 0, lr, weight_decay: 0.0, beta1: 0.9, beta2: 0.999, eps: 1e-8 })
     }
 
     /// One update; gradients are scaled so that their global norm is at most `clip`.
@@ -47,8 +49,12 @@ impl Adam {
             self.m[i] = ((&self.m[i] * b1)? + (&g * (1.0 - b1))?)?;
             self.v[i] = ((&self.v[i] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
             let update = ((&self.m[i] / bc1)? / ((&self.v[i] / bc2)?.sqrt()? + self.eps)?)?;
-            let var = &self.vars[i].1;
-            var.set(&(var.as_tensor() - (update * self.lr)?)?)?;
+            let (name, var) = &self.vars[i];
+            let mut w = var.as_tensor().clone();
+            if self.weight_decay > 0.0 && !name.ends_with(".bias") {
+                w = (w * (1.0 - self.lr * self.weight_decay))?;
+            }
+            var.set(&(w - (update * self.lr)?)?)?;
         }
         Ok(norm)
     }

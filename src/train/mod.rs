@@ -72,6 +72,13 @@ pub struct TrainConfig {
     /// Augmentation: mirror half of the training scenes left-right (see [`mirror`]).
     #[serde(default)]
     pub mirror: bool,
+    /// Decoupled weight decay of the weight matrices (AdamW; 0: plain Adam, the reference).
+    #[serde(default)]
+    pub weight_decay: f64,
+    /// Dropout on CSP's and FC-CSP's contexts (the decoders' and maneuver heads' input)
+    /// while training; 0: none, the reference.
+    #[serde(default)]
+    pub dropout: f64,
 }
 
 impl Default for TrainConfig {
@@ -89,6 +96,8 @@ impl Default for TrainConfig {
             range_ft: 60.0 / crate::ngsim::M_PER_FT,
             detach_futures: true,
             mirror: false,
+            weight_decay: 0.0,
+            dropout: 0.0,
         }
     }
 }
@@ -184,7 +193,8 @@ impl Trainer {
         seeded_init(&fc_vars, &mut rng)?;
         let mut vars = sorted_vars(&csp_vars, "csp.");
         vars.extend(sorted_vars(&fc_vars, "fccsp."));
-        let adam = Adam::new(vars, cfg.lr)?;
+        let mut adam = Adam::new(vars, cfg.lr)?;
+        adam.weight_decay = cfg.weight_decay;
         let state = TrainState {
             epochs_done: 0,
             phase: if cfg.mse_epochs > 0 { Phase::Mse } else { Phase::Nll },
@@ -224,18 +234,28 @@ impl Trainer {
                 }
                 let ego = scene.agents[candidates[rng.below(candidates.len())]].id;
                 let (sub, e) = within_range(scene, ego, self.cfg.range_ft)?;
-                let mut plan = Plan::new();
-                if planning {
-                    plan.insert(ego, sub.agents[e].fut.clone())?;
-                }
-                let mut level1 = Vec::new();
-                let mut fixed = vec![None; sub.len()];
-                for (i, role) in ego_roles(&sub, e, self.cfg.range_ft, planning).into_iter().enumerate() {
-                    match role {
-                        EgoRole::Plan => fixed[i] = Some(plan.predict(&sub, &[e], &[])?[0].means().collect()),
-                        EgoRole::Periphery => fixed[i] = Some(cv::extrapolate(&sub.agents[i]).to_vec()),
-                        EgoRole::Full => level1.push(i),
+                let roles = |planning: bool| -> Result<(Vec<usize>, Vec<Option<Vec<[f32; 2]>>>)> {
+                    let mut plan = Plan::new();
+                    if planning {
+                        plan.insert(ego, sub.agents[e].fut.clone())?;
                     }
+                    let mut level1 = Vec::new();
+                    let mut fixed = vec![None; sub.len()];
+                    for (i, role) in ego_roles(&sub, e, self.cfg.range_ft, planning).into_iter().enumerate() {
+                        match role {
+                            EgoRole::Plan => fixed[i] = Some(plan.predict(&sub, &[e], &[])?[0].means().collect()),
+                            EgoRole::Periphery => fixed[i] = Some(cv::extrapolate(&sub.agents[i]).to_vec()),
+                            EgoRole::Full => level1.push(i),
+                        }
+                    }
+                    Ok((level1, fixed))
+                };
+                let (mut level1, mut fixed) = roles(planning)?;
+                // An ego alone in its range (most scenes of the single-vehicle files) leaves
+                // planning nobody to predict; such a scene still teaches both levels the
+                // vehicle's own dynamics, as in MFRBP, so it is kept without a plan.
+                if planning && !level1.iter().any(|&i| counts(&sub, i)) {
+                    (level1, fixed) = roles(false)?;
                 }
                 (sub, level1, fixed)
             }
@@ -248,7 +268,8 @@ impl Trainer {
     }
 
     /// The joint loss of CSP and FC-CSP on a batch, and the number of loss targets.
-    fn loss(&self, parts: &[PartData], phase: Phase) -> Result<(Tensor, usize)> {
+    /// `dropout`: the generator of the dropout masks while training (None: no dropout).
+    fn loss(&self, parts: &[PartData], phase: Phase, mut dropout: Option<&mut Rng>) -> Result<(Tensor, usize)> {
         let dev = &self.device;
         let ps: Vec<Part> = parts.iter().map(|p| Part { scene: &p.scene, targets: &p.level1 }).collect();
         let mut inp = Inputs::new(&ps, dev)?;
@@ -294,7 +315,14 @@ impl Trainer {
             })
         };
         // CSP: the true mode for its loss and the most likely mode for FC-CSP's input.
-        let ctx = self.csp.context(&inp)?;
+        let p = self.cfg.dropout;
+        let mut drop = |ctx: Tensor| -> Result<Tensor> {
+            match dropout.as_deref_mut() {
+                Some(rng) if p > 0.0 => dropout_mask(&ctx, p, rng),
+                _ => Ok(ctx),
+            }
+        };
+        let ctx = drop(self.csp.context(&inp)?)?;
         let (lat_l, lon_l) = self.csp.maneuver_logits(&ctx)?;
         if self.cfg.experiment == Experiment::Csp {
             let traj = self.csp.decode(&inp, &ctx, Some(&onehot))?.traj.get(0)?;
@@ -333,7 +361,7 @@ impl Trainer {
         };
         let n_rows = index.len();
         inp.fut = Some(table.index_select(&Tensor::from_vec(index, n_rows, dev)?, 0)?);
-        let ctx_fc = self.fc.context(&inp)?;
+        let ctx_fc = drop(self.fc.context(&inp)?)?;
         let (fc_lat, fc_lon) = self.fc.maneuver_logits(&ctx_fc)?;
         let fc_true = self.fc.decode(&inp, &ctx_fc, Some(&onehot))?.traj.get(0)?;
 
@@ -370,7 +398,7 @@ impl Trainer {
         let order: Vec<usize> = (0..scenes.len()).collect();
         let (mut sum, mut n) = (0.0, 0usize);
         for batch in self.batches(scenes, &order, split, &mut rng)? {
-            let (l, k) = self.loss(&batch, phase)?;
+            let (l, k) = self.loss(&batch, phase, None)?;
             sum += l.to_scalar::<f32>()? as f64 * k as f64;
             n += k;
         }
@@ -387,7 +415,9 @@ impl Trainer {
     }
 
     fn update(&mut self, parts: &[PartData], phase: Phase) -> Result<(f64, usize)> {
-        let (loss, n) = self.loss(parts, phase)?;
+        let mut rng = self.state.rng.clone();
+        let (loss, n) = self.loss(parts, phase, Some(&mut rng))?;
+        self.state.rng = rng;
         let grads = loss.backward()?;
         self.adam.step(&grads, self.cfg.clip)?;
         self.state.adam_step = self.adam.step;
@@ -552,6 +582,14 @@ pub fn mirror(scene: &Scene) -> Result<Scene> {
         })
         .collect();
     Scene::new(scene.frame, agents)
+}
+
+/// Inverted dropout: each value kept with probability 1 - p and scaled by 1 / (1 - p), the
+/// mask drawn from the run's seeded generator so that a resumed run repeats it.
+fn dropout_mask(xs: &Tensor, p: f64, rng: &mut Rng) -> Result<Tensor> {
+    let keep = 1.0 / (1.0 - p) as f32;
+    let mask: Vec<f32> = (0..xs.elem_count()).map(|_| if (rng.uniform() as f64) < p { 0.0 } else { keep }).collect();
+    Ok((xs * Tensor::from_vec(mask, xs.dims(), xs.device())?)?)
 }
 
 /// One-hot (B, 5) of each target's most likely mode: argmax lat, argmax lon.

@@ -197,6 +197,12 @@ struct TrainArgs {
     /// Augment: mirror half of the training scenes left-right
     #[arg(long)]
     mirror: bool,
+    /// Regularise: decoupled weight decay of the weight matrices (AdamW), e.g. 0.01
+    #[arg(long, default_value_t = 0.0)]
+    weight_decay: f64,
+    /// Regularise: dropout probability on the models' contexts while training, e.g. 0.1
+    #[arg(long, default_value_t = 0.0)]
+    dropout: f64,
     /// Continue from OUT/checkpoint
     #[arg(long)]
     resume: bool,
@@ -562,6 +568,12 @@ fn count_bar(total: u64, template: &str) -> ProgressBar {
 fn train(args: &TrainArgs) -> Result<()> {
     use mfrbp::train::{scenes_for, Experiment, TrainConfig, Trainer};
     let experiment: Experiment = args.experiment.parse()?;
+    if !(0.0..1.0).contains(&args.dropout) {
+        bail!("--dropout {} is not a probability below 1", args.dropout);
+    }
+    if !(args.weight_decay >= 0.0 && args.weight_decay * args.lr < 1.0) {
+        bail!("--weight-decay {} must be at least 0 and below 1 / lr ({})", args.weight_decay, 1.0 / args.lr);
+    }
     let out = args.out.clone().unwrap_or_else(|| mfrbp::train::default_out(experiment));
     let files = selected_files(&args.data, &args.only)?;
     let loaded = load(&files, &args.data)?;
@@ -589,6 +601,8 @@ fn train(args: &TrainArgs) -> Result<()> {
             range_ft: args.range_m / ngsim::M_PER_FT,
             detach_futures: !args.no_detach,
             mirror: args.mirror,
+            weight_decay: args.weight_decay,
+            dropout: args.dropout,
             ..Default::default()
         };
         cfg.model.pos_scale = args.pos_scale;
