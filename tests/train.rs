@@ -102,6 +102,14 @@ fn a_tiny_model_overfits_a_few_samples() {
     assert!(last < 0.05 * first && last < 1.0, "MSE went from {first} to {last}");
 }
 
+/// The same scenes one frame later, their agents in the validation split.
+fn as_validation(train: &[Scene]) -> Vec<Scene> {
+    train
+        .iter()
+        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
+        .collect()
+}
+
 /// The per-epoch figures that do not depend on timing.
 fn losses(log: &[mfrbp::train::EpochLog]) -> Vec<(usize, Phase, f64, f64)> {
     log.iter().map(|l| (l.epoch, l.phase, l.train_loss, l.val_loss)).collect()
@@ -114,10 +122,7 @@ fn weights_of(dir: &std::path::Path) -> Vec<u8> {
 #[test]
 fn resuming_equals_uninterrupted_training() {
     let train = vec![training_scene(12), training_scene(7)];
-    let val: Vec<Scene> = train
-        .iter()
-        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
-        .collect();
+    let val = as_validation(&train);
     let regularised = TrainConfig { experiment: Experiment::Rbp, dropout: 0.3, weight_decay: 0.05, ..tiny() };
     for cfg in [TrainConfig { experiment: Experiment::Rbp, ..tiny() }, TrainConfig { experiment: Experiment::Mfrbp, ..tiny() }, regularised] {
         let experiment = cfg.experiment;
@@ -167,10 +172,7 @@ fn nll_stays_finite_when_rho_saturates_and_masked_steps_overflow() {
 #[test]
 fn a_finished_run_continues_to_a_higher_nll_cap() {
     let train = vec![training_scene(12)];
-    let val: Vec<Scene> = train
-        .iter()
-        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
-        .collect();
+    let val = as_validation(&train);
     let dir = tempfile::tempdir().unwrap();
     let mut t = Trainer::new(TrainConfig { experiment: Experiment::Csp, ..tiny() }).unwrap();
     t.fit(&train, &val, dir.path(), None, &mut |_, _, _, _, _| {}).unwrap();
@@ -228,10 +230,7 @@ fn weight_decay_shrinks_weight_matrices_only() {
 #[test]
 fn dropout_acts_in_training_only() {
     let train = vec![training_scene(10)];
-    let val: Vec<Scene> = train
-        .iter()
-        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
-        .collect();
+    let val = as_validation(&train);
     let cfg = TrainConfig { experiment: Experiment::Rbp, ..tiny() };
     let (mut plain, mut dropped) = (Trainer::new(cfg.clone()).unwrap(), Trainer::new(TrainConfig { dropout: 0.5, ..cfg }).unwrap());
     // Same initial weights: the same validation loss, dropout being off there.
