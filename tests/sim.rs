@@ -8,7 +8,7 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
 use mfrbp::ngsim::{prepare, read_recordings, ReadOptions, Recording};
-use mfrbp::sim::demand::{Class, Demand, VehicleType};
+use mfrbp::sim::demand::{Class, Demand, VehicleType, I80_HOV_SHARE};
 use mfrbp::sim::fcd::{FcdReader, Step};
 use mfrbp::sim::network::{local_ft, LANE_WIDTH_M, M_PER_FT};
 use mfrbp::sim::ngsim_writer::NgsimWriter;
@@ -318,7 +318,7 @@ fn demand_draws_sizes_per_seed() {
     assert!((trucks - 0.038).abs() < 1e-9);
     let i80 = Demand::of(Site::I80, 1);
     let hov: f64 = i80.types.iter().filter(|t| t.hov).map(|t| t.probability).sum();
-    assert!((hov - 0.3 * (1.0 - 0.038 - 0.005)).abs() < 1e-9, "{hov}");
+    assert!((hov - I80_HOV_SHARE * (1.0 - 0.038 - 0.005)).abs() < 1e-9, "{hov}");
     let xml = a.routes_xml(60.0);
     assert!(xml.contains(r#"<flow id="through" route="through" type="fleet" begin="0" end="60.0""#), "{xml}");
 }

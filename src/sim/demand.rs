@@ -98,7 +98,7 @@ const MOTORCYCLE_SHARE: f64 = 0.005;
 /// Tuned on the lane speeds of the I-80 follower tracks here (3 min, seed 1; real lane 1 /
 /// 2 / 3: 13.19 / 7.59 / 8.16 m/s): 0.3 gave 10.53 / 8.73 / 8.94, 0.2 gave 20.17 (free
 /// flow) / 8.14 / 7.87, 0.25 gives 13.09 / 8.45 / 8.33.
-const I80_HOV_SHARE: f64 = 0.25;
+pub const I80_HOV_SHARE: f64 = 0.25;
 
 /// The mainline flows are above what the downstream bottleneck passes, so its queue reaches
 /// back through the study area to the entry, where the demand waits (and is dropped after
