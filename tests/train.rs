@@ -252,3 +252,30 @@ fn planning_keeps_an_ego_alone_in_range_without_a_plan() {
     let (_, n) = t.step(&[training_scene(8)], Phase::Mse).unwrap();
     assert_eq!(n, 7);
 }
+
+#[test]
+fn weights_load_from_every_storage() {
+    // --init-from and --resume read f16 and 8-bit stores (`mfrbp store`) as well as f32.
+    use mfrbp::policy::weights::{store, Storage};
+    let cfg = TrainConfig { experiment: Experiment::Rbp, ..tiny() };
+    let mut a = Trainer::new(cfg.clone()).unwrap();
+    a.step(&[training_scene(6)], Phase::Mse).unwrap();
+    let f32_dir = tempfile::tempdir().unwrap();
+    a.save_weights(f32_dir.path()).unwrap();
+    for (storage, tol) in [(Storage::F32, 0.0), (Storage::F16, 1e-3), (Storage::Q8, 2e-2)] {
+        let dir = tempfile::tempdir().unwrap();
+        for file in ["csp.safetensors", "fccsp.safetensors"] {
+            let tensors = candle_core::safetensors::load(f32_dir.path().join(file), &Device::Cpu).unwrap();
+            candle_core::safetensors::save(&store(&tensors, storage).unwrap(), dir.path().join(file)).unwrap();
+        }
+        let mut b = Trainer::new(TrainConfig { seed: 7, ..cfg.clone() }).unwrap();
+        b.load_weights(dir.path()).unwrap();
+        let copy = tempfile::tempdir().unwrap();
+        b.save_weights(copy.path()).unwrap();
+        let (want, got) = (tensors_of(f32_dir.path()), tensors_of(copy.path()));
+        for (name, w) in &want {
+            let err = max_abs((w - &got[name]).unwrap());
+            assert!(err <= tol, "{storage:?} {name}: off by {err}");
+        }
+    }
+}

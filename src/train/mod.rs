@@ -517,10 +517,11 @@ impl Trainer {
         std::fs::write(dir.join("config.json"), cfg + "\n").map_err(|e| io(dir, e))
     }
 
+    /// The weights in `dir`, stored in any of `mfrbp store`'s formats (f32, f16, q8).
     pub fn load_weights(&mut self, dir: &Path) -> Result<()> {
-        self.csp_vars.load(dir.join("csp.safetensors"))?;
+        load_vars(&self.csp_vars, &dir.join("csp.safetensors"))?;
         if self.cfg.experiment != Experiment::Csp {
-            self.fc_vars.load(dir.join("fccsp.safetensors"))?;
+            load_vars(&self.fc_vars, &dir.join("fccsp.safetensors"))?;
         }
         Ok(())
     }
@@ -602,6 +603,16 @@ fn best_mode_onehot(lat: &Tensor, lon: &Tensor) -> Result<Tensor> {
         v[i * 5 + LAT_MODES + lo[i] as usize] = 1.0;
     }
     Ok(Tensor::from_vec(v, (la.len(), 5), lat.device())?)
+}
+
+/// Sets every variable of `vm` from a safetensors file of any storage, as f32.
+fn load_vars(vm: &VarMap, path: &Path) -> Result<()> {
+    let tensors = crate::policy::weights::load(candle_core::safetensors::load(path, &Device::Cpu)?)?;
+    for (name, var) in vm.data().lock().unwrap().iter() {
+        let t = tensors.get(name).ok_or_else(|| Error::invalid(format!("{}: no tensor {name}", path.display())))?;
+        var.set(t).map_err(|e| Error::invalid(format!("{}: {name}: {e}", path.display())))?;
+    }
+    Ok(())
 }
 
 fn io(path: &Path, e: std::io::Error) -> Error {
