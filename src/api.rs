@@ -63,7 +63,7 @@ pub struct ModeOutput {
     pub lat: u8,
     pub lon: u8,
     pub probability: f32,
-    pub mean: Vec<[f32; 2]>,
+    pub mean: Vec<[f64; 2]>,
     pub sigma: Vec<[f32; 3]>,
 }
 
@@ -74,7 +74,7 @@ pub struct AgentOutput {
     pub level: usize,
     pub policy: String,
     /// 25 points at 5 Hz from t + 0.2 s, metres.
-    pub mean: Vec<[f32; 2]>,
+    pub mean: Vec<[f64; 2]>,
     /// Per point: sigma_x, sigma_y (metres), rho.
     pub sigma: Vec<[f32; 3]>,
     pub lat_probs: Option<[f32; 3]>,
@@ -82,16 +82,36 @@ pub struct AgentOutput {
     pub modes: Option<Vec<ModeOutput>>,
 }
 
-fn ft(p: [f32; 2]) -> [f32; 2] {
-    [p[0] / M_PER_FT, p[1] / M_PER_FT]
+// The models are invariant to a shift along the road, so `predict` works with y measured
+// from the scene's own origin: f32 resolves 0.06 mm at y = 600 m but 0.004 mm at 50 m.
+// Without the shift, rounding alone moved predictions on a 640 m recording by 2 ulps
+// (1.2e-4 m) between native and wasm builds.
+
+/// Feet, y from `y0` metres.
+fn ft(p: [f32; 2], y0: f64) -> [f32; 2] {
+    [p[0] / M_PER_FT, ((f64::from(p[1]) - y0) / f64::from(M_PER_FT)) as f32]
 }
 
-fn m(p: [f32; 2]) -> [f32; 2] {
-    [p[0] * M_PER_FT, p[1] * M_PER_FT]
+/// Metres, y from 0 again.
+fn m(p: [f32; 2], y0: f64) -> [f64; 2] {
+    let m_per_ft = f64::from(M_PER_FT);
+    [f64::from(p[0]) * m_per_ft, f64::from(p[1]) * m_per_ft + y0]
+}
+
+/// The scene's longitudinal origin (metres): the agents' median current y, to the metre.
+fn y_origin(input: &SceneInput) -> f64 {
+    let mut ys: Vec<f64> = input.agents.iter().filter_map(|a| a.history.last()).map(|p| f64::from(p[1])).filter(|y| y.is_finite()).collect();
+    ys.sort_by(f64::total_cmp);
+    ys.get(ys.len() / 2).map_or(0.0, |y| y.round())
 }
 
 /// The library's scene (feet) of a JS scene (metres), with every problem named.
 pub fn scene_of(input: &SceneInput) -> Result<Scene> {
+    scene_from(input, 0.0)
+}
+
+/// `scene_of` with y measured from `y0` metres.
+fn scene_from(input: &SceneInput, y0: f64) -> Result<Scene> {
     if input.agents.is_empty() {
         return Err(Error::invalid("the scene has no agents"));
     }
@@ -115,7 +135,7 @@ pub fn scene_of(input: &SceneInput) -> Result<Scene> {
             if let Some(i) = points.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
                 return Err(bad(format!("history point {i} is not finite")));
             }
-            let hist: [[f32; 2]; HIST_LEN] = std::array::from_fn(|i| ft(points[i]));
+            let hist: [[f32; 2]; HIST_LEN] = std::array::from_fn(|i| ft(points[i], y0));
             let lane = match a.lane {
                 Some(0) => return Err(bad("lane must be at least 1 (1 = leftmost)".into())),
                 Some(l) => l,
@@ -143,6 +163,11 @@ pub fn scene_of(input: &SceneInput) -> Result<Scene> {
 
 /// The library's configuration of JS options.
 pub fn configuration_of(o: &Options) -> Result<Configuration> {
+    configuration_from(o, 0.0)
+}
+
+/// `configuration_of` with the plan's y measured from `y0` metres.
+fn configuration_from(o: &Options, y0: f64) -> Result<Configuration> {
     let max_level = o.max_level.unwrap_or(1);
     let ego = || o.ego.ok_or_else(|| Error::invalid(format!("configuration {:?} needs an ego id", o.configuration)));
     let range_ft = || match o.range_m {
@@ -154,14 +179,14 @@ pub fn configuration_of(o: &Options) -> Result<Configuration> {
         "mfrbp" => Ok(Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }),
         "planning" => {
             let plan = o.plan.as_ref().ok_or_else(|| Error::invalid("configuration \"planning\" needs the ego's plan"))?;
-            Ok(Configuration::Planning { ego: ego()?, range_ft: range_ft()?, max_level, plan: plan.iter().map(|&p| ft(p)).collect() })
+            Ok(Configuration::Planning { ego: ego()?, range_ft: range_ft()?, max_level, plan: plan.iter().map(|&p| ft(p, y0)).collect() })
         }
         other => Err(Error::invalid(format!("unknown configuration {other:?}: expected \"rbp\", \"mfrbp\" or \"planning\""))),
     }
 }
 
-fn steps_m(steps: &[Gaussian]) -> (Vec<[f32; 2]>, Vec<[f32; 3]>) {
-    let mean = steps.iter().map(|g| m(g.mean)).collect();
+fn steps_m(steps: &[Gaussian], y0: f64) -> (Vec<[f64; 2]>, Vec<[f32; 3]>) {
+    let mean = steps.iter().map(|g| m(g.mean, y0)).collect();
     let sigma = steps.iter().map(|g| [g.sigma_x * M_PER_FT, g.sigma_y * M_PER_FT, g.rho]).collect();
     (mean, sigma)
 }
@@ -207,8 +232,9 @@ pub fn embedded_models() -> Result<Vec<(&'static str, Models)>> {
 
 /// Predicts a JS scene with the given models (those of its configuration).
 pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> Result<Vec<AgentOutput>> {
-    let scene = scene_of(scene)?;
-    let config = configuration_of(options)?;
+    let y0 = y_origin(scene);
+    let scene = scene_from(scene, y0)?;
+    let config = configuration_from(options, y0)?;
     // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
     let modes = if options.all_modes { Modes::All } else { Modes::MostLikely };
     let (csp, fccsp) = (ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes));
@@ -218,12 +244,12 @@ pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> R
         .iter()
         .map(|a| {
             let p = a.prediction();
-            let (mean, sigma) = steps_m(&p.steps);
+            let (mean, sigma) = steps_m(&p.steps, y0);
             let modes = options.all_modes.then(|| {
                 p.modes
                     .iter()
                     .map(|md| {
-                        let (mean, sigma) = steps_m(&md.steps);
+                        let (mean, sigma) = steps_m(&md.steps, y0);
                         ModeOutput { lat: md.lat, lon: md.lon, probability: md.probability, mean, sigma }
                     })
                     .collect()

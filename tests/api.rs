@@ -50,3 +50,18 @@ fn the_embedded_weights_predict_in_metres() {
         assert!(y5 > 50.0 && y5 < 150.0, "5 s ahead: {y5} m");
     }
 }
+
+#[test]
+fn predictions_move_with_the_scene_along_the_road() {
+    // The same scene 600 m further down the road predicts the same motion, to f32's
+    // resolution near the origin: predict works from the scene's own origin.
+    let models = embedded_models().unwrap();
+    let (_, rbp) = models.iter().find(|(n, _)| *n == "rbp").unwrap();
+    let scene = SceneInput { agents: (0..6).map(|i| agent(i + 1, 1.8 + 3.66 * (i % 3) as f32, 5)).collect(), frame: 0 };
+    let mut far = scene.clone();
+    far.agents.iter_mut().for_each(|a| a.history.iter_mut().for_each(|p| p[1] += 600.0));
+    let opts: Options = serde_json::from_str(r#"{"configuration":"rbp"}"#).unwrap();
+    let (near, far) = (predict(&Cv::default(), rbp, &scene, &opts).unwrap(), predict(&Cv::default(), rbp, &far, &opts).unwrap());
+    let worst = near.iter().zip(&far).flat_map(|(a, b)| a.mean.iter().zip(&b.mean)).map(|(p, q)| (q[1] - p[1] - 600.0).abs().max((q[0] - p[0]).abs())).fold(0.0, f64::max);
+    assert!(worst < 1e-5, "600 m down the road the predictions differ by {worst} m");
+}
