@@ -78,17 +78,20 @@ function compare(label, s, options, p) {
     (a.modes || []).forEach((m, k) => { cmp(m.mean, b.modes[k].mean); worst = Math.max(worst, Math.abs(m.probability - b.modes[k].probability)); });
   });
   assert.ok(worst < 1e-4, `${label}, ${options.configuration}: wasm and native differ by ${worst}`);
+  return [worst, `${label}, ${options.configuration}`];
 }
 
 test("wasm predictions equal native predictions within 1e-4", (t) => {
   const p = new Predictor();
   const s = scene();
+  let largest = [0, ""];
+  const check = (...args) => { const r = compare(...args); if (r[0] > largest[0]) largest = r; };
   for (const options of [
     { configuration: "rbp", allModes: true },
     { configuration: "mfrbp", ego: 112, rangeM: 40 },
     { configuration: "planning", ego: 112, rangeM: 40, plan: planAhead(s.agents[12]) },
   ]) {
-    compare("made in code", s, options, p);
+    check("made in code", s, options, p);
   }
   const reals = realScenes();
   t.diagnostic(`real NGSIM scenes compared: ${reals.map(([n, r]) => `${n} (${r.agents.length} agents)`).join(", ") || "none"}`);
@@ -99,7 +102,8 @@ test("wasm predictions equal native predictions within 1e-4", (t) => {
       { configuration: "mfrbp", ego: ego.id, rangeM: 60 },
       { configuration: "planning", ego: ego.id, rangeM: 60, plan: planAhead(ego) },
     ]) {
-      compare(`${name} (${real.agents.length} agents)`, real, options, p);
+      check(`${name} (${real.agents.length} agents)`, real, options, p);
     }
   }
+  t.diagnostic(`largest wasm-native difference: ${largest[0].toExponential(2)} m (${largest[1]})`);
 });
