@@ -1,6 +1,8 @@
 //! Evaluation: RMSE and NLL per horizon, as the reference evaluate.py, and the paper's
 //! Table 1 protocol for the ego-centric experiments.
 
+use std::collections::BTreeMap;
+
 use serde::Serialize;
 
 use crate::error::Result;
@@ -21,21 +23,40 @@ pub struct Errors {
     /// Sum of the Gaussian negative log-likelihood (nats, positions in metres).
     pub nll: Vec<f64>,
     pub count: Vec<u64>,
+    /// The same squared errors and counts per vehicle id, for `bootstrap_ratio`.
+    #[serde(skip)]
+    pub by_vehicle: BTreeMap<u32, VehicleErrors>,
+}
+
+/// One vehicle's sums of squared errors (feet^2) and counts per future step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleErrors {
+    pub sq: [f64; FUT_LEN],
+    pub count: [u64; FUT_LEN],
+}
+
+impl Default for VehicleErrors {
+    fn default() -> Self {
+        VehicleErrors { sq: [0.0; FUT_LEN], count: [0; FUT_LEN] }
+    }
 }
 
 impl Default for Errors {
     fn default() -> Self {
-        Errors { sq: vec![0.0; FUT_LEN], nll: vec![0.0; FUT_LEN], count: vec![0; FUT_LEN] }
+        Errors { sq: vec![0.0; FUT_LEN], nll: vec![0.0; FUT_LEN], count: vec![0; FUT_LEN], by_vehicle: BTreeMap::new() }
     }
 }
 
 impl Errors {
     /// Adds the error of `pred` against `agent`'s ground-truth future (where it reaches).
     pub fn add(&mut self, agent: &Agent, pred: &Prediction) {
+        let vehicle = self.by_vehicle.entry(agent.id).or_default();
         for (k, (truth, g)) in agent.fut.iter().zip(&pred.steps).enumerate() {
             let (dx, dy) = ((truth[0] - g.mean[0]) as f64, (truth[1] - g.mean[1]) as f64);
             self.sq[k] += dx * dx + dy * dy;
             self.count[k] += 1;
+            vehicle.sq[k] += dx * dx + dy * dy;
+            vehicle.count[k] += 1;
             // NLL in metres, so that it does not depend on the unit of the data.
             let m = M_PER_FT as f64;
             let (sx, sy, r) = (g.sigma_x as f64 * m, g.sigma_y as f64 * m, (g.rho as f64).clamp(-1.0 + 1e-6, 1.0 - 1e-6));
@@ -50,6 +71,13 @@ impl Errors {
             self.sq[k] += o.sq[k];
             self.nll[k] += o.nll[k];
             self.count[k] += o.count[k];
+        }
+        for (id, v) in &o.by_vehicle {
+            let mine = self.by_vehicle.entry(*id).or_default();
+            for k in 0..FUT_LEN {
+                mine.sq[k] += v.sq[k];
+                mine.count[k] += v.count[k];
+            }
         }
     }
 
@@ -167,6 +195,50 @@ pub fn eval_ego_pass(
         progress();
     }
     Ok(pass)
+}
+
+/// RMSE(a) / RMSE(b) at future step k, with a 95% interval from a paired bootstrap over
+/// vehicles: `resamples` draws of as many vehicles as there are, with replacement, each
+/// bringing its samples of both columns. Vehicles are the clusters because one vehicle's
+/// samples in consecutive scenes are far from independent. None when b has no error there.
+pub fn bootstrap_ratio(a: &Errors, b: &Errors, k: usize, resamples: usize, rng: &mut Rng) -> Option<Interval> {
+    let empty = VehicleErrors::default();
+    let ids: Vec<u32> = a.by_vehicle.keys().chain(b.by_vehicle.keys()).copied().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    // Per vehicle: (sq a, n a, sq b, n b) at k.
+    let cells: Vec<[f64; 4]> = ids
+        .iter()
+        .map(|id| {
+            let (va, vb) = (a.by_vehicle.get(id).unwrap_or(&empty), b.by_vehicle.get(id).unwrap_or(&empty));
+            [va.sq[k], va.count[k] as f64, vb.sq[k], vb.count[k] as f64]
+        })
+        .filter(|c| c[1] + c[3] > 0.0)
+        .collect();
+    let ratio = |sum: [f64; 4]| (sum[1] > 0.0 && sum[2] > 0.0).then(|| ((sum[0] / sum[1]) / (sum[2] / sum[3])).sqrt());
+    let total = cells.iter().fold([0.0; 4], |s, c| std::array::from_fn(|j| s[j] + c[j]));
+    let ratio_all = ratio(total)?;
+    let mut draws: Vec<f64> = (0..resamples)
+        .filter_map(|_| {
+            let mut sum = [0.0; 4];
+            for _ in 0..cells.len() {
+                let c = &cells[rng.below(cells.len())];
+                sum.iter_mut().zip(c).for_each(|(s, x)| *s += x);
+            }
+            ratio(sum)
+        })
+        .collect();
+    draws.sort_by(f64::total_cmp);
+    let at = |q: f64| draws.get(((draws.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(ratio_all);
+    Some(Interval { value: ratio_all, low: at(0.025), high: at(0.975), clusters: cells.len() })
+}
+
+/// A figure with its 95% interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Interval {
+    pub value: f64,
+    pub low: f64,
+    pub high: f64,
+    /// The vehicles resampled.
+    pub clusters: usize,
 }
 
 /// Mean and standard deviation over passes of a per-pass figure.

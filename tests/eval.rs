@@ -4,7 +4,8 @@
 mod common;
 
 use common::cv_agent;
-use mfrbp::eval::{eval_policy, Errors, HORIZON_STEPS};
+use mfrbp::eval::{bootstrap_ratio, eval_policy, Errors, HORIZON_STEPS};
+use mfrbp::rng::Rng;
 use mfrbp::ngsim::{Scene, Split};
 use mfrbp::policy::{Cv, Gaussian, Prediction};
 
@@ -53,4 +54,36 @@ fn cv_figures_need_no_weights_and_count_only_the_split() {
     // Only agent 2 errs: dv * k^2 = 0.2 * 625 = 125 ft at 5 s -> sqrt(125^2 / 3) ft.
     let want = (125.0f64 * 125.0 / 3.0).sqrt() * 0.3048;
     assert!((e.rmse_m(24) - want).abs() < 1e-3, "{} vs {want}", e.rmse_m(24));
+}
+
+/// Errors of vehicles 1..=n, vehicle i off by `off(i)` ft at every step, `per` samples each.
+fn errors_of(n: u32, per: usize, off: impl Fn(u32) -> f32) -> Errors {
+    let mut e = Errors::default();
+    for i in 1..=n {
+        let mut a = cv_agent(i, 1, [0.0, 0.0], [0.0, 0.0]);
+        a.fut = vec![[off(i), 0.0]; 25];
+        (0..per).for_each(|_| e.add(&a, &constant_prediction([0.0, 0.0])));
+    }
+    e
+}
+
+#[test]
+fn the_bootstrap_interval_is_a_point_for_a_uniform_ratio_and_wide_for_one_outlier() {
+    let mut rng = Rng::new(1);
+    // Every vehicle's error halved: the ratio is 0.5 whichever vehicles are drawn.
+    let (a, b) = (errors_of(20, 3, |i| i as f32), errors_of(20, 3, |i| 2.0 * i as f32));
+    let r = bootstrap_ratio(&a, &b, 24, 500, &mut rng).unwrap();
+    assert_eq!(r.clusters, 20);
+    assert!((r.value - 0.5).abs() < 1e-9 && (r.low - 0.5).abs() < 1e-9 && (r.high - 0.5).abs() < 1e-9, "{r:?}");
+    // Equal but for one vehicle of 20 with a 10x error: the ratio is far from 1, yet the
+    // interval reaches 1 (the draws without that vehicle).
+    let c = errors_of(20, 3, |i| if i == 7 { 10.0 } else { 1.0 });
+    let d = errors_of(20, 3, |_| 1.0);
+    let r = bootstrap_ratio(&c, &d, 24, 2000, &mut rng).unwrap();
+    assert!(r.value > 2.0 && r.low <= 1.0 + 1e-9 && r.high > r.value, "{r:?}");
+    // A vehicle counts as one cluster however many samples it brings; merge keeps them apart.
+    let mut m = errors_of(2, 5, |_| 1.0);
+    m.merge(&errors_of(3, 1, |_| 1.0));
+    assert_eq!((m.by_vehicle.len(), m.by_vehicle[&1].count[24]), (3, 6));
+    assert!(bootstrap_ratio(&a, &Errors::default(), 24, 10, &mut rng).is_none(), "no errors in the denominator");
 }

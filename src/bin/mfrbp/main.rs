@@ -236,6 +236,9 @@ struct EvalArgs {
     range_m: f32,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Resamples of the paired bootstrap over vehicles that gives each goal's RMSE ratio a 95% interval (0: none)
+    #[arg(long, default_value_t = 2000)]
+    bootstrap: usize,
     /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -664,7 +667,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 fn eval(args: &EvalArgs) -> Result<()> {
-    use mfrbp::eval::{eval_ego_pass, eval_policy, eval_rbp, mean_std, Errors, HORIZON_STEPS};
+    use mfrbp::eval::{bootstrap_ratio, eval_ego_pass, eval_policy, eval_rbp, mean_std, Errors, HORIZON_STEPS};
     use mfrbp::policy::Cv;
     use mfrbp::scheduler::Policies;
     let split = match args.split.as_str() {
@@ -746,13 +749,47 @@ fn eval(args: &EvalArgs) -> Result<()> {
         print!(" {m:>20.3}");
     }
     println!();
+    // The goals' ratios with intervals: is a difference more than which vehicles the split drew?
+    let mut ratios = Vec::new();
+    if args.bootstrap > 0 {
+        let pooled = |name: &str| {
+            columns.iter().find(|(n, _)| n == name).map(|(_, passes)| {
+                let mut e = Errors::default();
+                passes.iter().for_each(|p| e.merge(p));
+                e
+            })
+        };
+        let mut header = false;
+        for (a, b) in [("CSP", "CV"), ("L1-RBP", "CSP"), ("L1-MFRBP", "CSP"), ("L1-MFRBP (planning)", "L1-MFRBP")] {
+            let (Some(ea), Some(eb)) = (pooled(a), pooled(b)) else { continue };
+            let mut rng = mfrbp::rng::Rng::new(args.seed);
+            let row: Vec<_> = HORIZON_STEPS.iter().map(|&k| bootstrap_ratio(&ea, &eb, k, args.bootstrap, &mut rng)).collect();
+            if !header {
+                let n = row.iter().flatten().map(|i| i.clusters).max().unwrap_or(0);
+                println!("RMSE ratios with 95% intervals (paired bootstrap over the {n} vehicles, {} resamples; passes pooled):", args.bootstrap);
+                print!("{:>30}", "ratio");
+                (1..=HORIZON_STEPS.len()).for_each(|h| print!("  {:>21}", format!("{h}s")));
+                println!();
+                header = true;
+            }
+            print!("{:>30}", format!("{a} / {b}"));
+            for i in &row {
+                match i {
+                    Some(i) => print!("  {:.3} [{:.3}, {:.3}]", i.value, i.low, i.high),
+                    None => print!("  {:>21}", "-"),
+                }
+            }
+            println!();
+            ratios.push(serde_json::json!({"numerator": a, "denominator": b, "by_horizon": row}));
+        }
+    }
     for (exp, column) in [("csp", "CSP"), ("rbp", "L1-RBP"), ("mfrbp", "L1-MFRBP"), ("planning", "L1-MFRBP (planning)")] {
         if !args.weights.join(exp).join("config.json").exists() {
             println!("({column} left out: no trained weights in {}/{exp}; run mfrbp train --experiment {exp})", args.weights.display());
         }
     }
     if let Some(path) = &args.json {
-        let doc = serde_json::json!({"split": args.split, "files": names, "weights": hashes, "passes": args.passes, "range_m": args.range_m, "table": table});
+        let doc = serde_json::json!({"split": args.split, "files": names, "weights": hashes, "passes": args.passes, "range_m": args.range_m, "table": table, "bootstrap_resamples": args.bootstrap, "ratios": ratios});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())
