@@ -87,3 +87,35 @@ fn the_bootstrap_interval_is_a_point_for_a_uniform_ratio_and_wide_for_one_outlie
     assert_eq!((m.by_vehicle.len(), m.by_vehicle[&1].count[24]), (3, 6));
     assert!(bootstrap_ratio(&a, &Errors::default(), 24, 10, &mut rng).is_none(), "no errors in the denominator");
 }
+
+#[test]
+fn the_eval_command_prints_and_writes_the_table_and_the_ratios() {
+    use mfrbp::synth::{csv_bytes, SynthConfig};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = SynthConfig { lanes: 3, road_ft: 300.0, rows: 4_000, location: "us-101".into(), ..Default::default() };
+    std::fs::write(dir.path().join("synth.csv"), csv_bytes(&cfg)).unwrap();
+    let json = dir.path().join("eval.json");
+    // The shipped weights, all samples, 1 pass.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mfrbp"))
+        .args(["eval", "--split", "all", "--passes", "1", "--bootstrap", "200", "--data"])
+        .arg(dir.path())
+        .arg("--json")
+        .arg(&json)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("paired bootstrap over the") && text.contains("L1-RBP / CSP"), "{text}");
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(doc["table"].as_array().unwrap().len(), 5);
+    let ratios = doc["ratios"].as_array().unwrap();
+    let pairs: Vec<String> = ratios.iter().map(|r| format!("{} / {}", r["numerator"].as_str().unwrap(), r["denominator"].as_str().unwrap())).collect();
+    assert_eq!(pairs, ["CSP / CV", "L1-RBP / CSP", "L1-MFRBP / CSP", "L1-MFRBP (planning) / L1-MFRBP"]);
+    for r in ratios {
+        for h in r["by_horizon"].as_array().unwrap() {
+            let (v, lo, hi) = (h["value"].as_f64().unwrap(), h["low"].as_f64().unwrap(), h["high"].as_f64().unwrap());
+            assert!(lo <= v + 1e-9 && v <= hi + 1e-9 && lo > 0.0, "{r}");
+        }
+    }
+}
