@@ -95,9 +95,9 @@ fn the_eval_command_prints_and_writes_the_table_and_the_ratios() {
     let cfg = SynthConfig { lanes: 3, road_ft: 300.0, rows: 4_000, location: "us-101".into(), ..Default::default() };
     std::fs::write(dir.path().join("synth.csv"), csv_bytes(&cfg)).unwrap();
     let json = dir.path().join("eval.json");
-    // The shipped weights, all samples, 1 pass.
+    // The shipped weights, all samples, 1 pass, and against themselves.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mfrbp"))
-        .args(["eval", "--split", "all", "--passes", "1", "--bootstrap", "200", "--data"])
+        .args(["eval", "--split", "all", "--passes", "1", "--bootstrap", "200", "--against", "weights", "--data"])
         .arg(dir.path())
         .arg("--json")
         .arg(&json)
@@ -116,6 +116,14 @@ fn the_eval_command_prints_and_writes_the_table_and_the_ratios() {
         for h in r["by_horizon"].as_array().unwrap() {
             let (v, lo, hi) = (h["value"].as_f64().unwrap(), h["low"].as_f64().unwrap(), h["high"].as_f64().unwrap());
             assert!(lo <= v + 1e-9 && v <= hi + 1e-9 && lo > 0.0, "{r}");
+        }
+    }
+    // The same weights on the same vehicles and egos: every ratio is exactly 1.
+    let against = doc["against"].as_array().unwrap();
+    assert_eq!(against.len(), 4, "CSP, L1-RBP, L1-MFRBP and planning");
+    for r in against {
+        for h in r["by_horizon"].as_array().unwrap() {
+            assert!(["value", "low", "high"].iter().all(|f| h[*f].as_f64() == Some(1.0)), "{r}");
         }
     }
 }

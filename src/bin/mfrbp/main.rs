@@ -239,6 +239,9 @@ struct EvalArgs {
     /// Resamples of the paired bootstrap over vehicles that gives each goal's RMSE ratio a 95% interval (0: none)
     #[arg(long, default_value_t = 2000)]
     bootstrap: usize,
+    /// Also evaluate the weights in this directory (same layout) and print each of its columns' RMSE over this one's, with intervals
+    #[arg(long, value_name = "DIR")]
+    against: Option<PathBuf>,
     /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -666,25 +669,17 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-fn eval(args: &EvalArgs) -> Result<()> {
-    use mfrbp::eval::{bootstrap_ratio, eval_ego_pass, eval_policy, eval_rbp, mean_std, Errors, HORIZON_STEPS};
+type Columns = Vec<(String, Vec<mfrbp::eval::Errors>)>;
+
+/// The table's columns (each a list of passes) for the weights under `weights`, and the
+/// weights' hashes; CV only with `with_cv`.
+fn eval_columns(args: &EvalArgs, weights: &Path, scenes: &[ngsim::Scene], split: Option<Split>, with_cv: bool) -> Result<(Columns, serde_json::Map<String, serde_json::Value>)> {
+    use mfrbp::eval::{eval_ego_pass, eval_policy, eval_rbp, Errors};
     use mfrbp::policy::Cv;
     use mfrbp::scheduler::Policies;
-    let split = match args.split.as_str() {
-        "all" => None,
-        s => Some(*Split::ALL.iter().find(|x| x.name() == s).with_context(|| format!("unknown split {s:?}: expected test, val, train or all"))?),
-    };
-    let files = selected_files(&args.data, &args.only)?;
-    let loaded = load(&files, &args.data)?;
-    let scenes: Vec<ngsim::Scene> = loaded
-        .iter()
-        .flat_map(|f| f.recordings.iter())
-        .flat_map(|p| (0..p.scenes.len()).map(move |k| p.scene(k)))
-        .filter(|s| !mfrbp::eval::targets(s, split).is_empty())
-        .collect();
     let range_ft = args.range_m / ngsim::M_PER_FT;
     let cv = Cv::default();
-    let mut columns: Vec<(String, Vec<Errors>)> = Vec::new();
+    let mut columns: Columns = Vec::new();
     let mut hashes = serde_json::Map::new();
     let bar = count_bar(0, "{msg} [{bar:30}] {pos}/{len} scenes eta {eta}");
     let tick = || bar.inc(1);
@@ -699,29 +694,86 @@ fn eval(args: &EvalArgs) -> Result<()> {
         columns.push((name.to_string(), v));
         Ok(())
     };
-    run("CV", 1, &mut |_| Ok(eval_policy(&scenes, split, &cv, &tick)?))?;
-    // The CSP baseline: CSP trained alone (weights/csp), as the paper's CSP*.
-    if let Some((csp, _, hash)) = load_models(&args.weights.join("csp"))? {
-        hashes.insert("csp".into(), hash.into());
-        run("CSP", 1, &mut |_| Ok(eval_policy(&scenes, split, &csp, &tick)?))?;
+    if with_cv {
+        run("CV", 1, &mut |_| Ok(eval_policy(scenes, split, &cv, &tick)?))?;
     }
-    let rbp = load_models(&args.weights.join("rbp"))?;
-    if let Some((csp, Some(fc), hash)) = &rbp {
-        hashes.insert("rbp".into(), hash.clone().into());
-        let p = Policies { cv: &cv, csp, fccsp: fc };
-        run("L1-RBP", 1, &mut |_| Ok(eval_rbp(&scenes, split, p, 1, &tick)?))?;
+    // The CSP baseline: CSP trained alone (weights/csp), as the paper's CSP*.
+    if let Some((csp, _, hash)) = load_models(&weights.join("csp"))? {
+        hashes.insert("csp".into(), hash.into());
+        run("CSP", 1, &mut |_| Ok(eval_policy(scenes, split, &csp, &tick)?))?;
+    }
+    if let Some((csp, Some(fc), hash)) = load_models(&weights.join("rbp"))? {
+        hashes.insert("rbp".into(), hash.into());
+        let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+        run("L1-RBP", 1, &mut |_| Ok(eval_rbp(scenes, split, p, 1, &tick)?))?;
     }
     for (name, exp, planning) in [("L1-MFRBP", "mfrbp", false), ("L1-MFRBP (planning)", "planning", true)] {
-        if let Some((csp, Some(fc), hash)) = load_models(&args.weights.join(exp))? {
+        if let Some((csp, Some(fc), hash)) = load_models(&weights.join(exp))? {
             hashes.insert(exp.into(), hash.into());
             let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
             run(name, args.passes, &mut |pass| {
                 let mut rng = mfrbp::rng::Rng::new(args.seed + pass as u64);
-                Ok(eval_ego_pass(&scenes, split, p, range_ft, planning, &mut rng, &tick)?.errors)
+                Ok(eval_ego_pass(scenes, split, p, range_ft, planning, &mut rng, &tick)?.errors)
             })?;
         }
     }
     bar.finish_and_clear();
+    Ok((columns, hashes))
+}
+
+/// A column's passes as one set of errors (the bootstrap resamples vehicles of all passes).
+fn pooled(columns: &Columns, name: &str) -> Option<mfrbp::eval::Errors> {
+    columns.iter().find(|(n, _)| n == name).map(|(_, passes)| {
+        let mut e = mfrbp::eval::Errors::default();
+        passes.iter().for_each(|p| e.merge(p));
+        e
+    })
+}
+
+/// Prints rows of RMSE ratios a / b (named by their columns) with their bootstrap intervals
+/// under `title`; returns them as JSON.
+fn print_ratios(args: &EvalArgs, title: &str, pairs: &[(&str, &str, mfrbp::eval::Errors, mfrbp::eval::Errors)]) -> Vec<serde_json::Value> {
+    use mfrbp::eval::{bootstrap_ratio, HORIZON_STEPS};
+    let mut out = Vec::new();
+    for (i, (num, den, a, b)) in pairs.iter().enumerate() {
+        let mut rng = mfrbp::rng::Rng::new(args.seed);
+        let row: Vec<_> = HORIZON_STEPS.iter().map(|&k| bootstrap_ratio(a, b, k, args.bootstrap, &mut rng)).collect();
+        if i == 0 {
+            let n = row.iter().flatten().map(|i| i.clusters).max().unwrap_or(0);
+            println!("{title} with 95% intervals (paired bootstrap over the {n} vehicles, {} resamples; passes pooled):", args.bootstrap);
+            print!("{:>30}", "ratio");
+            (1..=HORIZON_STEPS.len()).for_each(|h| print!("  {:>21}", format!("{h}s")));
+            println!();
+        }
+        let label = if num == den { num.to_string() } else { format!("{num} / {den}") };
+        print!("{label:>30}");
+        for i in &row {
+            match i {
+                Some(i) => print!("  {:.3} [{:.3}, {:.3}]", i.value, i.low, i.high),
+                None => print!("  {:>21}", "-"),
+            }
+        }
+        println!();
+        out.push(serde_json::json!({"numerator": num, "denominator": den, "by_horizon": row}));
+    }
+    out
+}
+
+fn eval(args: &EvalArgs) -> Result<()> {
+    use mfrbp::eval::{mean_std, HORIZON_STEPS};
+    let split = match args.split.as_str() {
+        "all" => None,
+        s => Some(*Split::ALL.iter().find(|x| x.name() == s).with_context(|| format!("unknown split {s:?}: expected test, val, train or all"))?),
+    };
+    let files = selected_files(&args.data, &args.only)?;
+    let loaded = load(&files, &args.data)?;
+    let scenes: Vec<ngsim::Scene> = loaded
+        .iter()
+        .flat_map(|f| f.recordings.iter())
+        .flat_map(|p| (0..p.scenes.len()).map(move |k| p.scene(k)))
+        .filter(|s| !mfrbp::eval::targets(s, split).is_empty())
+        .collect();
+    let (columns, hashes) = eval_columns(args, &args.weights, &scenes, split, true)?;
     let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
     println!("RMSE (m) on the {} split of {} ({} scenes); ego-centric columns: mean +- std over {} passes, range {} m", args.split, names.join(", "), scenes.len(), args.passes, args.range_m);
     print!("{:>8}", "horizon");
@@ -750,37 +802,25 @@ fn eval(args: &EvalArgs) -> Result<()> {
     }
     println!();
     // The goals' ratios with intervals: is a difference more than which vehicles the split drew?
-    let mut ratios = Vec::new();
+    let (mut ratios, mut against) = (Vec::new(), Vec::new());
     if args.bootstrap > 0 {
-        let pooled = |name: &str| {
-            columns.iter().find(|(n, _)| n == name).map(|(_, passes)| {
-                let mut e = Errors::default();
-                passes.iter().for_each(|p| e.merge(p));
-                e
-            })
-        };
-        let mut header = false;
-        for (a, b) in [("CSP", "CV"), ("L1-RBP", "CSP"), ("L1-MFRBP", "CSP"), ("L1-MFRBP (planning)", "L1-MFRBP")] {
-            let (Some(ea), Some(eb)) = (pooled(a), pooled(b)) else { continue };
-            let mut rng = mfrbp::rng::Rng::new(args.seed);
-            let row: Vec<_> = HORIZON_STEPS.iter().map(|&k| bootstrap_ratio(&ea, &eb, k, args.bootstrap, &mut rng)).collect();
-            if !header {
-                let n = row.iter().flatten().map(|i| i.clusters).max().unwrap_or(0);
-                println!("RMSE ratios with 95% intervals (paired bootstrap over the {n} vehicles, {} resamples; passes pooled):", args.bootstrap);
-                print!("{:>30}", "ratio");
-                (1..=HORIZON_STEPS.len()).for_each(|h| print!("  {:>21}", format!("{h}s")));
-                println!();
-                header = true;
-            }
-            print!("{:>30}", format!("{a} / {b}"));
-            for i in &row {
-                match i {
-                    Some(i) => print!("  {:.3} [{:.3}, {:.3}]", i.value, i.low, i.high),
-                    None => print!("  {:>21}", "-"),
-                }
-            }
-            println!();
-            ratios.push(serde_json::json!({"numerator": a, "denominator": b, "by_horizon": row}));
+        let goals: Vec<_> = [("CSP", "CV"), ("L1-RBP", "CSP"), ("L1-MFRBP", "CSP"), ("L1-MFRBP (planning)", "L1-MFRBP")]
+            .iter()
+            .filter_map(|&(a, b)| Some((a, b, pooled(&columns, a)?, pooled(&columns, b)?)))
+            .collect();
+        ratios = print_ratios(args, "RMSE ratios", &goals);
+    }
+    if let Some(other) = &args.against {
+        // Each column of the other weights against the same column here, on the same vehicles.
+        let (theirs, _) = eval_columns(args, other, &scenes, split, false)?;
+        let pairs: Vec<_> = theirs
+            .iter()
+            .filter_map(|(n, _)| Some((n.as_str(), n.as_str(), pooled(&theirs, n)?, pooled(&columns, n)?)))
+            .collect();
+        if pairs.is_empty() {
+            println!("(--against {}: no column in common with {})", other.display(), args.weights.display());
+        } else {
+            against = print_ratios(args, &format!("RMSE of {} / RMSE of {}", other.display(), args.weights.display()), &pairs);
         }
     }
     for (exp, column) in [("csp", "CSP"), ("rbp", "L1-RBP"), ("mfrbp", "L1-MFRBP"), ("planning", "L1-MFRBP (planning)")] {
@@ -789,7 +829,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
         }
     }
     if let Some(path) = &args.json {
-        let doc = serde_json::json!({"split": args.split, "files": names, "weights": hashes, "passes": args.passes, "range_m": args.range_m, "table": table, "bootstrap_resamples": args.bootstrap, "ratios": ratios});
+        let doc = serde_json::json!({"split": args.split, "files": names, "weights": hashes, "passes": args.passes, "range_m": args.range_m, "table": table, "bootstrap_resamples": args.bootstrap, "ratios": ratios, "against_weights": args.against, "against": against});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())
