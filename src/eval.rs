@@ -23,7 +23,9 @@ pub struct Errors {
     /// Sum of the Gaussian negative log-likelihood (nats, positions in metres).
     pub nll: Vec<f64>,
     pub count: Vec<u64>,
-    /// The same squared errors and counts per vehicle id, for `bootstrap_ratio`.
+    /// The same squared errors and counts per vehicle id, for `bootstrap_ratio`. Vehicles of
+    /// different recordings that share an id fall into one cluster, which only widens the
+    /// intervals (Table 1 is evaluated on one recording).
     #[serde(skip)]
     pub by_vehicle: BTreeMap<u32, VehicleErrors>,
 }
