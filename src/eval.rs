@@ -1,7 +1,7 @@
 //! Evaluation: RMSE and NLL per horizon, as the reference evaluate.py, and the paper's
 //! Table 1 protocol for the ego-centric experiments.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use serde::Serialize;
 
@@ -31,16 +31,10 @@ pub struct Errors {
 }
 
 /// One vehicle's sums of squared errors (feet^2) and counts per future step.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct VehicleErrors {
     pub sq: [f64; FUT_LEN],
     pub count: [u64; FUT_LEN],
-}
-
-impl Default for VehicleErrors {
-    fn default() -> Self {
-        VehicleErrors { sq: [0.0; FUT_LEN], count: [0; FUT_LEN] }
-    }
 }
 
 impl Default for Errors {
@@ -205,7 +199,7 @@ pub fn eval_ego_pass(
 /// samples in consecutive scenes are far from independent. None when b has no error there.
 pub fn bootstrap_ratio(a: &Errors, b: &Errors, k: usize, resamples: usize, rng: &mut Rng) -> Option<Interval> {
     let empty = VehicleErrors::default();
-    let ids: Vec<u32> = a.by_vehicle.keys().chain(b.by_vehicle.keys()).copied().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let ids: BTreeSet<u32> = a.by_vehicle.keys().chain(b.by_vehicle.keys()).copied().collect();
     // Per vehicle: (sq a, n a, sq b, n b) at k.
     let cells: Vec<[f64; 4]> = ids
         .iter()
