@@ -13,7 +13,7 @@ use crate::ngsim::samples::{HIST_LEN, STEP};
 use crate::ngsim::replay::FRAME_S;
 use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene, M_PER_FT};
 use crate::policy::{Csp, CspConfig, Cv, FcCsp, Gaussian, Modes};
-use crate::scheduler::{Configuration, Policies};
+use crate::scheduler::{Configuration, EgoRole, Policies};
 
 /// NGSIM lanes are about 12 ft wide; used where an agent comes without a lane.
 const LANE_WIDTH_FT: f32 = 12.0;
@@ -73,6 +73,9 @@ pub struct AgentOutput {
     pub id: u32,
     pub level: usize,
     pub policy: String,
+    /// "full" (the level-k assignment), "periphery" (level 0, CV, at the edge of the ego's
+    /// sensor range) or "plan" (the planning ego). Agents beyond the range are not returned.
+    pub role: EgoRole,
     /// 25 points at 5 Hz from t + 0.2 s, metres.
     pub mean: Vec<[f64; 2]>,
     /// Per point: sigma_x, sigma_y (metres), rho.
@@ -242,7 +245,8 @@ pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> R
     Ok(out
         .agents
         .iter()
-        .map(|a| {
+        .zip(&out.roles)
+        .map(|(a, &role)| {
             let p = a.prediction();
             let (mean, sigma) = steps_m(&p.steps, y0);
             let modes = options.all_modes.then(|| {
@@ -254,7 +258,7 @@ pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> R
                     })
                     .collect()
             });
-            AgentOutput { id: a.id, level: a.level, policy: a.policy().to_string(), mean, sigma, lat_probs: p.lat_probs, lon_probs: p.lon_probs, modes }
+            AgentOutput { id: a.id, level: a.level, policy: a.policy().to_string(), role, mean, sigma, lat_probs: p.lat_probs, lon_probs: p.lon_probs, modes }
         })
         .collect())
 }

@@ -140,6 +140,8 @@ pub fn is_peripheral(agent: [f32; 2], ego: [f32; 2], range_ft: f32) -> bool {
 pub struct ScenePrediction {
     pub scene: Scene,
     pub agents: Vec<AgentPrediction>,
+    /// Each agent's role (RBP: every agent [`EgoRole::Full`]), in the same order.
+    pub roles: Vec<EgoRole>,
 }
 
 impl Configuration {
@@ -163,7 +165,7 @@ impl Configuration {
         match self {
             Configuration::Rbp { max_level } => {
                 let agents = run(scene, |_, _| rbp(*max_level))?;
-                Ok(ScenePrediction { scene: scene.clone(), agents })
+                Ok(ScenePrediction { scene: scene.clone(), roles: vec![EgoRole::Full; agents.len()], agents })
             }
             Configuration::Mfrbp { ego, range_ft, max_level } | Configuration::Planning { ego, range_ft, max_level, .. } => {
                 let (sub, ego_at) = within_range(scene, *ego, *range_ft)?;
@@ -177,14 +179,15 @@ impl Configuration {
                     EgoRole::Periphery => Assignment { level: 0, policies: vec![policies.cv] },
                     EgoRole::Full => rbp(*max_level),
                 })?;
-                Ok(ScenePrediction { scene: sub, agents })
+                Ok(ScenePrediction { scene: sub, agents, roles })
             }
         }
     }
 }
 
 /// What an agent of an ego-centric scene (MFRBP, planning) is given.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum EgoRole {
     /// The ego of planning-aware MFRBP: its plan is its level-0 and only prediction.
     Plan,

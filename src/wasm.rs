@@ -50,6 +50,9 @@ export interface AgentPrediction {
   id: number;
   level: number;
   policy: "CV" | "CSP" | "FC-CSP" | "plan";
+  /** The scheduler's rule: "full" (level k), "periphery" (level 0, CV, at the edge of the
+   * ego's sensor range) or "plan" (the planning ego). Agents beyond the range are not returned. */
+  role: "full" | "periphery" | "plan";
   /** 25 points at 5 Hz from t + 0.2 s, metres. */
   mean: Point[];
   /** Per point: sigma_x, sigma_y (metres), rho. */
