@@ -20,6 +20,7 @@ pub mod sim;
 #[cfg(all(feature = "cli", not(target_arch = "wasm32")))]
 pub mod train;
 pub mod synth;
+pub mod units;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;

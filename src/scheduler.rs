@@ -4,7 +4,7 @@
 //! The scheduler sees models only through [`Policy`]; it knows nothing of candle.
 
 use crate::error::{Error, Result};
-use crate::ngsim::samples::GRID_REACH_FT;
+use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
 use crate::ngsim::Scene;
 use crate::policy::{Plan, Policy, Prediction};
 
@@ -103,13 +103,10 @@ pub struct Policies<'p> {
     pub fccsp: &'p dyn Policy,
 }
 
-/// Half the lateral extent of an agent's neighbour grid: its own lane and one lane either
-/// side, NGSIM lanes being about 12 ft wide.
-pub const GRID_HALF_WIDTH_FT: f32 = 18.0;
 /// Levels beyond this are rejected (each level is one more forward of every agent).
 pub const MAX_LEVEL: usize = 8;
 /// Sensor ranges beyond this are rejected as absurd (1 km).
-pub const MAX_RANGE_FT: f32 = 1000.0 / crate::ngsim::M_PER_FT;
+pub const MAX_RANGE_FT: f32 = 1000.0 / M_PER_FT;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Configuration {
@@ -153,6 +150,10 @@ impl Configuration {
         }
     }
 
+    /// Runs Algorithm 1 on `scene` under this configuration with `policies` (CV for the
+    /// periphery, CSP at level 0, FC-CSP above). For MFRBP and planning the result holds
+    /// only the agents within the sensor range, each with its [`EgoRole`]. Errors: a level
+    /// above [`MAX_LEVEL`], an unusable range, an ego not in the scene, a bad plan.
     pub fn predict(&self, scene: &Scene, policies: Policies) -> Result<ScenePrediction> {
         if self.max_level() > MAX_LEVEL {
             return Err(Error::invalid(format!("maximum level {} is too high: at most {MAX_LEVEL}", self.max_level())));
@@ -219,7 +220,7 @@ pub fn within_range(scene: &Scene, ego: u32, range_ft: f32) -> Result<(Scene, us
     if !(range_ft.is_finite() && range_ft > 0.0 && range_ft <= MAX_RANGE_FT) {
         return Err(Error::invalid(format!(
             "sensor range {range_ft} ft ({:.1} m) is not usable: expected more than 0 and at most {MAX_RANGE_FT:.0} ft (1000 m)",
-            range_ft * crate::ngsim::M_PER_FT
+            range_ft * M_PER_FT
         )));
     }
     let e = scene.index_of(ego).ok_or_else(|| {

@@ -9,9 +9,8 @@
 use std::io::Write;
 
 use crate::rng::Rng;
-
-/// The US DOT CSV export's header.
-pub const CSV_HEADER: &str = "Vehicle_ID,Frame_ID,Total_Frames,Global_Time,Local_X,Local_Y,Global_X,Global_Y,v_length,v_Width,v_Class,v_Vel,v_Acc,Lane_ID,O_Zone,D_Zone,Int_ID,Section_ID,Direction,Movement,Preceding,Following,Space_Headway,Time_Headway,Location";
+pub use crate::units::CSV_HEADER;
+use crate::units::LANE_WIDTH_FT;
 
 #[derive(Debug, Clone)]
 pub struct SynthConfig {
@@ -43,7 +42,6 @@ impl Default for SynthConfig {
     }
 }
 
-const LANE_FT: f32 = 12.0;
 
 fn lane_speed(lane: u8, frame: u32) -> f32 {
     let base = 30.0 + 4.0 * lane as f32;
@@ -72,10 +70,10 @@ pub fn write_csv(mut out: impl Write, cfg: &SynthConfig) -> std::io::Result<u64>
                 let (x_lane, cur_lane, speed_lane) = match change_at {
                     Some(c) if k >= c => {
                         let s = ((k - c) as f32 / 40.0).min(1.0); // 4 s sideways
-                        let x = (lane as f32 - 0.5 + s * (to as f32 - lane as f32)) * LANE_FT;
+                        let x = (lane as f32 - 0.5 + s * (to as f32 - lane as f32)) * LANE_WIDTH_FT;
                         (x, if s >= 0.5 { to } else { lane }, lane)
                     }
-                    _ => ((lane as f32 - 0.5) * LANE_FT, lane, lane),
+                    _ => ((lane as f32 - 0.5) * LANE_WIDTH_FT, lane, lane),
                 };
                 let v = lane_speed(speed_lane, f);
                 track.push((x_lane, y, cur_lane, v));

@@ -3,8 +3,8 @@
 
 use wasm_bindgen::prelude::*;
 
-use crate::api::{self, embedded_models, Models, Options, ReadNgsimOptions, SceneInput};
-use crate::policy::Cv;
+use crate::api::{self, Options, ReadNgsimOptions, SceneInput};
+use crate::policy::nn::WeightSet;
 
 #[wasm_bindgen(typescript_custom_section)]
 const TYPES: &'static str = r#"
@@ -102,8 +102,7 @@ pub fn start() {
 /// Predicts scenes with the CV, CSP and FC-CSP policies and the MFRBP scheduler.
 #[wasm_bindgen]
 pub struct Predictor {
-    cv: Cv,
-    models: Vec<(String, Models)>,
+    inner: api::Predictor,
 }
 
 #[wasm_bindgen]
@@ -111,16 +110,15 @@ impl Predictor {
     /// A predictor with the weights embedded in the package (one set per configuration).
     #[wasm_bindgen(constructor)]
     pub fn new() -> Result<Predictor, JsError> {
-        let models = embedded_models().map_err(js_error)?.into_iter().map(|(n, m)| (n.to_string(), m)).collect();
-        Ok(Predictor { cv: Cv::default(), models })
+        Ok(Predictor { inner: api::Predictor::embedded().map_err(js_error)? })
     }
 
     /// A predictor using one set of weights (from `mfrbp train`: config.json text and the
     /// csp / fccsp safetensors bytes) for every configuration.
     #[wasm_bindgen(js_name = fromSafetensors)]
     pub fn from_safetensors(config_json: &str, csp: &[u8], fccsp: &[u8]) -> Result<Predictor, JsError> {
-        let m = Models::from_bytes(config_json, csp, fccsp).map_err(js_error)?;
-        Ok(Predictor { cv: Cv::default(), models: vec![("*".into(), m)] })
+        let set = WeightSet::from_bytes(config_json, csp.to_vec(), Some(fccsp.to_vec())).map_err(js_error)?;
+        Ok(Predictor { inner: api::Predictor::with_weights(&set).map_err(js_error)? })
     }
 
     /// `scene`: { agents: [{ id, history: [[x, y], ...] (metres), lane?, length?, width? }] };
@@ -134,14 +132,7 @@ impl Predictor {
     ) -> Result<JsValue, JsError> {
         let scene: SceneInput = serde_wasm_bindgen::from_value(scene).map_err(|e| js_error(format!("scene: {e}")))?;
         let options: Options = serde_wasm_bindgen::from_value(options).map_err(|e| js_error(format!("options: {e}")))?;
-        let name = options.configuration.as_str();
-        let models = self
-            .models
-            .iter()
-            .find(|(n, _)| n == name || n == "*")
-            .map(|(_, m)| m)
-            .ok_or_else(|| js_error(format!("unknown configuration {name:?}: expected \"rbp\", \"mfrbp\" or \"planning\"")))?;
-        let out = api::predict(&self.cv, models, &scene, &options).map_err(js_error)?;
+        let out = self.inner.predict(&scene, &options).map_err(js_error)?;
         let ser = serde_wasm_bindgen::Serializer::json_compatible();
         serde::Serialize::serialize(&out, &ser).map_err(js_error)
     }

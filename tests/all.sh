@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every test of the project: native unit and integration tests, the wasm32 library build,
+# Every test of the project: formatting and lints, native unit and integration tests, the wasm32 library build,
 # the wasm tests in Node, the npm package as a user imports it, and the web page in headless
 # Chromium. Installs what it needs first (tests/setup.sh; tests/browser.sh adds Chromium).
 # Run from the repository root: bash tests/all.sh
@@ -7,6 +7,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tests/setup.sh
 export PATH="$HOME/.cargo/bin:$PATH"
+
+echo "== formatting (cargo fmt --check, rustfmt.toml) and lints (cargo clippy, warnings are errors)"
+cargo fmt --check
+cargo clippy --release --all-targets -- -D warnings
+cargo clippy --release --target wasm32-unknown-unknown --lib --no-default-features -- -D warnings
 
 echo "== native tests (cargo test --release)"
 cargo test --release --all-targets

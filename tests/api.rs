@@ -1,10 +1,10 @@
 #![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! The JS-facing API in plain Rust: units, 10 Hz downsampling, lanes, the embedded weights.
 
-use mfrbp::api::{configuration_of, embedded_models, predict, scene_of, AgentInput, Options, SceneInput};
-use mfrbp::ngsim::M_PER_FT;
-use mfrbp::policy::Cv;
-use mfrbp::scheduler::Configuration;
+use mfrbp::api::{configuration_of, scene_of, AgentInput, Options, Predictor, SceneInput};
+use mfrbp::policy::nn::{Experiment, WeightSet};
+use mfrbp::scheduler::{Configuration, EgoRole};
+use mfrbp::units::M_PER_FT;
 
 fn agent(id: u32, x_m: f32, hz: usize) -> AgentInput {
     let n = if hz == 10 { 31 } else { 16 };
@@ -36,11 +36,9 @@ fn options_become_configurations_with_clear_errors() {
 
 #[test]
 fn the_embedded_weights_predict_in_metres() {
-    let models = embedded_models().unwrap();
-    let (_, rbp) = models.iter().find(|(n, _)| *n == "rbp").unwrap();
     let scene = SceneInput { agents: (0..6).map(|i| agent(i + 1, 1.8 + 3.66 * (i % 3) as f32, 5)).collect(), frame: 0 };
     let opts: Options = serde_json::from_str(r#"{"configuration":"rbp","allModes":true}"#).unwrap();
-    let out = predict(&Cv::default(), rbp, &scene, &opts).unwrap();
+    let out = Predictor::embedded().unwrap().predict(&scene, &opts).unwrap();
     assert_eq!(out.len(), 6);
     for a in &out {
         assert_eq!((a.level, a.policy.as_str()), (1, "FC-CSP"));
@@ -55,13 +53,71 @@ fn the_embedded_weights_predict_in_metres() {
 fn predictions_move_with_the_scene_along_the_road() {
     // The same scene 600 m further down the road predicts the same motion, to f32's
     // resolution near the origin: predict works from the scene's own origin.
-    let models = embedded_models().unwrap();
-    let (_, rbp) = models.iter().find(|(n, _)| *n == "rbp").unwrap();
+    let p = Predictor::embedded().unwrap();
     let scene = SceneInput { agents: (0..6).map(|i| agent(i + 1, 1.8 + 3.66 * (i % 3) as f32, 5)).collect(), frame: 0 };
     let mut far = scene.clone();
     far.agents.iter_mut().for_each(|a| a.history.iter_mut().for_each(|p| p[1] += 600.0));
     let opts: Options = serde_json::from_str(r#"{"configuration":"rbp"}"#).unwrap();
-    let (near, far) = (predict(&Cv::default(), rbp, &scene, &opts).unwrap(), predict(&Cv::default(), rbp, &far, &opts).unwrap());
+    let (near, far) = (p.predict(&scene, &opts).unwrap(), p.predict(&far, &opts).unwrap());
     let worst = near.iter().zip(&far).flat_map(|(a, b)| a.mean.iter().zip(&b.mean)).map(|(p, q)| (q[1] - p[1] - 600.0).abs().max((q[0] - p[0]).abs())).fold(0.0, f64::max);
     assert!(worst < 1e-5, "600 m down the road the predictions differ by {worst} m");
+}
+
+/// 9 vehicles in 3 lanes, 25 m apart: with a 40 m range around the middle one, the nearest
+/// get the full assignment and those whose grid reaches beyond the range CV.
+fn spread_scene() -> SceneInput {
+    let agents = (0..9u32)
+        .map(|i| {
+            let (lane, k) = (i % 3, i / 3);
+            let mut a = agent(i + 1, 1.8 + 3.66 * lane as f32, 5);
+            a.history.iter_mut().for_each(|p| p[1] += 25.0 * k as f32);
+            a
+        })
+        .collect();
+    SceneInput { agents, frame: 0 }
+}
+
+#[test]
+fn each_prediction_says_the_role_the_scheduler_gave_it() {
+    let p = Predictor::embedded().unwrap();
+    let o = |json: &str| serde_json::from_str::<Options>(json).unwrap();
+    let rbp = p.predict(&spread_scene(), &o(r#"{"configuration":"rbp"}"#)).unwrap();
+    assert!(rbp.iter().all(|a| a.role == EgoRole::Full && a.level == 1));
+    let plan: Vec<[f32; 2]> = (1..=25).map(|k| [5.46, 25.0 + 4.0 * k as f32]).collect();
+    let opts = o(&format!(r#"{{"configuration":"planning","ego":5,"rangeM":40,"plan":{}}}"#, serde_json::to_string(&plan).unwrap()));
+    let out = p.predict(&spread_scene(), &opts).unwrap();
+    for a in &out {
+        let expected = match (a.id, a.policy.as_str()) {
+            (5, _) => EgoRole::Plan,
+            (_, "CV") => EgoRole::Periphery,
+            _ => EgoRole::Full,
+        };
+        assert_eq!(a.role, expected, "agent {} ({}, level {})", a.id, a.policy, a.level);
+    }
+    assert!(out.iter().any(|a| a.role == EgoRole::Periphery) && out.iter().any(|a| a.role == EgoRole::Full), "{:?}", out.iter().map(|a| (a.id, a.role)).collect::<Vec<_>>());
+    // The JSON the JS API returns spells it in lower case.
+    let json = serde_json::to_value(&out).unwrap();
+    assert!(json.as_array().unwrap().iter().any(|a| a["role"] == "periphery"));
+}
+
+#[test]
+fn the_predictor_refuses_an_unknown_configuration_by_name() {
+    let p = Predictor::embedded().unwrap();
+    let opts: Options = serde_json::from_str(r#"{"configuration":"l2-rbp"}"#).unwrap();
+    let e = p.predict(&spread_scene(), &opts).unwrap_err().to_string();
+    assert!(e.contains("unknown configuration \"l2-rbp\"") && e.contains("\"planning\""), "{e}");
+    assert!(p.models("csp").is_err(), "the baseline alone is not a configuration");
+}
+
+#[test]
+fn one_weight_set_serves_every_configuration() {
+    let set = WeightSet::embedded(Experiment::Mfrbp).unwrap();
+    let p = Predictor::with_weights(&set).unwrap();
+    let embedded = Predictor::embedded().unwrap();
+    let o = |json: &str| serde_json::from_str::<Options>(json).unwrap();
+    let mfrbp = o(r#"{"configuration":"mfrbp","ego":5,"rangeM":60}"#);
+    // mfrbp's weights under both; rbp under the set's weights differs from rbp's own.
+    assert_eq!(p.predict(&spread_scene(), &mfrbp).unwrap()[0].mean, embedded.predict(&spread_scene(), &mfrbp).unwrap()[0].mean);
+    let rbp = o(r#"{"configuration":"rbp"}"#);
+    assert_ne!(p.predict(&spread_scene(), &rbp).unwrap()[0].mean, embedded.predict(&spread_scene(), &rbp).unwrap()[0].mean);
 }

@@ -6,9 +6,8 @@ mod common;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use common::{cv_agent, traffic};
-use mfrbp::ngsim::samples::FUT_LEN;
+use mfrbp::units::FUT_LEN;
 use mfrbp::ngsim::Scene;
-use mfrbp::policy::lstm::{candle_nn_lstm, Lstm};
 use mfrbp::policy::{Csp, CspConfig, Cv, FcCsp, Modes, Policy, Prediction};
 
 fn random_vars() -> (VarMap, Device) {
@@ -199,83 +198,10 @@ fn weights_round_trip_through_safetensors_bytes() {
     assert!(err.contains("fut_enc") || err.contains("shape"), "{err}");
 }
 
-#[test]
-fn lstm_matches_candle_nn_lstm_on_the_same_weights() {
-    use candle_nn::RNN;
-    let (vm, dev) = random_vars();
-    let vb = VarBuilder::from_varmap(&vm, DType::F32, &dev);
-    let ours = Lstm::new(7, 11, vb.pp("l")).unwrap();
-    let theirs = candle_nn_lstm(7, 11, vb.pp("l")).unwrap();
-    let xs = Tensor::randn(0f32, 1.0, (3, 9, 7), &dev).unwrap();
-    let h_ours = ours.last_hidden(&xs).unwrap();
-    let states = theirs.seq(&xs).unwrap();
-    let h_theirs = theirs.states_to_tensor(&states).unwrap().narrow(1, 8, 1).unwrap().squeeze(1).unwrap();
-    let d = (h_ours - h_theirs).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
-    assert!(d < 1e-5, "last hidden states differ by {d}");
-    // A constant input repeated equals feeding the same input every step.
-    let x = Tensor::randn(0f32, 1.0, (3, 7), &dev).unwrap();
-    let rep = ours.repeat_input(&x, 5).unwrap();
-    let seq = x.unsqueeze(1).unwrap().repeat((1, 5, 1)).unwrap();
-    let hs = theirs.states_to_tensor(&theirs.seq(&seq).unwrap()).unwrap();
-    let d = (rep - hs).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
-    assert!(d < 1e-5, "decoder states differ by {d}");
-}
-
-#[test]
-fn fused_lstm_backward_matches_finite_differences() {
-    use candle_core::Var;
-    use mfrbp::policy::lstm::LstmRecurrence;
-    let dev = Device::Cpu;
-    let (b, t, h) = (3, 5, 4);
-    // A sequence input, and one input repeated at every step (the decoder's).
-    for repeated in [false, true] {
-        let op = || if repeated { LstmRecurrence::repeated(t) } else { LstmRecurrence::new() };
-        let gx = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, if repeated { 1 } else { t }, 4 * h), &dev).unwrap()).unwrap();
-        let w = Var::from_tensor(&Tensor::randn(0f32, 0.5, (4 * h, h), &dev).unwrap()).unwrap();
-        let r = Tensor::randn(0f32, 1.0, (b, t, h), &dev).unwrap();
-        let loss = |gx: &Tensor, w: &Tensor| -> f32 {
-            let hs = gx.apply_op2(w, op()).unwrap();
-            (hs * &r).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap()
-        };
-        let hs = gx.as_tensor().apply_op2(w.as_tensor(), op()).unwrap();
-        let grads = (hs * &r).unwrap().sum_all().unwrap().backward().unwrap();
-        for (var, name) in [(&gx, "gx"), (&w, "W_hh")] {
-            let analytic: Vec<f32> = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
-            let base: Vec<f32> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
-            let shape = var.as_tensor().shape().clone();
-            for k in (0..base.len()).step_by(if repeated { 3 } else { 7 }) {
-                let eps = 1e-2f32;
-                let at = |d: f32| {
-                    let mut v = base.clone();
-                    v[k] += d;
-                    let t = Tensor::from_vec(v, shape.clone(), &dev).unwrap();
-                    if name == "gx" { loss(&t, w.as_tensor()) } else { loss(gx.as_tensor(), &t) }
-                };
-                let numeric = (at(eps) - at(-eps)) / (2.0 * eps);
-                let err = (numeric - analytic[k]).abs();
-                assert!(err < 2e-3 + 2e-2 * numeric.abs(), "repeated {repeated}, {name}[{k}]: analytic {} numeric {numeric}", analytic[k]);
-            }
-        }
-    }
-}
-
-#[test]
-fn fast_tanh_is_within_a_few_ulp_of_tanh() {
-    let mut worst = 0f32;
-    for k in -200_000..=200_000 {
-        let x = k as f32 * 1e-4; // [-20, 20]
-        let (a, b) = (mfrbp::policy::lstm::fast_tanh(x), x.tanh());
-        worst = worst.max((a - b).abs() / b.abs().max(1e-30).max(f32::EPSILON));
-    }
-    assert!(worst < 8.0 * f32::EPSILON, "relative error {worst}");
-    assert_eq!(mfrbp::policy::lstm::fast_tanh(0.0), 0.0);
-    assert!((mfrbp::policy::lstm::fast_tanh(1e4) - 1.0).abs() < 4.0 * f32::EPSILON);
-}
-
 /// The reference formulation: scatter into (B, 64, 13, 3), Conv2d, Conv2d(3x1), MaxPool2d((2,1), pad (1,0)).
 #[test]
 fn social_pooling_equals_the_reference_convolutions() {
-    use mfrbp::policy::social::SocialPooling;
+    use mfrbp::policy::nn::social::SocialPooling;
     let (vm, dev) = random_vars();
     let vb = VarBuilder::from_varmap(&vm, DType::F32, &dev);
     let pool = SocialPooling::new(64, 64, 16, 0.1, vb.pp("s")).unwrap();
@@ -303,7 +229,7 @@ fn social_pooling_equals_the_reference_convolutions() {
 
 #[test]
 fn stored_weights_load_back_within_their_precision() {
-    use mfrbp::policy::weights::{load, store, Storage};
+    use mfrbp::policy::nn::weights::{load, store, Storage};
     let dev = Device::Cpu;
     let mut tensors = std::collections::HashMap::new();
     tensors.insert("w".to_string(), Tensor::randn(0f32, 0.3, (16, 3, 5), &dev).unwrap());
@@ -336,4 +262,51 @@ fn stored_weights_load_back_within_their_precision() {
     q.remove("w.q8_scale");
     let e = load(q).unwrap_err().to_string();
     assert!(e.contains("w.q8_scale"), "{e}");
+}
+
+#[test]
+fn a_weight_set_saves_loads_and_converts_its_storage() {
+    use mfrbp::policy::nn::weights::Storage;
+    use mfrbp::policy::nn::{Experiment, WeightSet};
+    let set = WeightSet::embedded(Experiment::Rbp).unwrap();
+    assert_eq!((set.experiment, set.storage().unwrap()), (Experiment::Rbp, Storage::Q8));
+    let dir = tempfile::tempdir().unwrap();
+    set.save(dir.path()).unwrap();
+    assert!(WeightSet::exists(dir.path()));
+    let back = WeightSet::load(dir.path()).unwrap();
+    assert_eq!(back.hash(), set.hash(), "the files are stored as they were");
+    assert_eq!(back.model, set.model);
+    // In f32 the same networks predict the same (q8 values are exact in f32).
+    let f32_set = set.stored_as(Storage::F32).unwrap();
+    assert_eq!(f32_set.storage().unwrap(), Storage::F32);
+    assert_ne!(f32_set.hash(), set.hash());
+    let scene = traffic(8);
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let none = vec![None; scene.len()];
+    let dev = Device::Cpu;
+    let (a, b) = (set.csp(&dev).unwrap().predict(&scene, &all, &none).unwrap(), f32_set.csp(&dev).unwrap().predict(&scene, &all, &none).unwrap());
+    for (p, q) in a.iter().zip(&b) {
+        for (g, h) in p.steps.iter().zip(&q.steps) {
+            assert!((g.mean[0] - h.mean[0]).abs() < 1e-4 && (g.mean[1] - h.mean[1]).abs() < 1e-4);
+        }
+    }
+    assert!(set.fccsp(&dev).unwrap().is_some());
+}
+
+#[test]
+fn a_weight_set_refuses_parts_that_do_not_belong_together() {
+    use mfrbp::policy::nn::WeightSet;
+    let csp_bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/weights/embedded/rbp/csp.safetensors")).unwrap();
+    let config = |exp: &str| format!(r#"{{"experiment":"{exp}","model":{}}}"#, serde_json::to_string(&CspConfig::default()).unwrap());
+    let e = WeightSet::from_bytes(&config("rbp"), csp_bytes.clone(), None).unwrap_err().to_string();
+    assert!(e.contains("experiment rbp need fccsp.safetensors"), "{e}");
+    let e = WeightSet::from_bytes(&config("csp"), csp_bytes.clone(), Some(csp_bytes.clone())).unwrap_err().to_string();
+    assert!(e.contains("csp have no fccsp.safetensors"), "{e}");
+    let e = WeightSet::from_bytes(r#"{"model":{}}"#, csp_bytes.clone(), None).unwrap_err().to_string();
+    assert!(e.contains("config.json") && e.contains("experiment"), "{e}");
+    let e = WeightSet::from_bytes(&config("l3"), csp_bytes, None).unwrap_err().to_string();
+    assert!(e.contains("l3"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let e = WeightSet::load(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("config.json"), "{e}");
 }

@@ -134,8 +134,7 @@ fn the_committed_default_scene_is_simulated_traffic_under_1_mb() {
     // A scene of it predicts like any other.
     let scene = page_scene(r, r.frames / 2);
     assert!(scene.agents.len() > 10);
-    let models = mfrbp::api::embedded_models().unwrap();
     let opts = serde_json::from_str(r#"{"configuration":"rbp"}"#).unwrap();
-    let out = mfrbp::api::predict(&mfrbp::policy::Cv::default(), &models[0].1, &scene, &opts).unwrap();
+    let out = mfrbp::api::Predictor::embedded().unwrap().predict(&scene, &opts).unwrap();
     assert_eq!(out.len(), scene.agents.len());
 }

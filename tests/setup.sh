@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
-# What the tests need that a fresh machine lacks: the wasm32 target, wasm-pack, the
+# What the tests need that a fresh machine lacks: the wasm32 target, rustfmt and clippy, wasm-pack, the
 # wasm-bindgen CLI of the version in Cargo.lock (wasm-pack would try to download it), and
 # Eclipse SUMO from PyPI for `mfrbp simulate` (its tests skip, saying so, without it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
 rustup target add wasm32-unknown-unknown >/dev/null 2>&1 || rustup target add wasm32-unknown-unknown
+for tool in fmt clippy; do
+  cargo $tool --version >/dev/null 2>&1 || rustup component add "$([ $tool = fmt ] && echo rustfmt || echo clippy)"
+done
 command -v wasm-pack >/dev/null || cargo install wasm-pack
 want=$(awk '/^name = "wasm-bindgen"$/ {getline; gsub(/[^0-9.]/, ""); print; exit}' Cargo.lock)
 have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)

@@ -256,7 +256,7 @@ fn planning_keeps_an_ego_alone_in_range_without_a_plan() {
 #[test]
 fn weights_load_from_every_storage() {
     // --init-from and --resume read f16 and 8-bit stores (`mfrbp store`) as well as f32.
-    use mfrbp::policy::weights::{store, Storage};
+    use mfrbp::policy::nn::weights::{store, Storage};
     let cfg = TrainConfig { experiment: Experiment::Rbp, ..tiny() };
     let mut a = Trainer::new(cfg.clone()).unwrap();
     a.step(&[training_scene(6)], Phase::Mse).unwrap();

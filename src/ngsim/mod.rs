@@ -16,8 +16,7 @@ pub use tracks::{Recording, RecordingBuilder, Track};
 
 use crate::error::Result;
 
-/// Feet per metre is what NGSIM uses internally; the JS API and reports speak metres.
-pub const M_PER_FT: f32 = 0.3048;
+pub use crate::units::M_PER_FT;
 
 /// The recordings of one file's bytes (plain or gzip; CSV export or .txt).
 pub fn read_recordings<R: std::io::Read>(input: R, name: &str, opts: &ReadOptions) -> Result<(Vec<Recording>, ReadReport)> {

@@ -5,11 +5,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::tracks::Recording;
-use super::M_PER_FT;
 use crate::error::{Error, Result};
-
-/// NGSIM's frame period.
-pub const FRAME_S: f32 = 0.1;
+use crate::units::M_PER_FT;
+pub use crate::units::FRAME_S;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]

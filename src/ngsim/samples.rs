@@ -6,24 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use super::tracks::{Recording, Track};
 
-/// History points at 5 Hz: t-30, t-28, ..., t (3 s).
-pub const HIST_LEN: usize = 16;
-/// Future points at 5 Hz: t+2, ..., t+50 (5 s).
-pub const FUT_LEN: usize = 25;
-/// 10 Hz frames per 5 Hz step.
-pub const STEP: usize = 2;
-/// Frames of history a sample needs before its current frame.
-pub const HIST_FRAMES: usize = (HIST_LEN - 1) * STEP;
-/// Seconds per 5 Hz step.
-pub const DT: f32 = 0.2;
+// The sample's shape lives in `crate::units`; re-exported where samples are built.
+pub use crate::units::{CELL_FT, FUT_LEN, GRID_CELLS, GRID_LANES, GRID_REACH_FT, GRID_ROWS, HIST_FRAMES, HIST_LEN, LAT_MODES, LON_MODES, STEP};
 
-/// Grid: 3 lanes (left, own, right) x 13 cells of 15 ft, centred at -90..+90 ft.
-pub const GRID_LANES: usize = 3;
-pub const GRID_ROWS: usize = 13;
-pub const GRID_CELLS: usize = GRID_LANES * GRID_ROWS;
-pub const CELL_FT: f32 = 15.0;
-/// Neighbours are kept where |dy| < this.
-pub const GRID_REACH_FT: f32 = 90.0;
 /// Marks an empty grid cell.
 pub const EMPTY: u16 = u16::MAX;
 
@@ -70,8 +55,6 @@ pub struct Maneuver {
     pub lon: u8,
 }
 
-pub const LAT_MODES: usize = 3;
-pub const LON_MODES: usize = 2;
 
 /// Maneuver labels of `track` at `row`, exactly as preprocess_data.m, windows clipped to
 /// the track segment: lateral over +-40 frames, longitudinal vFut/vHist < 0.8 over 50

@@ -1,6 +1,6 @@
 //! Rows -> recordings of tracks.
 //!
-//! Rules (documented in the README, tested in tests/ngsim.rs):
+//! Rules (documented in the README, tested in tests/tracks.rs):
 //! - A recording is one (file, location, recording period). The period is found from
 //!   `Global_Time - 100 ms * Frame_ID` (the epoch of frame 0), so an export that mixes the
 //!   three 15-minute periods of a location in one file splits into three recordings; files

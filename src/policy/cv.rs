@@ -9,16 +9,13 @@ use serde::{Deserialize, Serialize};
 
 use super::{Gaussian, Policy, Prediction};
 use crate::error::{Error, Result};
-use crate::ngsim::samples::{FUT_LEN, HIST_LEN};
+use crate::units::{FUT_LEN, HIST_LEN, STEPS_PER_S};
 use crate::ngsim::{Agent, Scene};
-
-/// 5 Hz history steps in one second.
-const STEPS_PER_SECOND: usize = 5;
 
 /// The mean position change per 5 Hz step over the last second of a history.
 pub fn velocity_per_step(hist: &[[f32; 2]; HIST_LEN]) -> [f32; 2] {
-    let (a, b) = (hist[HIST_LEN - 1 - STEPS_PER_SECOND], hist[HIST_LEN - 1]);
-    [(b[0] - a[0]) / STEPS_PER_SECOND as f32, (b[1] - a[1]) / STEPS_PER_SECOND as f32]
+    let (a, b) = (hist[HIST_LEN - 1 - STEPS_PER_S], hist[HIST_LEN - 1]);
+    [(b[0] - a[0]) / STEPS_PER_S as f32, (b[1] - a[1]) / STEPS_PER_S as f32]
 }
 
 /// CV's mean trajectory for one agent: FUT_LEN points at t + 0.2 s, ..., t + 5 s.

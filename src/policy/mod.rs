@@ -1,25 +1,20 @@
 //! Policies: the models the scheduler assigns to agents, and what they predict.
 //!
 //! A [`Policy`] predicts a group of agents of one scene in one call (one batched forward),
-//! given every agent's highest lower-level prediction (Algorithm 1's conditioning).
+//! given every agent's highest lower-level prediction (Algorithm 1's conditioning). This
+//! module and [`cv`] and [`plan`] need no candle; the networks live in [`nn`].
 
-pub mod batch;
-pub mod csp;
 pub mod cv;
-pub mod fccsp;
-pub mod lstm;
+pub mod nn;
 pub mod plan;
-pub mod social;
-pub mod weights;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::ngsim::Scene;
 
-pub use csp::{Csp, CspConfig, Modes};
 pub use cv::{Cv, CvConfig};
-pub use fccsp::FcCsp;
+pub use nn::{Csp, CspConfig, FcCsp, Modes};
 pub use plan::Plan;
 
 /// A bivariate Gaussian over one future position: mean (x lateral, y longitudinal; feet, in

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 
 use super::{Gaussian, Policy, Prediction};
 use crate::error::{Error, Result};
-use crate::ngsim::samples::FUT_LEN;
+use crate::units::FUT_LEN;
 use crate::ngsim::Scene;
 
 /// A plan is known to the planner: its standard deviation is nominal (feet).

@@ -14,10 +14,10 @@ use std::fmt::Write as _;
 
 use crate::error::{Error, Result};
 
-/// NGSIM works in feet, SUMO in metres.
-pub const M_PER_FT: f64 = 0.3048;
+/// NGSIM works in feet, SUMO in metres (f64: SUMO's coordinates).
+pub const M_PER_FT: f64 = crate::units::M_PER_FT_F64;
 /// NGSIM's lanes are about 12 ft wide; the project's API assumes 12 ft lanes from x = 0.
-pub const LANE_WIDTH_M: f64 = 12.0 * M_PER_FT;
+pub const LANE_WIDTH_M: f64 = crate::units::LANE_WIDTH_FT as f64 * M_PER_FT;
 
 /// NGSIM's road-following frame of a SUMO position: (Local_X, Local_Y) in feet.
 pub fn local_ft(x_m: f64, y_m: f64) -> (f64, f64) {

@@ -1,4 +1,4 @@
-//! FCD steps -> the NGSIM CSV export (the 25 columns of [`crate::synth::CSV_HEADER`]).
+//! FCD steps -> the NGSIM CSV export (the 25 columns of [`crate::units::CSV_HEADER`]).
 //!
 //! Only vehicles in the study area are written, as NGSIM's cameras saw it. Frames are 10 Hz
 //! from 1 at the end of the warm-up; Vehicle_IDs count from 1 in order of appearance; rows are
@@ -13,7 +13,7 @@ use super::demand::VehicleType;
 use super::fcd::Step;
 use super::network::{local_ft, Road, M_PER_FT};
 use crate::error::{Error, Result};
-use crate::synth::CSV_HEADER;
+use crate::units::CSV_HEADER;
 
 /// NGSIM's value of Time_Headway when the follower stands still.
 const STOPPED_HEADWAY_S: f32 = 9999.99;

@@ -20,8 +20,8 @@ use crate::error::{Error, Result};
 use crate::ngsim::reader::guess_location;
 use crate::ngsim::{self, ReadOptions, Recording};
 
-const FRAME_S: f64 = 0.1;
-const M_PER_FT: f64 = 0.3048;
+const FRAME_S: f64 = crate::units::FRAME_S as f64;
+const M_PER_FT: f64 = crate::units::M_PER_FT_F64;
 /// Followers slower than this have no meaningful time headway.
 const MIN_FOLLOWER_MPS: f64 = 1.0;
 

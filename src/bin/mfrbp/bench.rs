@@ -1,15 +1,204 @@
-//! `mfrbp bench predict`: the latency of one prediction of a dense scene, native, on the
+//! `mfrbp bench`: benchmarks that print figures. `train`: training samples/s, fused LSTM
+//! against plain candle ops; `prepare`: sample preparation on input the size of the full
+//! NGSIM data; `predict`: the latency of one prediction of a dense scene, native, on the
 //! scene the Node benchmark (tests/bench/predict.sh) times in WebAssembly.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{bail, Context, Result};
+use indicatif::ProgressBar;
 
-use mfrbp::api::{self, embedded_models, AgentInput, Options, SceneInput};
+use mfrbp::api::{self, AgentInput, Options, Predictor, SceneInput};
 use mfrbp::ngsim::samples::EMPTY;
-use mfrbp::policy::Cv;
+use mfrbp::ngsim::{self, ReadOptions, Split, Stats};
+use mfrbp::units::{DT_S, FUT_LEN, HIST_LEN};
 
+#[derive(clap::Subcommand)]
+pub enum Bench {
+    /// Training samples/s of CSP and of CSP + FC-CSP (L1-RBP), fused LSTM vs plain candle ops, on 1 and 2 threads
+    Train {
+        /// Loss targets per batch
+        #[arg(long, default_value_t = 128)]
+        batch: usize,
+        /// Timed steps per measurement (after one warm-up step)
+        #[arg(long, default_value_t = 5)]
+        steps: usize,
+        /// Run one measurement in this process with this many threads (used by the benchmark itself)
+        #[arg(long, hide = true)]
+        threads: Option<usize>,
+    },
+    /// Sample preparation on input the size of the full NGSIM data, synthetic or simulated by SUMO (rows/s, samples/s, peak memory)
+    Prepare {
+        /// Rows in all (the six full NGSIM files hold about 11.8 M)
+        #[arg(long, default_value_t = 11_800_000)]
+        rows: u64,
+        /// Number of files the rows are spread over
+        #[arg(long, default_value_t = 6)]
+        files: usize,
+        /// Where the input files are written (reused when already there)
+        #[arg(long, default_value = "target/bench-ngsim")]
+        dir: PathBuf,
+        /// synth (made in code, seconds) or sumo (`mfrbp simulate`'s US-101 traffic, minutes)
+        #[arg(long, value_enum, default_value_t = Source::Synth)]
+        source: Source,
+    },
+    /// Latency of one prediction (median, p90) of a dense scene under L1-RBP and L1-MFRBP, native;
+    /// tests/bench/predict.sh times the same scene in WebAssembly (Node)
+    Predict {
+        #[arg(long, default_value_t = 40)]
+        agents: usize,
+        #[arg(long, default_value_t = 50)]
+        runs: usize,
+        /// Sensor range of L1-MFRBP, metres
+        #[arg(long, default_value_t = 60.0)]
+        range_m: f32,
+        /// Also write the scene (the JS API's JSON) to this file
+        #[arg(long, value_name = "FILE")]
+        scene_out: Option<PathBuf>,
+    },
+}
+
+/// Where `bench prepare`'s input comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Source {
+    /// Made in code (seconds to write).
+    Synth,
+    /// `mfrbp simulate`'s US-101 traffic (minutes).
+    Sumo,
+}
+
+impl Source {
+    fn name(self) -> &'static str {
+        match self {
+            Source::Synth => "synth",
+            Source::Sumo => "sumo",
+        }
+    }
+}
+
+pub fn run(bench: Bench) -> Result<()> {
+    match bench {
+        Bench::Train { batch, steps, threads } => train(batch, steps, threads),
+        Bench::Prepare { rows, files, dir, source } => prepare(rows, files, &dir, source),
+        Bench::Predict { agents, runs, range_m, scene_out } => predict(agents, runs, range_m, scene_out.as_deref()),
+    }
+}
+
+/// A synthetic scene of `n` training agents with futures (about 10 neighbours each).
+fn bench_scenes(n: usize) -> Result<Vec<ngsim::Scene>> {
+    use mfrbp::synth::{csv_bytes, SynthConfig};
+    let bytes = csv_bytes(&SynthConfig { rows: 200_000, headway_frames: 10, ..Default::default() });
+    let (recs, _) = ngsim::read_recordings(&bytes[..], "synthetic.csv", &ReadOptions::default())?;
+    let p = ngsim::prepare(recs.into_iter().next().context("synthetic recording")?);
+    let k = (0..p.scenes.len()).max_by_key(|&k| p.scenes[k].len).context("a scene")?;
+    let scene = p.scene(k);
+    let mut agents: Vec<ngsim::Agent> = scene.agents.into_iter().filter(|a| a.fut.len() == FUT_LEN).collect();
+    agents.truncate(n);
+    for a in &mut agents {
+        a.split = Some(Split::Train);
+    }
+    Ok(vec![ngsim::Scene::new(scene.frame, agents)?])
+}
+fn train(batch: usize, steps: usize, threads: Option<usize>) -> Result<()> {
+    use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
+    let Some(threads) = threads else {
+        println!("training benchmark: batch {batch}, {steps} timed steps, NLL phase (the costlier), samples/s");
+        for t in [1, 2] {
+            let out = std::process::Command::new(std::env::current_exe()?)
+                .args(["bench", "train", "--batch", &batch.to_string(), "--steps", &steps.to_string(), "--threads", &t.to_string()])
+                .env("RAYON_NUM_THREADS", t.to_string())
+                .output()?;
+            if !out.status.success() {
+                bail!("benchmark run with {t} threads failed: {}", String::from_utf8_lossy(&out.stderr));
+            }
+            print!("{}", String::from_utf8_lossy(&out.stdout));
+        }
+        return Ok(());
+    };
+    let scenes = bench_scenes(batch)?;
+    let nbrs: usize = (0..scenes[0].len()).map(|i| scenes[0].grid(i).iter().filter(|&&n| n != EMPTY).count()).sum();
+    let mean_nbrs = nbrs as f64 / scenes[0].len() as f64;
+    for (name, experiment) in [("CSP", Experiment::Csp), ("CSP + FC-CSP (L1-RBP)", Experiment::Rbp)] {
+        let mut row = format!("  {threads} thread(s)  {name:<22}");
+        for fused in [true, false] {
+            let mut t = Trainer::new(TrainConfig { experiment, batch_size: batch, ..Default::default() })?;
+            t.use_fused_recurrence(fused);
+            t.step(&scenes, Phase::Nll)?; // warm-up
+            let start = Instant::now();
+            let mut n = 0;
+            for _ in 0..steps {
+                n += t.step(&scenes, Phase::Nll)?.1;
+            }
+            let sps = n as f64 / start.elapsed().as_secs_f64();
+            row += &format!("  {}: {sps:>6.0}", if fused { "fused LSTM" } else { "plain candle LSTM" });
+        }
+        println!("{row}   ({} targets, {mean_nbrs:.1} neighbours each)", scenes[0].len());
+    }
+    Ok(())
+}
+/// Peak resident memory of this process (Linux), in MiB.
+fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// Rows per simulated minute of `mfrbp simulate --site us101` (measured: 214 k rows in 3 min).
+const SIM_ROWS_PER_MINUTE: f64 = 71_000.0;
+
+fn prepare(rows: u64, n_files: usize, dir: &Path, source: Source) -> Result<()> {
+    use mfrbp::synth::{write_csv, SynthConfig};
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let per_file = rows.div_ceil(n_files.max(1) as u64);
+    let mut files = Vec::new();
+    let gen_bar = ProgressBar::new(n_files as u64).with_message(format!("writing {} input", source.name()));
+    for i in 0..n_files {
+        let path = match source {
+            Source::Synth => dir.join(format!("synthetic-{i}-{per_file}.csv")),
+            Source::Sumo => dir.join(format!("us101-simulated-{i}-{per_file}.csv")),
+        };
+        if !path.exists() {
+            if source == Source::Sumo {
+                // SUMO writes a .partial of its own and renames it at the end.
+                let minutes = per_file as f64 / SIM_ROWS_PER_MINUTE;
+                mfrbp::sim::simulate(&mfrbp::sim::SimOptions::new(mfrbp::sim::Site::Us101, minutes, i as u64 + 1, &path), &|_| {})?;
+            } else {
+                let tmp = path.with_extension("partial");
+                let w = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(&tmp)?);
+                let cfg = SynthConfig { rows: per_file, seed: i as u64 + 1, location: "us-101".into(), ..Default::default() };
+                write_csv(w, &cfg)?;
+                std::fs::rename(&tmp, &path)?;
+            }
+        }
+        gen_bar.inc(1);
+        files.push(path);
+    }
+    gen_bar.finish_and_clear();
+    let args = crate::data::DataArgs { data: None, lenient: false, location: None };
+    let start = Instant::now();
+    let loaded = crate::data::load(&files, &args)?;
+    let secs = start.elapsed().as_secs_f64();
+    let mut total = Stats::default();
+    let mut all_samples = 0usize;
+    for f in &loaded {
+        for p in &f.recordings {
+            total.add(&Stats::of(p));
+            all_samples += p.samples.len();
+        }
+    }
+    let bytes: u64 = files.iter().map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0)).sum();
+    println!("prepare benchmark ({} input): {} files, {} rows, {:.0} MB of CSV, {} threads", source.name(), n_files, total.rows, bytes as f64 / 1e6,
+        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    println!("  wall time        {secs:.2} s (read, tracks, samples, grids, labels, split)");
+    println!("  rows/s           {:.2} M", total.rows as f64 / secs / 1e6);
+    println!("  samples/s        {:.2} M ({} samples with a 3 s history, {} with a future)", all_samples as f64 / secs / 1e6, all_samples, total.total_samples());
+    if let Some(mib) = peak_rss_mib() {
+        println!("  peak memory      {mib:.0} MiB");
+    }
+    Ok(())
+}
 /// `n` vehicles on 4 lanes at 10 m spacing (lanes staggered by 5 m), 25-30 m/s with slight
 /// lateral drift: about 10 neighbours each in the 3-lane x 55 m grid.
 pub fn dense_scene(n: usize) -> SceneInput {
@@ -20,8 +209,8 @@ pub fn dense_scene(n: usize) -> SceneInput {
             let v = 25.0 + 5.0 * ((i * 7919) % 100) as f32 / 100.0;
             let drift = 0.05 * (((i * 104_729) % 100) as f32 / 100.0 - 0.5);
             let (x0, y0) = (1.83 + 3.66 * lane as f32, 10.0 * (per_lane - k) as f32 + 5.0 * (lane % 2) as f32);
-            let history = (0..16).map(|t| {
-                let back = (15 - t) as f32 * 0.2;
+            let history = (0..HIST_LEN).map(|t| {
+                let back = (15 - t) as f32 * DT_S;
                 [x0 - drift * back, y0 - v * back]
             });
             AgentInput { id: i as u32 + 1, history: history.collect(), lane: Some(lane as u8 + 1), length: Some(4.5), width: Some(1.8) }
@@ -34,15 +223,14 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
-pub fn bench_predict(agents: usize, runs: usize, range_m: f32, scene_out: Option<&Path>) -> Result<()> {
+fn predict(agents: usize, runs: usize, range_m: f32, scene_out: Option<&Path>) -> Result<()> {
     let scene = dense_scene(agents);
     let lib = api::scene_of(&scene)?;
     let nbrs = (0..lib.len()).map(|i| lib.grid(i).iter().filter(|&&c| c != EMPTY).count()).sum::<usize>() as f64 / lib.len() as f64;
     if let Some(p) = scene_out {
         std::fs::write(p, serde_json::to_vec(&scene)?)?;
     }
-    let cv = Cv::default();
-    let models = embedded_models()?;
+    let predictor = Predictor::embedded()?;
     let ego = agents as u32 / 2;
     println!("native (threads: RAYON_NUM_THREADS={}), {agents} agents, {nbrs:.1} neighbours each on average, {runs} runs", std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into()));
     println!("{:<28} {:>10} {:>10} {:>8}", "configuration", "median ms", "p90 ms", "agents");
@@ -51,12 +239,11 @@ pub fn bench_predict(agents: usize, runs: usize, range_m: f32, scene_out: Option
         ("mfrbp", format!(r#"{{"configuration":"mfrbp","ego":{ego},"rangeM":{range_m}}}"#)),
     ] {
         let options: Options = serde_json::from_str(&options)?;
-        let (_, ms) = models.iter().find(|(n, _)| *n == name).expect("embedded");
-        let mut out = api::predict(&cv, ms, &scene, &options)?;
+        let mut out = predictor.predict(&scene, &options)?;
         let mut times: Vec<f64> = (0..runs)
             .map(|_| {
                 let t = Instant::now();
-                out = api::predict(&cv, ms, &scene, &options).expect("the bench scene predicts");
+                out = predictor.predict(&scene, &options).expect("the bench scene predicts");
                 t.elapsed().as_secs_f64() * 1e3
             })
             .collect();

@@ -9,7 +9,57 @@ use std::process::Command;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
+use crate::data::{data_dir, read_options, DataArgs};
 use mfrbp::ngsim::{self, read_replays, ReadOptions, Replay};
+
+#[derive(clap::Args)]
+pub struct ServeArgs {
+    #[command(flatten)]
+    data: DataArgs,
+    #[arg(long, default_value_t = 8000)]
+    port: u16,
+    /// Address to listen on (0.0.0.0 to reach it from other machines)
+    #[arg(long, default_value = "127.0.0.1")]
+    addr: String,
+    /// Serve what www/pkg already holds instead of running wasm-pack
+    #[arg(long)]
+    no_build: bool,
+    /// Keep www/scenes as it is instead of exporting from the data directory
+    #[arg(long)]
+    no_export: bool,
+    /// Seconds kept per recording when exporting
+    #[arg(long, default_value_t = 120.0)]
+    max_seconds: f32,
+    /// Where replays are exported to and served from (as /scenes/)
+    #[arg(long, default_value = "www/scenes")]
+    scenes: PathBuf,
+}
+
+/// `mfrbp serve`: build www/pkg, export the replays, serve www/.
+pub fn serve(args: ServeArgs) -> Result<()> {
+    let ServeArgs { data, port, addr, no_build, no_export, max_seconds, scenes } = args;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let www = root.join("www");
+    if !no_build {
+        build_web_package(root)?;
+    }
+    if !no_export {
+        let mut files = match data.data.clone().or_else(ngsim::default_data_dir) {
+            Some(_) => ngsim::data_files(&data_dir(&data)?)?,
+            None => {
+                println!("no NGSIM data (give --data DIR or NGSIM_DIR): the page replays the simulated default scene");
+                Vec::new()
+            }
+        };
+        files.extend(default_scenes(root));
+        let _ = std::fs::remove_dir_all(&scenes);
+        let n = export_scenes(&files, &read_options(&data), &scenes, max_seconds)?;
+        println!("exported {n} replays of {} files to {}", files.len(), scenes.display());
+    } else {
+        println!("replays: {} as it is", scenes.display());
+    }
+    serve_dir(&www, &scenes, &format!("{addr}:{port}"))
+}
 
 /// One line of `index.json`: what the page's scene menu lists.
 #[derive(Serialize)]

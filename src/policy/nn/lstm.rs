@@ -5,7 +5,6 @@
 //! candle op ([`LstmRecurrence`]) with a hand-written backward, so a sequence costs one
 //! graph node instead of a dozen per step (candle's per-op overhead dominated training).
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
 use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
@@ -19,6 +18,9 @@ pub struct Lstm {
     b_ih: Tensor,
     b_hh: Tensor,
     hidden: usize,
+    /// The fused recurrence (the default) or plain per-step candle ops (the baseline the
+    /// training benchmark compares with).
+    fused: bool,
 }
 
 impl Lstm {
@@ -30,7 +32,13 @@ impl Lstm {
         let w_hh = vb.get_with_hints((4 * hidden, hidden), "weight_hh_l0", init)?;
         let b_ih = vb.get_with_hints(4 * hidden, "bias_ih_l0", init)?;
         let b_hh = vb.get_with_hints(4 * hidden, "bias_hh_l0", init)?;
-        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh, b_ih, b_hh, hidden })
+        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh, b_ih, b_hh, hidden, fused: true })
+    }
+
+    /// The same LSTM computing its recurrence fused (`true`, the default) or step by step.
+    pub fn with_fused_recurrence(mut self, fused: bool) -> Self {
+        self.fused = fused;
+        self
     }
 
     /// Input projection `x W_ih^T + b` of inputs shaped (..., in_dim); the two biases are
@@ -41,7 +49,7 @@ impl Lstm {
 
     /// Every hidden state (B, T, H) from projected inputs (B, T, 4H), zero initial state.
     pub fn recurrence(&self, gx: &Tensor) -> Result<Tensor> {
-        if !FUSED.load(Ordering::Relaxed) {
+        if !self.fused {
             return self.recurrence_per_step(gx);
         }
         self.fused(gx, None)
@@ -83,7 +91,7 @@ impl Lstm {
     /// The constant input is projected once.
     pub fn repeat_input(&self, x: &Tensor, steps: usize) -> Result<Tensor> {
         let gx = self.project(x)?.unsqueeze(1)?;
-        if !FUSED.load(Ordering::Relaxed) {
+        if !self.fused {
             let (b, _, g) = gx.dims3()?;
             return self.recurrence_per_step(&gx.broadcast_as((b, steps, g))?);
         }
@@ -91,29 +99,17 @@ impl Lstm {
     }
 }
 
-static FUSED: AtomicBool = AtomicBool::new(true);
-
-/// Use the fused recurrence (the default) or plain per-step candle ops (for benchmarks).
-pub fn use_fused_recurrence(on: bool) {
-    FUSED.store(on, Ordering::Relaxed);
-}
-
-/// Reference semantics: candle-nn's own LSTM on the same weights, stepping one input at a
-/// time. Used by tests and the training benchmark as the plain baseline.
-pub fn candle_nn_lstm(in_dim: usize, hidden: usize, vb: VarBuilder) -> Result<candle_nn::LSTM> {
-    candle_nn::lstm(in_dim, hidden, candle_nn::LSTMConfig::default(), vb)
-}
-
 /// The LSTM recurrence as one op: (gx (B, T, 4H), W_hh (4H, H)) -> hs (B, T, H), with
 /// h_0 = c_0 = 0; or gx (B, 1, 4H) fed at each of `repeat` steps (a constant input, not
 /// copied T times). Where `keep`, the forward keeps the gate activations and cell states
 /// for the backward.
-pub struct LstmRecurrence {
+struct LstmRecurrence {
     repeat: Option<usize>,
     keep: bool,
     saved: Mutex<Option<Saved>>,
 }
 
+#[cfg(test)]
 impl LstmRecurrence {
     /// The op on a (B, T, 4H) input, keeping what its backward needs.
     pub fn new() -> Self {
@@ -122,12 +118,6 @@ impl LstmRecurrence {
     /// The op on a (B, 1, 4H) input fed at each of `steps` steps.
     pub fn repeated(steps: usize) -> Self {
         LstmRecurrence { repeat: Some(steps), ..Self::new() }
-    }
-}
-
-impl Default for LstmRecurrence {
-    fn default() -> Self {
-        Self::new()
     }
 }
 
@@ -142,7 +132,7 @@ struct Saved {
 /// fit Eigen uses for float), clamped where tanh is 1 in f32: within a few ulp, branch-free
 /// so the gate loops vectorise. libm's tanhf was half of all inference time.
 #[inline(always)]
-pub fn fast_tanh(x: f32) -> f32 {
+fn fast_tanh(x: f32) -> f32 {
     const CLAMP: f32 = 7.905_311;
     const A: [f32; 7] = [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_672e-11, 2.000_188e-13, -2.760_768_5e-16];
     const B: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
@@ -317,5 +307,104 @@ impl CustomOp2 for LstmRecurrence {
             dgx = dgx.sum_keepdim(1)?;
         }
         Ok((Some(dgx), Some(dw)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{DType, Device, Tensor};
+    use candle_nn::{VarBuilder, VarMap};
+
+    use super::*;
+
+    /// Reference semantics: candle-nn's own LSTM on the same weights, stepping one input at
+    /// a time.
+    fn candle_nn_lstm(in_dim: usize, hidden: usize, vb: VarBuilder) -> Result<candle_nn::LSTM> {
+        candle_nn::lstm(in_dim, hidden, candle_nn::LSTMConfig::default(), vb)
+    }
+
+    #[test]
+    fn lstm_matches_candle_nn_lstm_on_the_same_weights() {
+        use candle_nn::RNN;
+        let (vm, dev) = (VarMap::new(), Device::Cpu);
+        let vb = VarBuilder::from_varmap(&vm, DType::F32, &dev);
+        let ours = Lstm::new(7, 11, vb.pp("l")).unwrap();
+        let theirs = candle_nn_lstm(7, 11, vb.pp("l")).unwrap();
+        let xs = Tensor::randn(0f32, 1.0, (3, 9, 7), &dev).unwrap();
+        let h_ours = ours.last_hidden(&xs).unwrap();
+        let states = theirs.seq(&xs).unwrap();
+        let h_theirs = theirs.states_to_tensor(&states).unwrap().narrow(1, 8, 1).unwrap().squeeze(1).unwrap();
+        let d = (h_ours - h_theirs).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(d < 1e-5, "last hidden states differ by {d}");
+        // A constant input repeated equals feeding the same input every step.
+        let x = Tensor::randn(0f32, 1.0, (3, 7), &dev).unwrap();
+        let rep = ours.repeat_input(&x, 5).unwrap();
+        let seq = x.unsqueeze(1).unwrap().repeat((1, 5, 1)).unwrap();
+        let hs = theirs.states_to_tensor(&theirs.seq(&seq).unwrap()).unwrap();
+        let d = (rep - hs).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(d < 1e-5, "decoder states differ by {d}");
+    }
+
+    #[test]
+    fn fused_lstm_backward_matches_finite_differences() {
+        use candle_core::Var;
+        let dev = Device::Cpu;
+        let (b, t, h) = (3, 5, 4);
+        // A sequence input, and one input repeated at every step (the decoder's).
+        for repeated in [false, true] {
+            let op = || if repeated { LstmRecurrence::repeated(t) } else { LstmRecurrence::new() };
+            let gx = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, if repeated { 1 } else { t }, 4 * h), &dev).unwrap()).unwrap();
+            let w = Var::from_tensor(&Tensor::randn(0f32, 0.5, (4 * h, h), &dev).unwrap()).unwrap();
+            let r = Tensor::randn(0f32, 1.0, (b, t, h), &dev).unwrap();
+            let loss = |gx: &Tensor, w: &Tensor| -> f32 {
+                let hs = gx.apply_op2(w, op()).unwrap();
+                (hs * &r).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap()
+            };
+            let hs = gx.as_tensor().apply_op2(w.as_tensor(), op()).unwrap();
+            let grads = (hs * &r).unwrap().sum_all().unwrap().backward().unwrap();
+            for (var, name) in [(&gx, "gx"), (&w, "W_hh")] {
+                let analytic: Vec<f32> = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+                let base: Vec<f32> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+                let shape = var.as_tensor().shape().clone();
+                for k in (0..base.len()).step_by(if repeated { 3 } else { 7 }) {
+                    let eps = 1e-2f32;
+                    let at = |d: f32| {
+                        let mut v = base.clone();
+                        v[k] += d;
+                        let t = Tensor::from_vec(v, shape.clone(), &dev).unwrap();
+                        if name == "gx" { loss(&t, w.as_tensor()) } else { loss(gx.as_tensor(), &t) }
+                    };
+                    let numeric = (at(eps) - at(-eps)) / (2.0 * eps);
+                    let err = (numeric - analytic[k]).abs();
+                    assert!(err < 2e-3 + 2e-2 * numeric.abs(), "repeated {repeated}, {name}[{k}]: analytic {} numeric {numeric}", analytic[k]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fast_tanh_is_within_a_few_ulp_of_tanh() {
+        let mut worst = 0f32;
+        for k in -200_000..=200_000 {
+            let x = k as f32 * 1e-4; // [-20, 20]
+            let (a, b) = (fast_tanh(x), x.tanh());
+            worst = worst.max((a - b).abs() / b.abs().max(1e-30).max(f32::EPSILON));
+        }
+        assert!(worst < 8.0 * f32::EPSILON, "relative error {worst}");
+        assert_eq!(fast_tanh(0.0), 0.0);
+        assert!((fast_tanh(1e4) - 1.0).abs() < 4.0 * f32::EPSILON);
+    }
+
+    #[test]
+    fn plain_recurrence_matches_the_fused_one() {
+        let (vm, dev) = (VarMap::new(), Device::Cpu);
+        let fused = Lstm::new(5, 6, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        let plain = fused.clone().with_fused_recurrence(false);
+        let xs = Tensor::randn(0f32, 1.0, (2, 7, 5), &dev).unwrap();
+        let d = (fused.last_hidden(&xs).unwrap() - plain.last_hidden(&xs).unwrap()).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(d < 1e-5, "fused and plain recurrences differ by {d}");
+        let x = Tensor::randn(0f32, 1.0, (2, 5), &dev).unwrap();
+        let d = (fused.repeat_input(&x, 4).unwrap() - plain.repeat_input(&x, 4).unwrap()).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(d < 1e-5, "fused and plain repeated inputs differ by {d}");
     }
 }

@@ -8,15 +8,17 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
-use crate::ngsim::samples::{HIST_LEN, STEP};
-use crate::ngsim::replay::FRAME_S;
-use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene, M_PER_FT};
-use crate::policy::{Csp, CspConfig, Cv, FcCsp, Gaussian, Modes};
-use crate::scheduler::{Configuration, EgoRole, Policies};
+mod predictor;
 
-/// NGSIM lanes are about 12 ft wide; used where an agent comes without a lane.
-const LANE_WIDTH_FT: f32 = 12.0;
+pub use predictor::{Models, Predictor};
+
+use crate::error::{Error, Result};
+use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene};
+use crate::policy::nn::Experiment;
+use crate::policy::Gaussian;
+use crate::scheduler::{Configuration, EgoRole, ScenePrediction};
+use crate::units::{FRAME_S, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP};
+
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
@@ -177,14 +179,22 @@ fn configuration_from(o: &Options, y0: f64) -> Result<Configuration> {
         Some(r) => Ok(r / M_PER_FT),
         None => Err(Error::invalid(format!("configuration {:?} needs rangeM (the sensor range in metres)", o.configuration))),
     };
-    match o.configuration.as_str() {
-        "rbp" => Ok(Configuration::Rbp { max_level }),
-        "mfrbp" => Ok(Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }),
-        "planning" => {
+    match experiment_of(&o.configuration)? {
+        Experiment::Mfrbp => Ok(Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }),
+        Experiment::Planning => {
             let plan = o.plan.as_ref().ok_or_else(|| Error::invalid("configuration \"planning\" needs the ego's plan"))?;
             Ok(Configuration::Planning { ego: ego()?, range_ft: range_ft()?, max_level, plan: plan.iter().map(|&p| ft(p, y0)).collect() })
         }
-        other => Err(Error::invalid(format!("unknown configuration {other:?}: expected \"rbp\", \"mfrbp\" or \"planning\""))),
+        // experiment_of gives rbp, mfrbp or planning only.
+        Experiment::Rbp | Experiment::Csp => Ok(Configuration::Rbp { max_level }),
+    }
+}
+
+/// The experiment whose weights a configuration name ("rbp", "mfrbp", "planning") runs.
+pub(crate) fn experiment_of(configuration: &str) -> Result<Experiment> {
+    match configuration.parse() {
+        Ok(e) if e != Experiment::Csp => Ok(e),
+        _ => Err(Error::invalid(format!("unknown configuration {configuration:?}: expected \"rbp\", \"mfrbp\" or \"planning\""))),
     }
 }
 
@@ -194,62 +204,15 @@ fn steps_m(steps: &[Gaussian], y0: f64) -> (Vec<[f64; 2]>, Vec<[f32; 3]>) {
     (mean, sigma)
 }
 
-/// The models of one configuration.
-pub struct Models {
-    pub csp: Csp,
-    pub fccsp: FcCsp,
-}
-
-/// The part of a weights directory's `config.json` inference needs.
-#[derive(Deserialize)]
-struct WeightsConfig {
-    model: CspConfig,
-}
-
-impl Models {
-    /// From `config.json` text and the two safetensors files of `mfrbp train`.
-    pub fn from_bytes(config_json: &str, csp: &[u8], fccsp: &[u8]) -> Result<Self> {
-        let cfg: WeightsConfig =
-            serde_json::from_str(config_json).map_err(|e| Error::invalid(format!("weights config.json: {e}")))?;
-        let dev = candle_core::Device::Cpu;
-        Ok(Models { csp: Csp::from_safetensors(&cfg.model, csp, &dev)?, fccsp: FcCsp::from_safetensors(&cfg.model, fccsp, &dev)? })
-    }
-}
-
-// The 8-bit copies of `mfrbp store --as q8` (weights/embedded/, a quarter of the f32
-// size; the model card gives their measured RMSE change).
-macro_rules! embedded {
-    ($exp:literal) => {
-        Models::from_bytes(
-            include_str!(concat!("../weights/embedded/", $exp, "/config.json")),
-            include_bytes!(concat!("../weights/embedded/", $exp, "/csp.safetensors")),
-            include_bytes!(concat!("../weights/embedded/", $exp, "/fccsp.safetensors")),
-        )
-    };
-}
-
-/// The shipped weights of each configuration, embedded in the library.
-pub fn embedded_models() -> Result<Vec<(&'static str, Models)>> {
-    Ok(vec![("rbp", embedded!("rbp")?), ("mfrbp", embedded!("mfrbp")?), ("planning", embedded!("planning")?)])
-}
-
-/// Predicts a JS scene with the given models (those of its configuration).
-pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> Result<Vec<AgentOutput>> {
-    let y0 = y_origin(scene);
-    let scene = scene_from(scene, y0)?;
-    let config = configuration_from(options, y0)?;
-    // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
-    let modes = if options.all_modes { Modes::All } else { Modes::MostLikely };
-    let (csp, fccsp) = (ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes));
-    let out = config.predict(&scene, Policies { cv, csp: &csp, fccsp: &fccsp })?;
-    Ok(out
-        .agents
+/// The JS outputs of a configured prediction whose scene had y measured from `y0` metres.
+fn outputs(out: &ScenePrediction, y0: f64, all_modes: bool) -> Vec<AgentOutput> {
+    out.agents
         .iter()
         .zip(&out.roles)
         .map(|(a, &role)| {
             let p = a.prediction();
             let (mean, sigma) = steps_m(&p.steps, y0);
-            let modes = options.all_modes.then(|| {
+            let modes = all_modes.then(|| {
                 p.modes
                     .iter()
                     .map(|md| {
@@ -260,7 +223,7 @@ pub fn predict(cv: &Cv, ms: &Models, scene: &SceneInput, options: &Options) -> R
             });
             AgentOutput { id: a.id, level: a.level, policy: a.policy().to_string(), role, mean, sigma, lat_probs: p.lat_probs, lon_probs: p.lon_probs, modes }
         })
-        .collect())
+        .collect()
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -10,9 +10,10 @@ use candle_core::{Device, Tensor};
 use candle_nn::VarBuilder;
 
 use super::batch::{Inputs, Part};
-use super::csp::{Csp, CspConfig, Modes, Output};
+use super::csp::{Csp, CspConfig, Modes};
+use super::decode::Output;
 use super::social::{SocialPooling, TrackEncoder};
-use super::{Policy, Prediction};
+use crate::policy::{Policy, Prediction};
 use crate::error::{Error, Result};
 use crate::ngsim::Scene;
 
@@ -24,6 +25,7 @@ pub struct FcCsp {
 }
 
 impl FcCsp {
+    /// The network with its weights from `vb`: CSP's prefixes plus `fut_enc` and `fut_soc`.
     pub fn new(cfg: &CspConfig, vb: VarBuilder) -> Result<Self> {
         let s = cfg.leaky_slope;
         Ok(FcCsp {
@@ -33,6 +35,7 @@ impl FcCsp {
         })
     }
 
+    /// Loads weights from safetensors bytes of any storage (f32, f16, q8).
     pub fn from_safetensors(cfg: &CspConfig, bytes: &[u8], device: &Device) -> Result<Self> {
         Self::new(cfg, super::weights::var_builder(bytes, device)?)
     }
@@ -44,6 +47,13 @@ impl FcCsp {
     /// The same model decoding `modes` in [`Policy::predict`].
     pub fn with_modes(mut self, modes: Modes) -> Self {
         self.base = self.base.with_modes(modes);
+        self
+    }
+
+    /// As [`Csp::with_fused_recurrence`].
+    pub fn with_fused_recurrence(mut self, fused: bool) -> Self {
+        self.base = self.base.with_fused_recurrence(fused);
+        self.fut_enc = self.fut_enc.with_fused_recurrence(fused);
         self
     }
 

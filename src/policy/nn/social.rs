@@ -5,7 +5,7 @@ use candle_core::{Module, Result, Tensor};
 use candle_nn::{linear, Init, Linear, VarBuilder};
 
 use super::lstm::Lstm;
-use crate::ngsim::samples::{GRID_LANES, GRID_ROWS};
+use crate::units::{GRID_LANES, GRID_ROWS};
 
 pub fn leaky(xs: &Tensor, slope: f64) -> Result<Tensor> {
     candle_nn::ops::leaky_relu(xs, slope)
@@ -22,6 +22,12 @@ pub struct TrackEncoder {
 impl TrackEncoder {
     pub fn new(embedding: usize, hidden: usize, slope: f64, vb: VarBuilder) -> Result<Self> {
         Ok(TrackEncoder { ip_emb: linear(2, embedding, vb.pp("ip_emb"))?, lstm: Lstm::new(embedding, hidden, vb.pp("lstm"))?, slope })
+    }
+
+    /// The same encoder with its LSTM's recurrence fused or step by step.
+    pub fn with_fused_recurrence(mut self, fused: bool) -> Self {
+        self.lstm = self.lstm.with_fused_recurrence(fused);
+        self
     }
 
     /// (N, T, 2) -> (N, hidden).

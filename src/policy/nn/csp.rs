@@ -10,14 +10,13 @@ use candle_nn::{linear, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
 use super::batch::{Inputs, Part};
+use super::decode::{self, Output};
+use super::lstm::Lstm;
 use super::social::{leaky, SocialPooling, TrackEncoder, POOLED_ROWS};
-use super::{lstm::Lstm, Gaussian, Mode, Policy, Prediction};
 use crate::error::Result;
-use crate::ngsim::samples::{FUT_LEN, HIST_LEN, LAT_MODES, LON_MODES};
 use crate::ngsim::Scene;
-
-/// Number of maneuver modes decoded at inference: lon (2) x lat (3), index lon * 3 + lat.
-pub const MODES: usize = LAT_MODES * LON_MODES;
+use crate::policy::{Policy, Prediction};
+use crate::units::{FUT_LEN, HIST_LEN, LAT_MODES, LON_MODES, MANEUVER_WIDTH, STEPS_PER_S};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CspConfig {
@@ -75,19 +74,6 @@ pub enum Modes {
     All,
 }
 
-/// Raw network output for B targets.
-#[derive(Debug, Clone)]
-pub struct Output {
-    /// (B, 3) and (B, 2) maneuver logits.
-    pub lat_logits: Tensor,
-    pub lon_logits: Tensor,
-    /// (K, B, 25, 5): mu_x, mu_y (feet, relative to the target's position at t), 1/sigma_x,
-    /// 1/sigma_y (1/feet), rho. K = 6 (all modes, index lon * 3 + lat) or the given modes.
-    pub traj: Tensor,
-    /// Where only the most likely mode was decoded (K = 1): its index per target.
-    pub most_likely: Option<Vec<usize>>,
-}
-
 /// Maneuver heads and the LSTM decoder: context -> trajectory distribution.
 #[derive(Debug, Clone)]
 pub(crate) struct Decoder {
@@ -102,9 +88,15 @@ impl Decoder {
         Ok(Decoder {
             op_lat: linear(context, LAT_MODES, vb.pp("op_lat"))?,
             op_lon: linear(context, LON_MODES, vb.pp("op_lon"))?,
-            lstm: Lstm::new(context + LAT_MODES + LON_MODES, hidden, vb.pp("lstm"))?,
+            lstm: Lstm::new(context + MANEUVER_WIDTH, hidden, vb.pp("lstm"))?,
+            // Per step: mu_x, mu_y, log 1/sigma_x, log 1/sigma_y, atanh rho.
             op: linear(hidden, 5, vb.pp("op"))?,
         })
+    }
+
+    fn with_fused_recurrence(mut self, fused: bool) -> Self {
+        self.lstm = self.lstm.with_fused_recurrence(fused);
+        self
     }
 
     fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
@@ -120,7 +112,7 @@ impl Decoder {
         let onehot = match maneuvers {
             Some(m) => m,
             None => {
-                all = all_modes(b, ctx)?;
+                all = decode::all_modes(b, ctx.device())?;
                 &all
             }
         };
@@ -136,21 +128,6 @@ impl Decoder {
     }
 }
 
-/// One-hot (lat | lon) rows of every mode for B targets, mode-major (index lon * 3 + lat).
-fn all_modes(b: usize, like: &Tensor) -> Result<Tensor> {
-    onehot_rows(&(0..MODES).flat_map(|m| std::iter::repeat_n(m, b)).collect::<Vec<_>>(), like)
-}
-
-/// One one-hot (lat | lon) row per mode index (lon * 3 + lat).
-fn onehot_rows(modes: &[usize], like: &Tensor) -> Result<Tensor> {
-    let mut onehot = vec![0f32; modes.len() * 5];
-    for (row, &m) in onehot.chunks_exact_mut(5).zip(modes) {
-        row[m % LAT_MODES] = 1.0;
-        row[LAT_MODES + m / LAT_MODES] = 1.0;
-    }
-    Ok(Tensor::from_vec(onehot, (modes.len(), 5), like.device())?.to_dtype(like.dtype())?)
-}
-
 #[derive(Debug, Clone)]
 pub struct Csp {
     enc: TrackEncoder,
@@ -163,6 +140,8 @@ pub struct Csp {
 }
 
 impl Csp {
+    /// The network of `cfg`'s sizes with its weights from `vb` (prefixes `enc`, `dyn_emb`,
+    /// `soc`, `dec`; PyTorch's layer suffixes). A `VarBuilder` over a `VarMap` creates them.
     pub fn new(cfg: &CspConfig, vb: VarBuilder) -> Result<Self> {
         Self::with_extra_context(cfg, 0, vb)
     }
@@ -190,6 +169,14 @@ impl Csp {
     /// The same model decoding `modes` in [`Policy::predict`].
     pub fn with_modes(mut self, modes: Modes) -> Self {
         self.modes = modes;
+        self
+    }
+
+    /// The same model with its LSTMs' recurrences fused (the default) or computed with plain
+    /// per-step candle ops (the training benchmark's baseline).
+    pub fn with_fused_recurrence(mut self, fused: bool) -> Self {
+        self.enc = self.enc.with_fused_recurrence(fused);
+        self.dec = self.dec.with_fused_recurrence(fused);
         self
     }
 
@@ -238,13 +225,9 @@ impl Csp {
         if self.modes == Modes::All {
             return self.decode(inp, ctx, None)?.predictions(inp, parts);
         }
-        // The reference's most likely mode: argmax lat, argmax lon (of the logits, as of
-        // their softmax).
         let (lat, lon) = self.maneuver_logits(ctx)?;
-        let (lat, lon): (Vec<Vec<f32>>, Vec<Vec<f32>>) = (lat.to_vec2()?, lon.to_vec2()?);
-        let best: Vec<usize> = lat.iter().zip(&lon).map(|(la, lo)| argmax(lo) * LAT_MODES + argmax(la)).collect();
-        let onehot = onehot_rows(&best, ctx)?;
-        let mut out = self.decode(inp, ctx, Some(&onehot))?;
+        let best = decode::most_likely(&lat, &lon)?;
+        let mut out = self.decode(inp, ctx, Some(&decode::onehot(&best, ctx.device())?))?;
         out.most_likely = Some(best);
         out.predictions(inp, parts)
     }
@@ -261,62 +244,13 @@ fn scale(xs: &Tensor, by: f32) -> Result<Tensor> {
 }
 
 /// Constant-velocity offsets (B, 25, 2) from own-relative histories (B, 16, 2): the mean
-/// velocity of the last second, as [`super::cv`].
+/// velocity of the last second, as [`crate::policy::cv`].
 fn cv_offsets(hist: &Tensor) -> Result<Tensor> {
-    let back = hist.narrow(1, HIST_LEN - 6, 1)?; // 1 s before t; the point at t is (0, 0)
-    let v = (back * (-1.0 / 5.0))?; // (B, 1, 2) per 5 Hz step
+    let back = hist.narrow(1, HIST_LEN - 1 - STEPS_PER_S, 1)?; // 1 s before t; the point at t is (0, 0)
+    let v = (back * (-1.0 / STEPS_PER_S as f64))?; // (B, 1, 2) per 5 Hz step
     let steps: Vec<f32> = (1..=FUT_LEN).map(|k| k as f32).collect();
     let steps = Tensor::from_vec(steps, (1, FUT_LEN, 1), hist.device())?.to_dtype(hist.dtype())?;
     Ok(v.broadcast_mul(&steps)?)
-}
-
-impl Output {
-    /// Per target: the decoded modes with their probabilities and the most likely one, in
-    /// the scene's absolute frame (feet). Needs all 6 modes or `most_likely`.
-    pub fn predictions(&self, inp: &Inputs, parts: &[Part]) -> Result<Vec<Prediction>> {
-        let softmax = |t: &Tensor| -> Result<Vec<Vec<f32>>> { Ok(candle_nn::ops::softmax(t, D::Minus1)?.to_vec2()?) };
-        let lat = softmax(&self.lat_logits)?;
-        let lon = softmax(&self.lon_logits)?;
-        let (k, b, _, _) = self.traj.dims4()?;
-        if k != MODES && self.most_likely.is_none() {
-            return Err(crate::Error::invalid(format!("{k} decoded modes without their labels")));
-        }
-        let traj: Vec<f32> = self.traj.flatten_all()?.to_vec1()?;
-        Ok((0..b)
-            .map(|i| {
-                let (p, a) = inp.target_agents[i];
-                let origin = parts[p].scene.agents[a].position();
-                let modes: Vec<Mode> = (0..k)
-                    .map(|m| {
-                        let steps = traj[(m * b + i) * FUT_LEN * 5..][..FUT_LEN * 5]
-                            .chunks_exact(5)
-                            .map(|s| Gaussian {
-                                mean: [origin[0] + s[0], origin[1] + s[1]],
-                                sigma_x: 1.0 / s[2],
-                                sigma_y: 1.0 / s[3],
-                                rho: s[4],
-                            })
-                            .collect();
-                        let index = self.most_likely.as_ref().map_or(m, |best| best[i]);
-                        let (la, lo) = (index % LAT_MODES, index / LAT_MODES);
-                        Mode { lat: la as u8, lon: lo as u8, probability: lat[i][la] * lon[i][lo], steps }
-                    })
-                    .collect();
-                // The reference's most likely mode: argmax lat, argmax lon.
-                let best = if self.most_likely.is_some() { 0 } else { argmax(&lon[i]) * LAT_MODES + argmax(&lat[i]) };
-                Prediction {
-                    steps: modes[best].steps.clone(),
-                    lat_probs: Some([lat[i][0], lat[i][1], lat[i][2]]),
-                    lon_probs: Some([lon[i][0], lon[i][1]]),
-                    modes,
-                }
-            })
-            .collect())
-    }
-}
-
-fn argmax(v: &[f32]) -> usize {
-    v.iter().enumerate().fold(0, |best, (i, &x)| if x > v[best] { i } else { best })
 }
 
 impl Policy for Csp {

@@ -1,13 +1,17 @@
-//! Evaluation: RMSE and NLL per horizon, as the reference evaluate.py, and the paper's
-//! Table 1 protocol for the ego-centric experiments.
+//! Evaluation: RMSE and NLL per horizon, as the reference evaluate.py, the paper's protocol
+//! for the ego-centric experiments, and paired bootstrap intervals; [`table`] assembles
+//! Table 1 from them.
 
 use std::collections::{BTreeMap, BTreeSet};
 
 use serde::Serialize;
 
+#[cfg(not(target_arch = "wasm32"))]
+pub mod table;
+
 use crate::error::Result;
-use crate::ngsim::samples::FUT_LEN;
-use crate::ngsim::{Agent, Scene, Split, M_PER_FT};
+use crate::ngsim::{Agent, Scene, Split};
+use crate::units::{FUT_LEN, M_PER_FT};
 use crate::policy::{Policy, Prediction};
 use crate::rng::Rng;
 use crate::scheduler::{is_peripheral, Configuration, Policies};

@@ -8,9 +8,10 @@
 
 use candle_core::{Device, Tensor};
 
-use super::Prediction;
+use crate::policy::{check_targets, Prediction};
 use crate::error::{Error, Result};
-use crate::ngsim::samples::{EMPTY, FUT_LEN, GRID_CELLS, HIST_LEN};
+use crate::ngsim::samples::EMPTY;
+use crate::units::{FUT_LEN, GRID_CELLS, HIST_LEN};
 use crate::ngsim::Scene;
 
 /// The agents to predict in one scene.
@@ -51,7 +52,7 @@ impl Inputs {
                     rows.push((p, a));
                 }
             };
-            super::check_targets(part.scene, part.targets)?;
+            check_targets(part.scene, part.targets)?;
             for &t in part.targets {
                 add(t, &mut rows);
                 for &n in part.scene.grid(t).iter().filter(|&&n| n != EMPTY) {

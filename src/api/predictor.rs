@@ -1,0 +1,78 @@
+//! The Predictor: the weights of each configuration and the one way to predict a JS scene
+//! with them. wasm's `Predictor`, the CLI's `predict` and the benchmarks wrap it.
+
+use super::{configuration_from, experiment_of, outputs, scene_from, y_origin, AgentOutput, Options, SceneInput};
+use crate::error::{Error, Result};
+use crate::policy::nn::{Experiment, WeightSet};
+use crate::policy::{Csp, Cv, FcCsp, Modes};
+use crate::scheduler::Policies;
+
+/// The networks of one configuration.
+#[derive(Debug, Clone)]
+pub struct Models {
+    pub csp: Csp,
+    pub fccsp: FcCsp,
+}
+
+impl Models {
+    /// The networks of a weight set (which must hold an FC-CSP).
+    pub fn of(set: &WeightSet) -> Result<Self> {
+        let dev = candle_core::Device::Cpu;
+        let fccsp = set
+            .fccsp(&dev)?
+            .ok_or_else(|| Error::invalid(format!("weights of experiment {} have no FC-CSP to predict with", set.experiment.name())))?;
+        Ok(Models { csp: set.csp(&dev)?, fccsp })
+    }
+}
+
+/// Predicts scenes: CV and, per configuration (rbp, mfrbp, planning), the CSP and FC-CSP
+/// trained for it.
+#[derive(Debug, Clone)]
+pub struct Predictor {
+    cv: Cv,
+    rbp: Models,
+    mfrbp: Models,
+    planning: Models,
+}
+
+impl Predictor {
+    /// The weights embedded in the library: each configuration its own experiment's.
+    pub fn embedded() -> Result<Self> {
+        let models = |e| Models::of(&WeightSet::embedded(e)?);
+        Ok(Predictor {
+            cv: Cv::default(),
+            rbp: models(Experiment::Rbp)?,
+            mfrbp: models(Experiment::Mfrbp)?,
+            planning: models(Experiment::Planning)?,
+        })
+    }
+
+    /// One weight set for every configuration (e.g. a user's own training run).
+    pub fn with_weights(set: &WeightSet) -> Result<Self> {
+        let m = Models::of(set)?;
+        Ok(Predictor { cv: Cv::default(), rbp: m.clone(), mfrbp: m.clone(), planning: m })
+    }
+
+    /// The networks a configuration name runs.
+    pub fn models(&self, configuration: &str) -> Result<&Models> {
+        Ok(match experiment_of(configuration)? {
+            Experiment::Mfrbp => &self.mfrbp,
+            Experiment::Planning => &self.planning,
+            Experiment::Rbp | Experiment::Csp => &self.rbp,
+        })
+    }
+
+    /// Predicts a JS scene under `options` with the weights of its configuration: one output
+    /// per predicted agent (for MFRBP and planning, those within the sensor range).
+    pub fn predict(&self, scene: &SceneInput, options: &Options) -> Result<Vec<AgentOutput>> {
+        let ms = self.models(&options.configuration)?;
+        let y0 = y_origin(scene);
+        let lib_scene = scene_from(scene, y0)?;
+        let config = configuration_from(options, y0)?;
+        // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
+        let modes = if options.all_modes { Modes::All } else { Modes::MostLikely };
+        let (csp, fccsp) = (ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes));
+        let out = config.predict(&lib_scene, Policies { cv: &self.cv, csp: &csp, fccsp: &fccsp })?;
+        Ok(outputs(&out, y0, options.all_modes))
+    }
+}

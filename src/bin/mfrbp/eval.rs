@@ -1,0 +1,128 @@
+//! `mfrbp eval`: the paper's Table 1 on a split (assembled by `mfrbp::eval::table`), the
+//! goals' ratios with bootstrap intervals, and a second weights directory against the first.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use indicatif::ProgressBar;
+
+use crate::data::{count_bar, load, selected_files, DataArgs};
+use mfrbp::eval::table::{ratios_text, Progress, Table, TableOptions, COLUMNS};
+use mfrbp::ngsim::{self, Split};
+use mfrbp::units::M_PER_FT;
+
+/// A split, or all of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SplitArg {
+    Test,
+    Val,
+    Train,
+    All,
+}
+
+impl SplitArg {
+    fn split(self) -> Option<Split> {
+        match self {
+            SplitArg::Test => Some(Split::Test),
+            SplitArg::Val => Some(Split::Val),
+            SplitArg::Train => Some(Split::Train),
+            SplitArg::All => None,
+        }
+    }
+    fn name(self) -> &'static str {
+        self.split().map_or("all", Split::name)
+    }
+}
+
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    data: DataArgs,
+    /// The split evaluated: all is every sample of the files given (for hold-out files)
+    #[arg(long, value_enum, default_value_t = SplitArg::Test)]
+    split: SplitArg,
+    /// Directory with csp/, rbp/, mfrbp/, planning/ (each csp.safetensors, fccsp.safetensors, config.json)
+    #[arg(long, default_value = "weights")]
+    weights: PathBuf,
+    /// Only use files whose name contains this (repeatable)
+    #[arg(long)]
+    only: Vec<String>,
+    /// Passes of the ego-centric protocol
+    #[arg(long, default_value_t = 10)]
+    passes: usize,
+    /// Sensor range of the ego-centric experiments, metres
+    #[arg(long, default_value_t = 60.0)]
+    range_m: f32,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Resamples of the paired bootstrap over vehicles that gives each goal's RMSE ratio a 95% interval (0: none)
+    #[arg(long, default_value_t = 2000)]
+    bootstrap: usize,
+    /// Also evaluate the weights in this directory (same layout) and print each of its columns' RMSE over this one's, with intervals
+    #[arg(long, value_name = "DIR")]
+    against: Option<PathBuf>,
+    /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+}
+
+/// A progress bar over each column's scenes.
+struct Bar(ProgressBar);
+
+impl Progress for Bar {
+    fn pass(&self, column: &str, pass: usize, passes: usize, scenes: usize) {
+        self.0.set_length(scenes as u64);
+        self.0.set_position(0);
+        self.0.set_message(format!("{column} pass {}/{passes}", pass + 1));
+    }
+    fn scene(&self) {
+        self.0.inc(1);
+    }
+}
+
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    let split = args.split.split();
+    let files = selected_files(&args.data, &args.only)?;
+    let loaded = load(&files, &args.data)?;
+    let scenes: Vec<ngsim::Scene> = loaded
+        .iter()
+        .flat_map(|f| f.recordings.iter())
+        .flat_map(|p| (0..p.scenes.len()).map(move |k| p.scene(k)))
+        .filter(|s| !mfrbp::eval::targets(s, split).is_empty())
+        .collect();
+    let opts = TableOptions { passes: args.passes, range_ft: args.range_m / M_PER_FT, seed: args.seed, bootstrap: args.bootstrap };
+    let evaluate = |weights: &std::path::Path, with_cv: bool| -> Result<Table> {
+        let bar = Bar(count_bar(0, "{msg} [{bar:30}] {pos}/{len} scenes eta {eta}"));
+        let table = Table::evaluate(weights, &scenes, split, &opts, with_cv, &bar)?;
+        bar.0.finish_and_clear();
+        Ok(table)
+    };
+    let table = evaluate(&args.weights, true)?;
+    let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
+    println!("RMSE (m) on the {} split of {} ({} scenes); ego-centric columns: mean +- std over {} passes, range {} m", args.split.name(), names.join(", "), scenes.len(), args.passes, args.range_m);
+    print!("{}", table.text());
+    // The goals' ratios with intervals: is a difference more than which vehicles the split drew?
+    let (mut ratios, mut against) = (Vec::new(), Vec::new());
+    if args.bootstrap > 0 {
+        ratios = table.goal_ratios(args.bootstrap, args.seed);
+        print!("{}", ratios_text("RMSE ratios", &ratios, args.bootstrap));
+    }
+    if let Some(other) = &args.against {
+        // Each column of the other weights against the same column here, on the same vehicles.
+        let theirs = evaluate(other, false)?;
+        against = table.ratios_against(&theirs, args.bootstrap, args.seed);
+        if against.is_empty() {
+            println!("(--against {}: no column in common with {})", other.display(), args.weights.display());
+        } else {
+            print!("{}", ratios_text(&format!("RMSE of {} / RMSE of {}", other.display(), args.weights.display()), &against, args.bootstrap));
+        }
+    }
+    for (exp, column) in COLUMNS.iter().filter(|(e, _)| table.missing.contains(e)) {
+        println!("({column} left out: no trained weights in {}/{}; run mfrbp train --experiment {})", args.weights.display(), exp.name(), exp.name());
+    }
+    if let Some(path) = &args.json {
+        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "against_weights": args.against, "against": against});
+        std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
+    }
+    Ok(())
+}

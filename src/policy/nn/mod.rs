@@ -1,0 +1,23 @@
+//! The networks (candle): CSP and FC-CSP, the parts they share, their inputs and their
+//! weights. The candle-free half of the policies (the trait, CV, the plan) is the parent
+//! module's.
+//!
+//! - [`lstm`]: a PyTorch-compatible LSTM with a fused recurrence;
+//! - [`social`]: the track encoder and the social pooling block CSP and FC-CSP share;
+//! - [`batch`]: scenes -> input tensors, each agent encoded once;
+//! - [`csp`], [`fccsp`]: the two networks (one file each, a config, a plain `forward`);
+//! - [`decode`]: network output -> predictions (the most likely mode, one-hot encodings);
+//! - [`weights`]: storage of tensors (f32, f16, q8); [`weight_set`]: a trained set of them.
+
+pub mod batch;
+pub mod csp;
+pub mod decode;
+pub mod fccsp;
+pub mod lstm;
+pub mod social;
+pub mod weight_set;
+pub mod weights;
+
+pub use csp::{Csp, CspConfig, Modes};
+pub use fccsp::FcCsp;
+pub use weight_set::{Experiment, WeightSet};

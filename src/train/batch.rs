@@ -1,0 +1,219 @@
+//! Training batches: each scene as the experiment sees it (who is level 1, the others'
+//! fixed level-0 predictions), batches of about `batch_size` loss targets, their ground
+//! truth, and the level-0 futures FC-CSP is conditioned on.
+
+use candle_core::{Device, Tensor};
+
+use super::augment::mirror;
+use super::{Experiment, Phase, Trainer};
+use crate::error::{Error, Result};
+use crate::ngsim::{Prepared, Scene, Split};
+use crate::policy::nn::batch::Inputs;
+use crate::policy::nn::decode;
+use crate::policy::{cv, Plan, Policy};
+use crate::rng::Rng;
+use crate::scheduler::{ego_roles, within_range, EgoRole};
+use crate::units::FUT_LEN;
+
+use super::loss;
+
+/// One scene of a batch as the experiment sees it.
+pub(super) struct PartData {
+    pub scene: Scene,
+    /// Agents predicted by CSP then FC-CSP.
+    pub level1: Vec<usize>,
+    /// Level-0 predictions (absolute means) of the other agents: CV or the ego's plan.
+    pub fixed: Vec<Option<Vec<[f32; 2]>>>,
+    /// Per level-1 agent: does it count in the loss (its split, a known future)?
+    pub counts: Vec<bool>,
+}
+
+impl Trainer {
+    pub(super) fn part(&self, scene: &Scene, split: Split, rng: &mut Rng) -> Result<Option<PartData>> {
+        let mirrored;
+        let scene = if self.cfg.mirror && split == Split::Train && rng.uniform() < 0.5 {
+            mirrored = mirror(scene)?;
+            &mirrored
+        } else {
+            scene
+        };
+        let counts = |s: &Scene, i: usize| s.agents[i].split == Some(split) && !s.agents[i].fut.is_empty();
+        let (scene, level1, fixed) = match self.cfg.experiment {
+            Experiment::Csp | Experiment::Rbp => (scene.clone(), (0..scene.len()).collect(), vec![None; scene.len()]),
+            Experiment::Mfrbp | Experiment::Planning => {
+                let planning = self.cfg.experiment == Experiment::Planning;
+                let candidates: Vec<usize> = (0..scene.len()).filter(|&i| !planning || !scene.agents[i].fut.is_empty()).collect();
+                if candidates.is_empty() {
+                    return Ok(None);
+                }
+                let ego = scene.agents[candidates[rng.below(candidates.len())]].id;
+                let (sub, e) = within_range(scene, ego, self.cfg.range_ft)?;
+                let roles = |planning: bool| -> Result<(Vec<usize>, Vec<Option<Vec<[f32; 2]>>>)> {
+                    let mut plan = Plan::new();
+                    if planning {
+                        plan.insert(ego, sub.agents[e].fut.clone())?;
+                    }
+                    let mut level1 = Vec::new();
+                    let mut fixed = vec![None; sub.len()];
+                    for (i, role) in ego_roles(&sub, e, self.cfg.range_ft, planning).into_iter().enumerate() {
+                        match role {
+                            EgoRole::Plan => fixed[i] = Some(plan.predict(&sub, &[e], &[])?[0].means().collect()),
+                            EgoRole::Periphery => fixed[i] = Some(cv::extrapolate(&sub.agents[i]).to_vec()),
+                            EgoRole::Full => level1.push(i),
+                        }
+                    }
+                    Ok((level1, fixed))
+                };
+                let (mut level1, mut fixed) = roles(planning)?;
+                // An ego alone in its range (most scenes of the single-vehicle files) leaves
+                // planning nobody to predict; such a scene still teaches both levels the
+                // vehicle's own dynamics, as in MFRBP, so it is kept without a plan.
+                if planning && !level1.iter().any(|&i| counts(&sub, i)) {
+                    (level1, fixed) = roles(false)?;
+                }
+                (sub, level1, fixed)
+            }
+        };
+        let c: Vec<bool> = level1.iter().map(|&i| counts(&scene, i)).collect();
+        if !c.iter().any(|&x| x) {
+            return Ok(None);
+        }
+        Ok(Some(PartData { scene, level1, fixed, counts: c }))
+    }
+
+    /// Batches of scenes holding about `batch_size` loss targets, in `order`.
+    pub(super) fn batches(&self, scenes: &[Scene], order: &[usize], split: Split, rng: &mut Rng) -> Result<Vec<Vec<PartData>>> {
+        let mut out = Vec::new();
+        let mut cur: Vec<PartData> = Vec::new();
+        let mut count = 0;
+        for &k in order {
+            if let Some(p) = self.part(&scenes[k], split, rng)? {
+                count += p.counts.iter().filter(|&&c| c).count();
+                cur.push(p);
+                if count >= self.cfg.batch_size {
+                    out.push(std::mem::take(&mut cur));
+                    count = 0;
+                }
+            }
+        }
+        if !cur.is_empty() {
+            out.push(cur);
+        }
+        Ok(out)
+    }
+}
+
+/// The loss targets of a batch: ground truth relative to each target's position, masks and
+/// maneuver labels, in the order of `Inputs::target_agents`.
+pub(super) struct Truth {
+    fut: Tensor,
+    /// (B, 25): 1 where the ground truth exists and the target counts.
+    mask: Tensor,
+    lat: Tensor,
+    lon: Tensor,
+    /// (B,): 1 where the target counts (its split, a known future).
+    weight: Tensor,
+    /// (B, 5): each target's true maneuver, one-hot.
+    pub onehot: Tensor,
+    /// The number of targets that count.
+    pub n: usize,
+    /// Per part and agent: its index among the targets, if it is one.
+    pub target_of: Vec<Vec<Option<usize>>>,
+}
+
+impl Truth {
+    pub fn new(parts: &[PartData], inp: &Inputs, dev: &Device) -> Result<Self> {
+        let b = inp.n_targets();
+        let (mut fut, mut mask, mut lat, mut lon, mut weight, mut modes) =
+            (vec![0f32; b * FUT_LEN * 2], vec![0f32; b * FUT_LEN], vec![0u32; b], vec![0u32; b], vec![0f32; b], vec![0usize; b]);
+        let mut n = 0;
+        let mut target_of: Vec<Vec<Option<usize>>> = parts.iter().map(|p| vec![None; p.scene.len()]).collect();
+        for (t, &(p, a)) in inp.target_agents.iter().enumerate() {
+            let part = &parts[p];
+            let agent = &part.scene.agents[a];
+            target_of[p][a] = Some(t);
+            let o = agent.position();
+            let k = part.level1.iter().position(|&x| x == a).ok_or_else(|| Error::invalid(format!("target {} is not level 1", agent.id)))?;
+            let m = agent.maneuver.unwrap_or_default();
+            (lat[t], lon[t], modes[t]) = (m.lat as u32, m.lon as u32, decode::mode_index(m));
+            if part.counts[k] {
+                weight[t] = 1.0;
+                n += 1;
+                for (s, q) in agent.fut.iter().enumerate() {
+                    fut[(t * FUT_LEN + s) * 2] = q[0] - o[0];
+                    fut[(t * FUT_LEN + s) * 2 + 1] = q[1] - o[1];
+                    mask[t * FUT_LEN + s] = 1.0;
+                }
+            }
+        }
+        let weight = Tensor::from_vec(weight, b, dev)?;
+        let mask = Tensor::from_vec(mask, (b, FUT_LEN), dev)?.broadcast_mul(&weight.unsqueeze(1)?)?;
+        Ok(Truth {
+            fut: Tensor::from_vec(fut, (b, FUT_LEN, 2), dev)?,
+            mask,
+            lat: Tensor::from_vec(lat, b, dev)?,
+            lon: Tensor::from_vec(lon, b, dev)?,
+            weight,
+            onehot: decode::onehot(&modes, dev)?,
+            n,
+            target_of,
+        })
+    }
+
+    /// One head's loss: masked MSE, or masked NLL plus the maneuver cross-entropies.
+    pub fn loss(&self, phase: Phase, traj: &Tensor, lat_logits: &Tensor, lon_logits: &Tensor) -> Result<Tensor> {
+        Ok(match phase {
+            Phase::Mse => loss::masked_mse(traj, &self.fut, &self.mask)?,
+            Phase::Nll => {
+                let ce = (loss::weighted_cross_entropy(lat_logits, &self.lat, &self.weight)?
+                    + loss::weighted_cross_entropy(lon_logits, &self.lon, &self.weight)?)?;
+                (loss::masked_nll(traj, &self.fut, &self.mask)? + ce)?
+            }
+        })
+    }
+
+    /// Every encoded agent's level-0 future relative to its position, (M, 25, 2): CSP's
+    /// most likely mode (`csp_best`, (B, 25, 2)) for the level-1 agents, else the fixed one
+    /// (CV or the ego's plan).
+    pub fn level0_futures(&self, parts: &[PartData], inp: &Inputs, csp_best: Tensor) -> Result<Tensor> {
+        let (dev, b) = (csp_best.device().clone(), inp.n_targets());
+        let mut fixed = Vec::new();
+        let mut index = Vec::with_capacity(inp.rows.len());
+        for &(p, a) in &inp.rows {
+            match self.target_of[p][a] {
+                Some(t) => index.push(t as u32),
+                None => {
+                    let agent = &parts[p].scene.agents[a];
+                    let f = parts[p].fixed[a].as_ref().ok_or_else(|| Error::invalid(format!("agent {} has no level-0 prediction", agent.id)))?;
+                    let o = agent.position();
+                    index.push((b + fixed.len() / (FUT_LEN * 2)) as u32);
+                    fixed.extend(f.iter().flat_map(|q| [q[0] - o[0], q[1] - o[1]]));
+                }
+            }
+        }
+        let table = if fixed.is_empty() {
+            csp_best
+        } else {
+            let rows = fixed.len() / (FUT_LEN * 2);
+            Tensor::cat(&[csp_best, Tensor::from_vec(fixed, (rows, FUT_LEN, 2), &dev)?], 0)?
+        };
+        let n_rows = index.len();
+        Ok(table.index_select(&Tensor::from_vec(index, n_rows, &dev)?, 0)?)
+    }
+}
+
+/// Scenes of `recordings` in which at least one agent of `split` has a future.
+pub fn scenes_for(prepared: &[&Prepared], split: Split) -> Vec<Scene> {
+    let mut out = Vec::new();
+    for p in prepared {
+        for k in 0..p.scenes.len() {
+            let r = p.scenes[k];
+            let has = p.samples[r.start as usize..(r.start + r.len) as usize].iter().any(|s| s.split == split && s.fut_len > 0);
+            if has {
+                out.push(p.scene(k));
+            }
+        }
+    }
+    out
+}
+

@@ -1,0 +1,101 @@
+//! What a training run is: the experiment, the model sizes and the schedule, checked
+//! before anything runs.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+pub use crate::policy::nn::Experiment;
+use crate::policy::CspConfig;
+use crate::units::M_PER_FT;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    pub experiment: Experiment,
+    pub model: CspConfig,
+    /// Loss targets per batch (the reference: 128 samples).
+    pub batch_size: usize,
+    pub lr: f64,
+    /// Global gradient-norm clip (the reference: 10).
+    pub clip: f64,
+    /// Epochs of masked MSE, then of masked NLL + maneuver cross-entropy (upper bounds:
+    /// each phase stops early after `patience` epochs without a better validation loss).
+    pub mse_epochs: usize,
+    pub nll_epochs: usize,
+    pub patience: usize,
+    pub seed: u64,
+    /// Sensor range of the MFRBP experiments (feet).
+    pub range_ft: f32,
+    /// Whether FC-CSP's gradient flows into CSP through CSP's predictions.
+    pub detach_futures: bool,
+    /// Augmentation: mirror half of the training scenes left-right (see [`mirror`]).
+    #[serde(default)]
+    pub mirror: bool,
+    /// Decoupled weight decay of the weight matrices (AdamW; 0: plain Adam, the reference).
+    #[serde(default)]
+    pub weight_decay: f64,
+    /// Dropout on CSP's and FC-CSP's contexts (the decoders' and maneuver heads' input)
+    /// while training; 0: none, the reference.
+    #[serde(default)]
+    pub dropout: f64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            experiment: Experiment::Rbp,
+            model: CspConfig::default(),
+            batch_size: 128,
+            lr: 1e-3,
+            clip: 10.0,
+            mse_epochs: 5,
+            nll_epochs: 3,
+            patience: 3,
+            seed: 1,
+            range_ft: 60.0 / M_PER_FT,
+            detach_futures: true,
+            mirror: false,
+            weight_decay: 0.0,
+            dropout: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Phase {
+    Mse,
+    Nll,
+}
+
+impl TrainConfig {
+    /// An error naming the first setting that cannot train.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: String| Err(Error::invalid(what));
+        if self.batch_size == 0 {
+            return bad("batch size must be at least 1".into());
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return bad(format!("learning rate {} must be a positive number", self.lr));
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return bad(format!("dropout {} is not a probability below 1", self.dropout));
+        }
+        if !(self.weight_decay >= 0.0 && self.weight_decay * self.lr < 1.0) {
+            return bad(format!("weight decay {} must be at least 0 and below 1 / lr ({})", self.weight_decay, 1.0 / self.lr));
+        }
+        if !(self.range_ft.is_finite() && self.range_ft > 0.0) {
+            return bad(format!("sensor range {} m must be a positive number", self.range_ft * M_PER_FT));
+        }
+        if !(self.model.pos_scale.is_finite() && self.model.pos_scale > 0.0) {
+            return bad(format!("position scale {} must be a positive number", self.model.pos_scale));
+        }
+        Ok(())
+    }
+}
+
+/// Where `mfrbp train` writes by default.
+pub fn default_out(experiment: Experiment) -> PathBuf {
+    PathBuf::from("weights").join(experiment.name())
+}
