@@ -480,7 +480,7 @@ function drawScale(ctx, view) {
 }
 
 /**
- * Draws the road view. `m` holds: index (ReplayIndex), cars (see app.js: id, x, y, heading,
+ * Draws the road view. `m` holds: index (ReplayIndex), cars (see cars.js: id, x, y, heading,
  * len, wid, status 'pred' | 'none' | 'out' | 'pending', pred, future, stale), egoCar,
  * rangeM, ranged (mfrbp or planning), focusId, opts { showTruth, showPaths, uncertainty, showModes }.
  */

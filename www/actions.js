@@ -1,0 +1,133 @@
+// Changes to the settings and what follows each: the controls show the new state, the
+// prediction it calls for is requested, the panels, the road view and the address follow.
+// Also playback (play, pause, the speed). The event handlers that call these are in controls.js.
+
+import { el } from './dom.js';
+import { state, CONFIGS, SPEEDS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp, ranged, scheduleHash } from './state.js';
+import { requestPrediction } from './predict.js';
+import { updatePanels, updateNotice } from './panels.js';
+import { render } from './road.js';
+
+/** After any change of scene, frame, ego or setting. */
+export function onStateChanged() {
+  syncControls();
+  requestPrediction();
+  updatePanels();
+  updateNotice();
+  render();
+  scheduleHash();
+}
+
+export function setFrame(f) {
+  if (!state.index) return;
+  f = clamp(Math.round(f), 0, state.index.frames - 1);
+  if (f === state.frame) return;
+  state.frame = f;
+  onStateChanged();
+}
+
+export function setEgo(id) {
+  if (state.ego === id) return;
+  state.ego = id;
+  state.follow = true;
+  onStateChanged();
+}
+
+export function setConfiguration(c) {
+  if (!CONFIGS.includes(c) || c === state.configuration) return;
+  state.configuration = c;
+  onStateChanged();
+}
+
+export function setRange(r) {
+  r = Number(r);
+  if (!Number.isFinite(r)) return;
+  r = clamp(Math.round(r), RANGE_MIN, RANGE_MAX);
+  if (r === state.rangeM) { syncControls(); return; }
+  state.rangeM = r;
+  onStateChanged();
+}
+
+export function setMaxLevel(k) {
+  k = clamp(Math.round(Number(k)), LEVEL_MIN, LEVEL_MAX);
+  if (!Number.isFinite(k) || k === state.maxLevel) return;
+  state.maxLevel = k;
+  onStateChanged();
+}
+
+/** The controls show the state: configuration, level, range, playback, time. */
+export function syncControls() {
+  for (const b of el.config.querySelectorAll('button')) {
+    b.setAttribute('aria-checked', String(b.dataset.config === state.configuration));
+    const k = state.maxLevel;
+    b.textContent = b.dataset.config === 'rbp' ? `L${k}-RBP` : b.dataset.config === 'mfrbp' ? `L${k}-MFRBP` : `Planning-aware L${k}-MFRBP`;
+  }
+  el.maxLevel.value = String(state.maxLevel);
+  if (document.activeElement !== el.rangeNumber) el.rangeNumber.value = String(state.rangeM);
+  el.rangeSlider.value = String(state.rangeM);
+  el.rangeControl.dataset.unused = String(!ranged());
+  el.rangeHint.textContent = ranged() ? '' : 'used by MFRBP';
+  const k = state.maxLevel;
+  el.configHelp.textContent = state.configuration === 'rbp'
+    ? `Every vehicle with 3 s of history gets level ${k}: CSP at level 0, then FC-CSP conditioned on the others' level-${k - 1} predictions.`
+    : state.configuration === 'mfrbp'
+      ? `Ego-centric: only vehicles within the ego's sensor range are predicted. Those whose neighbour grid reaches beyond it (outside the dashed region) get level 0 and CV; the rest level ${k}.`
+      : `As L${k}-MFRBP, and the ego's plan (here its recorded future) is its level-0 prediction: the others are conditioned on it.`;
+  el.speed.value = String(state.speed);
+  el.play.dataset.playing = String(state.playing);
+  el.play.setAttribute('aria-label', state.playing ? 'Pause' : 'Play');
+  el.follow.setAttribute('aria-pressed', String(state.follow));
+  const ix = state.index;
+  if (ix) {
+    el.timeline.value = String(state.frame);
+    const t = state.frame * ix.frameS, total = (ix.frames - 1) * ix.frameS;
+    el.time.innerHTML = `t = <b>${t.toFixed(1)} s</b> / ${total.toFixed(1)} s <span class="sub">· frame ${state.frame} (NGSIM ${ix.replay.firstFrame + state.frame})</span>`;
+  }
+  for (const c of [el.play, el.stepBack, el.stepForward, el.timeline, el.speed]) c.disabled = !ix;
+}
+
+// ---------------------------------------------------------------- playback
+
+let rafId = 0, lastTs = null, due = 0; // due: replay seconds not yet shown
+
+export function play() {
+  if (!state.index || state.playing) return;
+  if (state.frame >= state.index.frames - 1) state.frame = 0;
+  state.playing = true;
+  lastTs = null;
+  due = 0;
+  rafId = requestAnimationFrame(tick);
+  onStateChanged();
+}
+
+export function pause() {
+  if (!state.playing) return;
+  state.playing = false;
+  cancelAnimationFrame(rafId);
+  onStateChanged();
+}
+
+export function togglePlay() {
+  if (state.playing) pause(); else play();
+}
+
+function tick(ts) {
+  if (!state.playing || !state.index) return;
+  if (lastTs !== null) due += ((ts - lastTs) / 1000) * state.speed;
+  lastTs = ts;
+  const n = Math.floor(due / state.index.frameS);
+  if (n > 0) {
+    due -= n * state.index.frameS;
+    const f = Math.min(state.frame + n, state.index.frames - 1);
+    setFrame(f);
+    if (f >= state.index.frames - 1) { pause(); return; }
+  }
+  rafId = requestAnimationFrame(tick);
+}
+
+/** One step faster (+1) or slower (-1) through SPEEDS. */
+export function changeSpeed(dir) {
+  const k = clamp(SPEEDS.indexOf(state.speed) + dir, 0, SPEEDS.length - 1);
+  state.speed = SPEEDS[k];
+  syncControls();
+}

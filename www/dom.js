@@ -1,0 +1,28 @@
+// The page's elements (index.html), looked up once, and the small HTML helpers the panels
+// share. No state, no imports.
+
+const $ = (id) => document.getElementById(id);
+
+export const el = {
+  engine: $('engine'), engineText: $('engine-text'), errors: $('errors'),
+  scene: $('scene'), file: $('file'), fileEmpty: $('file-empty'), config: $('config'), maxLevel: $('max-level'),
+  rangeControl: $('range-control'), configHelp: $('config-help'), rangeSlider: $('range-slider'), rangeNumber: $('range-number'), rangeHint: $('range-hint'),
+  overview: $('overview'), wrap: $('canvas-wrap'), road: $('road'), tooltip: $('tooltip'), notice: $('notice'),
+  empty: $('empty'), drop: $('drop'), legend: $('legend'),
+  showTruth: $('show-truth'), showPaths: $('show-paths'), uncertainty: $('uncertainty'), showModes: $('show-modes'),
+  latScale: $('lat-scale'), follow: $('follow'), resetView: $('reset-view'),
+  stepBack: $('step-back'), play: $('play'), stepForward: $('step-forward'), speed: $('speed'), timeline: $('timeline'),
+  time: $('time'), share: $('share'),
+  focusTitle: $('focus-title'), focusBody: $('focus-body'), accuracy: $('accuracy'), perf: $('perf'),
+  agentsBody: document.querySelector('#agents tbody'), agentsCount: $('agents-count'),
+};
+
+/** A number with `d` decimals, '–' where there is none. */
+export function fmt(v, d = 2) {
+  return v === null || v === undefined || !Number.isFinite(v) ? '–' : v.toFixed(d);
+}
+
+/** Text made safe to put into HTML. */
+export function esc(s) {
+  return String(s).replace(/[&<>"']/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;', "'": '&#39;' }[c]));
+}

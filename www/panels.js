@@ -1,0 +1,286 @@
+// What the page says in words and numbers: the error banners and the engine status, the
+// notice over the road, the focused vehicle's card and tooltip, the RMSE card, the
+// prediction card (times, exports), the table of predicted agents and the legend. Each
+// renders from the state; none changes it (but for the toast and the error list).
+
+import { el, esc, fmt } from './dom.js';
+import { state, shownPrediction } from './state.js';
+import { shownCars, refreshCars } from './cars.js';
+import { COLORS } from './draw.js';
+import { speedOf } from './scene.js';
+
+const LAT_NAMES = ['keep lane', 'left', 'right'];
+const LON_NAMES = ['normal', 'braking'];
+
+// ---------------------------------------------------------------- errors and status
+
+export function showError(title, message) {
+  console.warn(`${title}: ${message}`);
+  state.lastError = { title, message };
+  for (const node of el.errors.children) {
+    if (node.dataset.message === message) {
+      const n = Number(node.dataset.count || 1) + 1;
+      node.dataset.count = n;
+      node.querySelector('.count').textContent = `×${n}`;
+      return;
+    }
+  }
+  const node = document.createElement('div');
+  node.className = 'error';
+  node.dataset.message = message;
+  node.innerHTML = '<strong></strong><span class="msg"></span><span class="count"></span><button type="button" aria-label="Dismiss">×</button>';
+  node.querySelector('strong').textContent = title;
+  node.querySelector('.msg').textContent = message;
+  node.querySelector('button').addEventListener('click', () => node.remove());
+  el.errors.append(node);
+  while (el.errors.children.length > 4) el.errors.firstElementChild.remove();
+}
+
+export function setEngine(kind, text) {
+  el.engine.dataset.state = kind;
+  el.engineText.textContent = text;
+}
+
+export function engineIdle() {
+  if (!state.workerReady) return;
+  const ms = state.load ? ` · loaded in ${Math.round(state.load.compileMs + state.load.modelMs)} ms` : '';
+  setEngine('ready', `Model ready${ms}`);
+}
+
+/** A short message over the road for a few seconds. */
+export function toast(text) {
+  state.toast = text;
+  clearTimeout(toast.timer);
+  toast.timer = setTimeout(() => { state.toast = null; updateNotice(); }, 3500);
+  updateNotice();
+}
+
+export function updateNotice() {
+  const last = shownPrediction();
+  const text = state.toast || (last && last.notice && last.frame === state.frame ? last.notice : null);
+  el.notice.hidden = !text;
+  if (text) el.notice.textContent = text;
+}
+
+// ---------------------------------------------------------------- the focused vehicle
+
+function policyBadge(p) {
+  const c = COLORS[p.policy] || COLORS.pending;
+  return `<span class="badge" style="background:${c}">L${p.level} ${esc(p.policy)}</span>`;
+}
+
+/** Why a vehicle (cars.js) has no prediction, or ''. */
+function statusText(car) {
+  if (!car.predictable) return `No prediction: ${(car.i * state.index.frameS).toFixed(1)} s of history (3 s needed).`;
+  if (car.status === 'out') return 'Out of the ego\'s sensor range: MFRBP does not predict it.';
+  if (car.status === 'pending') return 'Awaiting a prediction for this frame.';
+  return '';
+}
+
+export function renderFocus() {
+  const ix = state.index;
+  const id = state.hover ?? state.ego;
+  const car = shownCars().find((c) => c.id === id);
+  el.focusTitle.textContent = state.hover !== null && state.hover !== state.ego ? 'Hovered vehicle' : 'Ego vehicle';
+  if (!ix || id === null || !car) {
+    el.focusBody.innerHTML = `<p class="muted">${id !== null && ix ? `Vehicle ${id} is not on the road at this frame.` : 'Hover a vehicle to inspect it; click one to make it the ego.'}</p>`;
+    return;
+  }
+  const speed = speedOf(car.v, car.i, ix.frameS);
+  const head = [`<span class="id">Vehicle ${car.id}</span>`];
+  if (car.id === state.ego) head.push('<span class="badge ego">ego</span>');
+  if (car.pred) head.push(policyBadge(car.pred));
+  const size = `${fmt(car.v.length || 0, 1)} × ${fmt(car.v.width || 0, 1)} m${car.v.length > 0 ? '' : ' (unknown; drawn 4.5 × 1.8)'}`;
+  let html = `<div class="focus-head">${head.join('')}</div>
+    <dl class="facts"><dt>Lane</dt><dd>${car.lane ?? '–'}</dd>
+    <dt>Speed</dt><dd>${fmt(speed, 1)} m/s (${fmt(speed * 3.6, 0)} km/h)</dd>
+    <dt>Size</dt><dd>${size}</dd>
+    <dt>Position</dt><dd>x ${fmt(car.x, 1)} m, y ${fmt(car.y, 1)} m</dd></dl>`;
+  const p = car.pred;
+  if (!p) {
+    html += `<p class="note">${esc(statusText(car))}</p>`;
+  } else if (p.latProbs && p.lonProbs) {
+    const bar = (name, v) => `<span>${name}</span><div class="bar"><span style="width:${(v * 100).toFixed(1)}%"></span></div><span class="v">${(v * 100).toFixed(0)}%</span>`;
+    html += `<div class="bars" aria-label="Maneuver probabilities"><span class="group">Lateral maneuver</span>${p.latProbs.map((v, k) => bar(LAT_NAMES[k], v)).join('')}
+      <span class="group">Longitudinal maneuver</span>${p.lonProbs.map((v, k) => bar(LON_NAMES[k], v)).join('')}</div>`;
+    if (p.modes) {
+      const cell = (lat, lon) => {
+        const md = p.modes.find((x) => x.lat === lat && x.lon === lon);
+        return `<td>${md ? (md.probability * 100).toFixed(1) + '%' : '–'}</td>`;
+      };
+      html += `<table class="modes"><tr><th>mode</th><th>normal</th><th>braking</th></tr>${[0, 1, 2].map((lat) => `<tr><td>${LAT_NAMES[lat]}</td>${cell(lat, 0)}${cell(lat, 1)}</tr>`).join('')}</table>`;
+    }
+  } else {
+    html += `<p class="note">${p.policy === 'plan' ? "The ego's plan (its recorded future) is its prediction: no maneuver model." : 'Constant velocity (level 0) has no maneuver model: one Gaussian around the last second\'s velocity.'}</p>`;
+  }
+  const errs = state.last && state.last.errors ? state.last.errors.perAgent.get(car.id) : null;
+  if (errs && p && p.policy !== 'plan') {
+    html += `<p class="note">Displacement error at 1–5 s: ${errs.map((e) => fmt(e, 2)).join(' · ')} m</p>`;
+  }
+  el.focusBody.innerHTML = html;
+}
+
+/** The tooltip's HTML for a vehicle (cars.js) under the pointer. */
+export function tooltipHtml(car) {
+  const speed = speedOf(car.v, car.i, state.index.frameS);
+  let line2;
+  if (car.pred) {
+    const p = car.pred;
+    line2 = `L${p.level} ${p.policy}`;
+    if (p.latProbs) {
+      const k = p.latProbs.indexOf(Math.max(...p.latProbs));
+      line2 += ` · ${LAT_NAMES[k]} ${(p.latProbs[k] * 100).toFixed(0)}% · braking ${(p.lonProbs[1] * 100).toFixed(0)}%`;
+    }
+  } else {
+    line2 = statusText(car);
+  }
+  return `<b>Vehicle ${car.id}</b>${car.id === state.ego ? ' (ego)' : ''} <span class="sub">· lane ${car.lane ?? '–'} · ${speed.toFixed(1)} m/s</span><br>${esc(line2)}${car.predictable && car.id !== state.ego ? '<br><span class="sub">click: make it the ego</span>' : ''}`;
+}
+
+// ---------------------------------------------------------------- accuracy and performance
+
+function renderAccuracy() {
+  const last = shownPrediction();
+  const e = last && last.errors;
+  const a = state.acc;
+  if (!e) {
+    el.accuracy.innerHTML = `<p class="muted">${last && last.notice ? esc(last.notice) : state.index ? 'Waiting for a prediction.' : 'No scene open.'}</p>`;
+    return;
+  }
+  const run = a ? a.sq.map((s, h) => (a.n[h] ? Math.sqrt(s / a.n[h]) : null)) : [null, null, null, null, null];
+  const max = Math.max(1, ...e.rmse.filter((v) => v !== null), ...run.filter((v) => v !== null)) * 1.08;
+  const rows = e.rmse.map((v, h) => {
+    const w = v === null ? 0 : (v / max) * 100;
+    const mark = run[h] === null ? '' : `<i style="left:calc(${((run[h] / max) * 100).toFixed(1)}% - 1px)" title="mean over frames: ${fmt(run[h])} m"></i>`;
+    return `<span class="h">${h + 1} s</span><div class="bar"><span style="width:${w.toFixed(1)}%"></span>${mark}</div><span class="v">${v === null ? '–' : fmt(v) + ' m'}</span><span class="n">n=${e.counts[h]}</span>`;
+  }).join('');
+  const frames = a ? a.frames.size : 0;
+  el.accuracy.innerHTML = `<div class="rmse-head"><span></span><span>RMSE at frame ${last.frame} (t = ${(last.frame * state.index.frameS).toFixed(1)} s)</span><span>RMSE</span><span>agents</span></div>
+    <div class="rmse">${rows}</div>
+    <p class="note">Root mean square of the predicted mean's displacement over the agents whose recorded future reaches that horizon${state.configuration === 'planning' ? " (the ego's plan left out)" : ''}.
+    <span class="mark"></span> mean over ${frames} predicted frame${frames === 1 ? '' : 's'} since the last change: ${run.map((v) => fmt(v)).join(' · ')} m.</p>`;
+}
+
+function median(xs) {
+  if (!xs.length) return null;
+  const s = [...xs].sort((a, b) => a - b);
+  const k = s.length >> 1;
+  return s.length % 2 ? s[k] : (s[k - 1] + s[k]) / 2;
+}
+
+export function updatePerf() {
+  const last = shownPrediction();
+  const ix = state.index;
+  const rows = [];
+  if (ix) {
+    const src = ix.source;
+    rows.push(['Scene', `${esc(ix.name)}${ix.replay.simulated ? ' <span class="badge plain">simulated</span>' : ''}${src.kind === 'file' ? ' <span class="badge plain">opened file</span>' : ''}`]);
+    const present = ix.present(state.frame).length, pred = ix.predictable[state.frame];
+    rows.push(['On the road', `${present} vehicles, ${pred} with 3 s of history`]);
+  }
+  if (last && !last.notice) {
+    const counts = {};
+    for (const p of last.predictions) counts[`L${p.level} ${p.policy}`] = (counts[`L${p.level} ${p.policy}`] || 0) + 1;
+    const summary = Object.entries(counts).sort().map(([k, n]) => `${n} ${k}`).join(', ');
+    rows.push(['Predicted', `${last.predictions.length} agents${summary ? ` (${summary})` : ''}`]);
+    const times = state.times[last.options.configuration].filter((t) => t.scene === state.sceneKey).slice(-20).map((t) => t.ms);
+    rows.push(['Time', `<strong>${fmt(last.ms, 0)} ms</strong> in the worker, frame ${last.frame}`]);
+    rows.push(['Median', `${fmt(median(times), 0)} ms over the last ${times.length} prediction${times.length === 1 ? '' : 's'} of this configuration and scene`]);
+  } else if (last && last.notice) {
+    rows.push(['Predicted', esc(last.notice)]);
+  }
+  if (state.load) rows.push(['Model load', `${Math.round(state.load.compileMs)} ms wasm + ${Math.round(state.load.modelMs)} ms weights`]);
+  if (last && last.scene) {
+    const o = JSON.stringify(last.options.plan ? { ...last.options, plan: '…' } : last.options).replace('"…"', '[…]');
+    rows.push(['Export', `<button type="button" class="button small" data-download="scene">scene.json</button>
+      <button type="button" class="button small" data-download="predictions">predictions.json</button>
+      <details class="repro"><summary>Reproduce with the CLI</summary><code>mfrbp predict --scene scene.json --options '${esc(o)}'</code>${last.options.plan ? '<span class="muted"> (the plan is in predictions.json: options.plan)</span>' : ''}</details>`]);
+  }
+  el.perf.innerHTML = rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join('');
+}
+
+/** Saves the last prediction's input ('scene') or output ('predictions') as JSON. */
+export function download(kind) {
+  const last = state.last;
+  if (!last || !last.scene) return;
+  const base = `${(state.index ? state.index.name : 'scene').replace(/[^A-Za-z0-9_-]+/g, '-')}-f${last.frame}`;
+  const body = kind === 'scene' ? last.scene
+    : { replay: state.index ? state.index.name : null, frame: last.frame, timeS: last.frame * (state.index ? state.index.frameS : 0.1), options: last.options, predictMs: last.ms, predictions: last.predictions };
+  const url = URL.createObjectURL(new Blob([JSON.stringify(body, null, 1)], { type: 'application/json' }));
+  const a = document.createElement('a');
+  a.href = url;
+  a.download = `${base}-${kind}.json`;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 2000);
+}
+
+// ---------------------------------------------------------------- the table of agents
+
+export function renderTable() {
+  const last = shownPrediction();
+  const preds = last ? [...last.predictions].sort((a, b) => a.id - b.id) : [];
+  el.agentsCount.textContent = last && !last.notice ? `· ${preds.length} at frame ${last.frame}` : '';
+  if (!preds.length) {
+    el.agentsBody.innerHTML = `<tr><td colspan="9" class="empty-row">${last && last.notice ? esc(last.notice) : 'No prediction yet.'}</td></tr>`;
+    return;
+  }
+  const scene = new Map((last.scene ? last.scene.agents : []).map((a) => [a.id, a]));
+  const frag = document.createDocumentFragment();
+  for (const p of preds) {
+    const tr = document.createElement('tr');
+    tr.dataset.id = String(p.id);
+    tr.dataset.level = String(p.level);
+    tr.dataset.policy = p.policy;
+    const errs = last.errors ? last.errors.perAgent.get(p.id) : null;
+    let lat = '–', brake = '–';
+    if (p.latProbs) {
+      const k = p.latProbs.indexOf(Math.max(...p.latProbs));
+      lat = `${LAT_NAMES[k]} ${(p.latProbs[k] * 100).toFixed(0)}%`;
+    }
+    if (p.lonProbs) brake = `${(p.lonProbs[1] * 100).toFixed(0)}%`;
+    const e = (h) => (errs && errs[h] !== null && p.policy !== 'plan' ? fmt(errs[h]) : '–');
+    const a = scene.get(p.id);
+    tr.innerHTML = `<td>${p.id}</td><td>${a && a.lane ? a.lane : '–'}</td><td>${p.level}</td><td>${policyBadge(p)}</td><td>${lat}</td><td>${brake}</td><td>${e(0)}</td><td>${e(2)}</td><td>${e(4)}</td>`;
+    frag.append(tr);
+  }
+  el.agentsBody.replaceChildren(frag);
+  highlightRows();
+}
+
+export function highlightRows() {
+  const focus = state.hover ?? state.ego;
+  for (const tr of el.agentsBody.children) {
+    const id = Number(tr.dataset.id);
+    tr.classList.toggle('focus', id === focus);
+    tr.classList.toggle('ego', id === state.ego);
+  }
+}
+
+/** The cards that follow the shown frame and settings (the table follows predictions only). */
+export function updatePanels() {
+  refreshCars();
+  renderFocus();
+  renderAccuracy();
+  updatePerf();
+  highlightRows();
+}
+
+// ---------------------------------------------------------------- legend
+
+export function buildLegend() {
+  const sw = (color, label, style = '') => `<span class="item"><span class="sw" style="background:${color};${style}"></span>${label}</span>`;
+  el.legend.innerHTML = [
+    sw(COLORS.CV, 'CV (level 0)'),
+    sw(COLORS.CSP, 'CSP'),
+    sw(COLORS['FC-CSP'], 'FC-CSP (level ≥ 1)'),
+    sw(COLORS.plan, "ego's plan"),
+    sw('transparent', 'ego', `border:2.5px solid ${COLORS.ego}`),
+    sw(COLORS.none, 'no prediction (history < 3 s)'),
+    sw('#5b636c', 'out of sensor range', 'border:1.5px dashed #ccd3da'),
+    `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="25" y2="7" stroke="${COLORS.truth}" stroke-width="2" stroke-dasharray="4 3"/></svg>ground truth</span>`,
+    `<span class="item"><svg viewBox="0 0 26 14"><ellipse cx="13" cy="7" rx="11" ry="5.5" fill="none" stroke="#56B4E9" stroke-dasharray="2 2"/><ellipse cx="13" cy="7" rx="6" ry="3" fill="rgba(86,180,233,.35)" stroke="#56B4E9"/></svg>1σ / 2σ at 1…5 s</span>`,
+    `<span class="item"><svg viewBox="0 0 26 14"><circle cx="13" cy="7" r="6" fill="none" stroke="#40474f" stroke-width="1.3"/><circle cx="13" cy="7" r="3" fill="none" stroke="#40474f" stroke-dasharray="2 1.5"/></svg>sensor range / full-fidelity region</span>`,
+  ].join('');
+}

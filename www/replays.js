@@ -1,0 +1,180 @@
+// Which replay is open: the scene menu (the exported scenes of scenes/index.json, then the
+// NGSIM files opened or dropped in the page, read by the worker), loading one, and applying
+// the settings of a link (the address's hash, state.js).
+
+import { ReplayIndex } from './scene.js';
+import { el } from './dom.js';
+import { state, CONFIGS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp } from './state.js';
+import { showError, setEngine, engineIdle, toast } from './panels.js';
+import { parse } from './predict.js';
+import { resetView } from './road.js';
+import { onStateChanged, pause, syncControls } from './actions.js';
+
+function optionLabel(e) {
+  const sim = e.simulated ? ' [simulated]' : '';
+  return `${e.name}${sim} · ${e.location} · ${e.meanVehicles} veh/frame`;
+}
+
+export function fillSceneMenu() {
+  const sel = el.scene;
+  sel.innerHTML = '';
+  if (state.scenes.length) {
+    const g = document.createElement('optgroup');
+    g.label = 'Exported scenes';
+    for (const e of state.scenes) g.append(new Option(optionLabel(e), `scene:${e.path}`));
+    sel.append(g);
+  }
+  if (state.files.length) {
+    const g = document.createElement('optgroup');
+    g.label = 'Opened files';
+    for (const f of state.files) g.append(new Option(f.label, f.key));
+    sel.append(g);
+  }
+  if (!sel.options.length) sel.append(new Option('No scenes: open an NGSIM file', ''));
+  sel.disabled = !(state.scenes.length || state.files.length);
+  if (state.sceneKey) sel.value = state.sceneKey;
+}
+
+/** The exported scenes (scenes/index.json), [] when there are none. */
+export async function fetchIndex() {
+  let res;
+  try {
+    res = await fetch('scenes/index.json', { cache: 'no-cache' });
+  } catch (e) {
+    showError('Could not fetch scenes/index.json', e.message);
+    return [];
+  }
+  if (res.status === 404) return [];
+  if (!res.ok) {
+    showError('Could not fetch scenes/index.json', `HTTP ${res.status} ${res.statusText}`);
+    return [];
+  }
+  try {
+    const list = await res.json();
+    if (!Array.isArray(list)) throw new Error('expected an array of scenes');
+    return list;
+  } catch (e) {
+    showError('scenes/index.json is not valid', e.message);
+    return [];
+  }
+}
+
+/** Loads scene `key`; `restore` (from the URL) sets frame, ego etc., else the scene's defaults. */
+export async function loadScene(key, restore = null) {
+  pause();
+  let replay, source;
+  if (key.startsWith('scene:')) {
+    const path = key.slice(6);
+    const entry = state.scenes.find((e) => e.path === path);
+    setEngine('busy', `Loading ${entry ? entry.name : path}…`);
+    try {
+      const res = await fetch(`scenes/${path}`);
+      if (!res.ok) throw new Error(`HTTP ${res.status} ${res.statusText}`);
+      replay = await res.json();
+      source = { kind: 'scene', key, label: entry ? optionLabel(entry) : path, simulated: !!replay.simulated };
+    } catch (e) {
+      showError(`Could not load scenes/${path}`, e.message);
+      engineIdle();
+      return false;
+    }
+  } else {
+    const f = state.files.find((x) => x.key === key);
+    if (!f) return false;
+    replay = f.replay;
+    source = { kind: 'file', key, label: f.label, simulated: !!replay.simulated };
+  }
+  let index;
+  try {
+    index = new ReplayIndex(replay, source);
+  } catch (e) {
+    showError('Could not use the replay', e.message);
+    engineIdle();
+    return false;
+  }
+  state.index = index;
+  state.sceneKey = key;
+  el.empty.hidden = true;
+  delete document.documentElement.dataset.state;
+  state.acc = null;
+  state.last = null;
+  state.requestedKey = null;
+  el.scene.value = key;
+  el.timeline.max = String(index.frames - 1);
+  const f = restore && Number.isInteger(restore.frame) ? clamp(restore.frame, 0, index.frames - 1) : index.defaultFrame();
+  state.frame = f;
+  state.ego = restore && restore.ego !== undefined ? restore.ego : index.defaultEgo(f);
+  state.follow = true;
+  resetView();
+  engineIdle();
+  onStateChanged();
+  return true;
+}
+
+/** Reads an NGSIM file (opened or dropped) in the worker and opens its first recording. */
+export function openFile(file) {
+  if (!file) return;
+  if (!/\.(csv|txt|gz)$/i.test(file.name)) {
+    showError('Not an NGSIM file', `${file.name}: expected the NGSIM CSV export (.csv) or a trajectories .txt file, plain or gzip (.gz)`);
+    return;
+  }
+  if (!state.workerReady) {
+    showError('Not ready', 'the model is still loading; open the file again in a moment');
+    return;
+  }
+  setEngine('busy', `Reading ${file.name} (${(file.size / 1e6).toFixed(1)} MB)…`);
+  file.arrayBuffer().then((bytes) => {
+    parse(file.name, bytes, (msg) => onParsed(file.name, msg));
+  }, (e) => {
+    showError(`Could not read ${file.name}`, e.message);
+    engineIdle();
+  });
+}
+
+function onParsed(name, msg) {
+  engineIdle();
+  if (msg.type === 'error') {
+    showError(`Could not read ${name}`, msg.message);
+    return;
+  }
+  if (!msg.replays.length) {
+    showError(`Could not read ${name}`, 'no recordings in the file');
+    return;
+  }
+  const keys = msg.replays.map((replay) => {
+    const key = `file:${state.files.length}`;
+    const mean = replay.vehicles.reduce((n, v) => n + v.x.length, 0) / Math.max(1, replay.frames);
+    const sim = replay.simulated ? ' [simulated]' : '';
+    state.files.push({ key, label: `${replay.name}${sim} · ${replay.location} · ${mean.toFixed(1)} veh/frame`, replay });
+    return key;
+  });
+  fillSceneMenu();
+  toast(`${name}: ${msg.replays.length} recording${msg.replays.length > 1 ? 's' : ''} read in ${Math.round(msg.ms)} ms`);
+  loadScene(keys[0]);
+}
+
+/** Applies a link's settings (parseHash); loads its scene when it names another. */
+export async function applyHash(h, initial = false) {
+  if (h.config && CONFIGS.includes(h.config)) state.configuration = h.config;
+  if (h.range !== undefined) state.rangeM = clamp(Math.round(h.range), RANGE_MIN, RANGE_MAX);
+  if (h.level !== undefined) state.maxLevel = clamp(Math.round(h.level), LEVEL_MIN, LEVEL_MAX);
+  let key = null;
+  if (h.scene && state.scenes.some((e) => e.path === h.scene)) key = `scene:${h.scene}`;
+  else if (h.scene && h.scene.startsWith('file:')) {
+    const f = state.files.find((x) => `file:${x.replay.name}` === h.scene);
+    if (f) key = f.key;
+    else if (initial) toast(`The link's scene was a file opened in the page (${h.scene.slice(5)}): open it again to replay it.`);
+  } else if (h.scene && initial) {
+    showError('Scene not found', `the link names scene "${h.scene}", which scenes/index.json does not list; showing the first scene`);
+  }
+  if (!key && initial && state.scenes.length) key = `scene:${state.scenes[0].path}`;
+  const restore = { frame: h.frame, ego: h.ego };
+  if (key && key !== state.sceneKey) {
+    await loadScene(key, restore);
+  } else if (state.index) {
+    if (h.frame !== undefined) state.frame = clamp(h.frame, 0, state.index.frames - 1);
+    if (h.ego !== undefined) state.ego = h.ego;
+    onStateChanged();
+  } else {
+    syncControls();
+  }
+}

@@ -1,0 +1,103 @@
+// The page's state: what is open and shown, the settings, the last prediction; the view's
+// mapping; the settings' constants; what identifies a prediction; and the settings' round
+// trip through the address's hash (#scene=…&frame=…&ego=…&range=…&config=…&level=…).
+// Everything else reads and changes this one object; actions.js holds the changes that
+// need the page to follow.
+
+import { View } from './draw.js';
+
+export const CONFIGS = ['rbp', 'mfrbp', 'planning'];
+export const SPEEDS = [0.25, 0.5, 1, 2, 4];
+export const RANGE_MIN = 10, RANGE_MAX = 200;
+export const LEVEL_MIN = 1, LEVEL_MAX = 8;
+
+export const state = {
+  scenes: [], // index.json entries
+  files: [], // { key, label, replay } opened in the page
+  index: null, // ReplayIndex of the current replay
+  sceneKey: null, // 'scene:PATH' or 'file:N'
+  frame: 0,
+  playing: false,
+  speed: 1,
+  ego: null,
+  rangeM: 60,
+  configuration: 'mfrbp',
+  maxLevel: 1,
+  opts: { showTruth: true, showPaths: true, uncertainty: 'all', showModes: false },
+  hover: null,
+  follow: true, // the view follows the ego
+  workerReady: false,
+  inFlight: null, // { id, key, frame, scene, options }
+  requestedKey: null, // the key of the last request made (or settled without one)
+  last: null, // { key, sceneKey, frame, scene, options, predictions, byId, ms, errors, notice }
+  predictions: 0,
+  lastError: null,
+  times: { rbp: [], mfrbp: [], planning: [] },
+  load: null, // { compileMs, modelMs }
+  acc: null, // running errors since the last change: { key, sq[5], n[5], frames:Set }
+  toast: null,
+};
+
+/** The road view's mapping between metres and canvas pixels (draw.js). */
+export const view = new View();
+
+export function clamp(v, a, b) {
+  return Math.max(a, Math.min(b, v));
+}
+
+/** True for the ego-centric configurations (MFRBP, planning): they take an ego and a range. */
+export function ranged(configuration = state.configuration) {
+  return configuration === 'mfrbp' || configuration === 'planning';
+}
+
+/** What identifies a prediction: scene, frame and every setting it depends on. */
+export function currentKey() {
+  if (!state.index) return null;
+  let key = `${state.sceneKey}|${state.frame}|${state.configuration}|${state.maxLevel}|${state.opts.showModes}`;
+  if (ranged()) key += `|${state.ego}|${state.rangeM}`;
+  return key;
+}
+
+/** The last prediction (or notice) when it is of the open scene, else null. */
+export function shownPrediction() {
+  return state.last && state.last.sceneKey === state.sceneKey ? state.last : null;
+}
+
+// ---------------------------------------------------------------- URL state
+
+let hashTimer = 0, lastHashWrite = 0;
+
+/** The hash that restores the current view. */
+export function hashOf() {
+  const p = new URLSearchParams();
+  if (state.sceneKey) {
+    const f = state.sceneKey.startsWith('file:') ? state.files.find((x) => x.key === state.sceneKey) : null;
+    p.set('scene', f ? `file:${f.replay.name}` : state.sceneKey.slice(6));
+  }
+  p.set('frame', String(state.frame));
+  if (state.ego !== null) p.set('ego', String(state.ego));
+  p.set('range', String(state.rangeM));
+  p.set('config', state.configuration);
+  p.set('level', String(state.maxLevel));
+  return `#${p}`;
+}
+
+/** Writes the hash soon (at most once a second while playing). */
+export function scheduleHash() {
+  clearTimeout(hashTimer);
+  const wait = state.playing ? Math.max(0, 1000 - (performance.now() - lastHashWrite)) : 150;
+  hashTimer = setTimeout(() => {
+    lastHashWrite = performance.now();
+    const h = hashOf();
+    if (h !== location.hash) history.replaceState(null, '', h);
+  }, wait);
+}
+
+/** The address's settings: { scene, frame, ego, range, config, level }, undefined where absent. */
+export function parseHash() {
+  const p = new URLSearchParams(location.hash.replace(/^#/, ''));
+  const num = (k) => (p.has(k) && p.get(k) !== '' && Number.isFinite(Number(p.get(k))) ? Number(p.get(k)) : undefined);
+  const out = { scene: p.get('scene') || undefined, frame: num('frame'), ego: num('ego'), range: num('range'), config: p.get('config') || undefined, level: num('level') };
+  if (out.frame !== undefined) out.frame = Math.round(out.frame);
+  return out;
+}
