@@ -12,6 +12,13 @@ import { speedOf } from './scene.js';
 const LAT_NAMES = ['keep lane', 'left', 'right'];
 const LON_NAMES = ['normal', 'braking'];
 
+/** What the library's role of an agent means (AgentPrediction.role). */
+const ROLE_TEXT = {
+  full: 'full: the level-k assignment',
+  periphery: "periphery: its neighbour grid reaches beyond the ego's sensor range, so level 0 and CV",
+  plan: "plan: the planning ego, whose plan is its prediction",
+};
+
 // ---------------------------------------------------------------- errors and status
 
 export function showError(title, message) {
@@ -91,11 +98,12 @@ export function renderFocus() {
   if (car.id === state.ego) head.push('<span class="badge ego">ego</span>');
   if (car.pred) head.push(policyBadge(car.pred));
   const size = `${fmt(car.v.length || 0, 1)} × ${fmt(car.v.width || 0, 1)} m${car.v.length > 0 ? '' : ' (unknown; drawn 4.5 × 1.8)'}`;
+  const role = car.role ? `<dt>Role</dt><dd data-role="${esc(car.role)}">${esc(ROLE_TEXT[car.role] || car.role)}</dd>` : '';
   let html = `<div class="focus-head">${head.join('')}</div>
     <dl class="facts"><dt>Lane</dt><dd>${car.lane ?? '–'}</dd>
     <dt>Speed</dt><dd>${fmt(speed, 1)} m/s (${fmt(speed * 3.6, 0)} km/h)</dd>
     <dt>Size</dt><dd>${size}</dd>
-    <dt>Position</dt><dd>x ${fmt(car.x, 1)} m, y ${fmt(car.y, 1)} m</dd></dl>`;
+    <dt>Position</dt><dd>x ${fmt(car.x, 1)} m, y ${fmt(car.y, 1)} m</dd>${role}</dl>`;
   const p = car.pred;
   if (!p) {
     html += `<p class="note">${esc(statusText(car))}</p>`;
@@ -127,6 +135,7 @@ export function tooltipHtml(car) {
   if (car.pred) {
     const p = car.pred;
     line2 = `L${p.level} ${p.policy}`;
+    if (car.role) line2 += ` · ${car.role}`;
     if (p.latProbs) {
       const k = p.latProbs.indexOf(Math.max(...p.latProbs));
       line2 += ` · ${LAT_NAMES[k]} ${(p.latProbs[k] * 100).toFixed(0)}% · braking ${(p.lonProbs[1] * 100).toFixed(0)}%`;
@@ -223,7 +232,7 @@ export function renderTable() {
   const preds = last ? [...last.predictions].sort((a, b) => a.id - b.id) : [];
   el.agentsCount.textContent = last && !last.notice ? `· ${preds.length} at frame ${last.frame}` : '';
   if (!preds.length) {
-    el.agentsBody.innerHTML = `<tr><td colspan="9" class="empty-row">${last && last.notice ? esc(last.notice) : 'No prediction yet.'}</td></tr>`;
+    el.agentsBody.innerHTML = `<tr><td colspan="10" class="empty-row">${last && last.notice ? esc(last.notice) : 'No prediction yet.'}</td></tr>`;
     return;
   }
   const scene = new Map((last.scene ? last.scene.agents : []).map((a) => [a.id, a]));
@@ -233,6 +242,7 @@ export function renderTable() {
     tr.dataset.id = String(p.id);
     tr.dataset.level = String(p.level);
     tr.dataset.policy = p.policy;
+    tr.dataset.role = p.role;
     const errs = last.errors ? last.errors.perAgent.get(p.id) : null;
     let lat = '–', brake = '–';
     if (p.latProbs) {
@@ -242,7 +252,7 @@ export function renderTable() {
     if (p.lonProbs) brake = `${(p.lonProbs[1] * 100).toFixed(0)}%`;
     const e = (h) => (errs && errs[h] !== null && p.policy !== 'plan' ? fmt(errs[h]) : '–');
     const a = scene.get(p.id);
-    tr.innerHTML = `<td>${p.id}</td><td>${a && a.lane ? a.lane : '–'}</td><td>${p.level}</td><td>${policyBadge(p)}</td><td>${lat}</td><td>${brake}</td><td>${e(0)}</td><td>${e(2)}</td><td>${e(4)}</td>`;
+    tr.innerHTML = `<td>${p.id}</td><td>${a && a.lane ? a.lane : '–'}</td><td>${p.level}</td><td>${policyBadge(p)}</td><td>${esc(p.role)}</td><td>${lat}</td><td>${brake}</td><td>${e(0)}</td><td>${e(2)}</td><td>${e(4)}</td>`;
     frag.append(tr);
   }
   el.agentsBody.replaceChildren(frag);
@@ -272,7 +282,7 @@ export function updatePanels() {
 export function buildLegend() {
   const sw = (color, label, style = '') => `<span class="item"><span class="sw" style="background:${color};${style}"></span>${label}</span>`;
   el.legend.innerHTML = [
-    sw(COLORS.CV, 'CV (level 0)'),
+    sw(COLORS.CV, 'CV (level 0, periphery)'),
     sw(COLORS.CSP, 'CSP'),
     sw(COLORS['FC-CSP'], 'FC-CSP (level ≥ 1)'),
     sw(COLORS.plan, "ego's plan"),

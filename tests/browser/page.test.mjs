@@ -75,6 +75,8 @@ async function checkAgainstLibrary() {
   const rows = (await tableRows()).sort(byId);
   const lib = want.map((p) => ({ id: p.id, level: p.level, policy: p.policy })).sort(byId);
   assert.deepEqual(rows, lib, 'the table shows the levels and policies the library assigns to this scene');
+  const roles = await page.$$eval('#agents tbody tr[data-id]', (rs) => rs.map((r) => ({ id: Number(r.dataset.id), role: r.dataset.role })));
+  assert.deepEqual(roles.sort(byId), want.map((p) => ({ id: p.id, role: p.role })).sort(byId), 'the table shows the roles the library gives');
   // And the page's predictions are the library's, numerically.
   const mine = new Map(preds.map((p) => [p.id, p]));
   let worst = 0;
