@@ -17,9 +17,9 @@ pub mod rng;
 pub mod scheduler;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod sim;
+pub mod synth;
 #[cfg(all(feature = "cli", not(target_arch = "wasm32")))]
 pub mod train;
-pub mod synth;
 pub mod units;
 
 #[cfg(target_arch = "wasm32")]

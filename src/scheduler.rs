@@ -4,9 +4,9 @@
 //! The scheduler sees models only through [`Policy`]; it knows nothing of candle.
 
 use crate::error::{Error, Result};
-use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
 use crate::ngsim::Scene;
 use crate::policy::{Plan, Policy, Prediction};
+use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
 
 /// An agent's reasoning level k_i and its policies pi_{i,0..=k_i}.
 pub struct Assignment<'p> {
@@ -69,12 +69,7 @@ pub fn run<'p>(scene: &Scene, mut assign: impl FnMut(&Scene, usize) -> Assignmen
         for (policy, targets) in &groups {
             let out = policy.predict(scene, targets, &others)?;
             if out.len() != targets.len() {
-                return Err(Error::invalid(format!(
-                    "policy {} returned {} predictions for {} agents",
-                    policy.name(),
-                    out.len(),
-                    targets.len()
-                )));
+                return Err(Error::invalid(format!("policy {} returned {} predictions for {} agents", policy.name(), out.len(), targets.len())));
             }
             new.extend(targets.iter().copied().zip(out));
         }
@@ -144,9 +139,7 @@ pub struct ScenePrediction {
 impl Configuration {
     pub fn max_level(&self) -> usize {
         match self {
-            Configuration::Rbp { max_level }
-            | Configuration::Mfrbp { max_level, .. }
-            | Configuration::Planning { max_level, .. } => *max_level,
+            Configuration::Rbp { max_level } | Configuration::Mfrbp { max_level, .. } | Configuration::Planning { max_level, .. } => *max_level,
         }
     }
 

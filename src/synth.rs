@@ -9,8 +9,7 @@
 use std::io::Write;
 
 use crate::rng::Rng;
-pub use crate::units::CSV_HEADER;
-use crate::units::LANE_WIDTH_FT;
+use crate::units::{CSV_HEADER, LANE_WIDTH_FT};
 
 #[derive(Debug, Clone)]
 pub struct SynthConfig {
@@ -41,7 +40,6 @@ impl Default for SynthConfig {
         }
     }
 }
-
 
 fn lane_speed(lane: u8, frame: u32) -> f32 {
     let base = 30.0 + 4.0 * lane as f32;

@@ -148,11 +148,7 @@ extern "C" {
 /// Reads an NGSIM file (CSV export or .txt, plain or gzip; `name` is its file name, used in
 /// messages and to guess a .txt file's location) into its replays, busiest first.
 #[wasm_bindgen(js_name = readNgsim, unchecked_return_type = "Replay[]")]
-pub fn read_ngsim(
-    bytes: &[u8],
-    name: &str,
-    options: Option<ReadNgsimOptionsJs>,
-) -> Result<JsValue, JsError> {
+pub fn read_ngsim(bytes: &[u8], name: &str, options: Option<ReadNgsimOptionsJs>) -> Result<JsValue, JsError> {
     let options: ReadNgsimOptions = match options.map(JsValue::from) {
         Some(o) if !o.is_null() && !o.is_undefined() => serde_wasm_bindgen::from_value(o).map_err(|e| js_error(format!("options: {e}")))?,
         _ => ReadNgsimOptions::default(),

@@ -59,7 +59,12 @@ fn predictions_move_with_the_scene_along_the_road() {
     far.agents.iter_mut().for_each(|a| a.history.iter_mut().for_each(|p| p[1] += 600.0));
     let opts: Options = serde_json::from_str(r#"{"configuration":"rbp"}"#).unwrap();
     let (near, far) = (p.predict(&scene, &opts).unwrap(), p.predict(&far, &opts).unwrap());
-    let worst = near.iter().zip(&far).flat_map(|(a, b)| a.mean.iter().zip(&b.mean)).map(|(p, q)| (q[1] - p[1] - 600.0).abs().max((q[0] - p[0]).abs())).fold(0.0, f64::max);
+    let worst = near
+        .iter()
+        .zip(&far)
+        .flat_map(|(a, b)| a.mean.iter().zip(&b.mean))
+        .map(|(p, q)| (q[1] - p[1] - 600.0).abs().max((q[0] - p[0]).abs()))
+        .fold(0.0, f64::max);
     assert!(worst < 1e-5, "600 m down the road the predictions differ by {worst} m");
 }
 
@@ -94,7 +99,11 @@ fn each_prediction_says_the_role_the_scheduler_gave_it() {
         };
         assert_eq!(a.role, expected, "agent {} ({}, level {})", a.id, a.policy, a.level);
     }
-    assert!(out.iter().any(|a| a.role == EgoRole::Periphery) && out.iter().any(|a| a.role == EgoRole::Full), "{:?}", out.iter().map(|a| (a.id, a.role)).collect::<Vec<_>>());
+    assert!(
+        out.iter().any(|a| a.role == EgoRole::Periphery) && out.iter().any(|a| a.role == EgoRole::Full),
+        "{:?}",
+        out.iter().map(|a| (a.id, a.role)).collect::<Vec<_>>()
+    );
     // The JSON the JS API returns spells it in lower case.
     let json = serde_json::to_value(&out).unwrap();
     assert!(json.as_array().unwrap().iter().any(|a| a["role"] == "periphery"));

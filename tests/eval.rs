@@ -5,9 +5,9 @@ mod common;
 
 use common::cv_agent;
 use mfrbp::eval::{bootstrap_ratio, eval_policy, Errors, HORIZON_STEPS};
-use mfrbp::rng::Rng;
 use mfrbp::ngsim::{Scene, Split};
 use mfrbp::policy::{Cv, Gaussian, Prediction};
+use mfrbp::rng::Rng;
 
 fn constant_prediction(mean: [f32; 2]) -> Prediction {
     let g = Gaussian { mean, sigma_x: 1.0, sigma_y: 2.0, rho: 0.0 };

@@ -6,9 +6,9 @@ mod common;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use common::{cv_agent, traffic};
-use mfrbp::units::FUT_LEN;
 use mfrbp::ngsim::Scene;
 use mfrbp::policy::{Csp, CspConfig, Cv, FcCsp, Modes, Policy, Prediction};
+use mfrbp::units::FUT_LEN;
 
 fn random_vars() -> (VarMap, Device) {
     (VarMap::new(), Device::Cpu)
@@ -302,7 +302,8 @@ fn a_weight_set_refuses_parts_that_do_not_belong_together() {
     assert!(e.contains("experiment rbp need fccsp.safetensors"), "{e}");
     let e = WeightSet::from_bytes(&config("csp"), csp_bytes.clone(), Some(csp_bytes.clone())).unwrap_err().to_string();
     assert!(e.contains("csp have no fccsp.safetensors"), "{e}");
-    let e = WeightSet::from_bytes(r#"{"model":{}}"#, csp_bytes.clone(), None).unwrap_err().to_string();
+    let no_experiment = format!(r#"{{"model":{}}}"#, serde_json::to_string(&CspConfig::default()).unwrap());
+    let e = WeightSet::from_bytes(&no_experiment, csp_bytes.clone(), None).unwrap_err().to_string();
     assert!(e.contains("config.json") && e.contains("experiment"), "{e}");
     let e = WeightSet::from_bytes(&config("l3"), csp_bytes, None).unwrap_err().to_string();
     assert!(e.contains("l3"), "{e}");

@@ -10,7 +10,7 @@ mod common;
 use common::{csv_file, csv_of, error_of, gzip, rows_of, strict, txt_of, with_field, Line, T0};
 use mfrbp::ngsim::reader::{guess_location, normalise_location, TXT_COLUMNS};
 use mfrbp::ngsim::{Format, ReadOptions, Row};
-use mfrbp::synth::CSV_HEADER;
+use mfrbp::units::CSV_HEADER;
 
 fn at_location(loc: &str) -> ReadOptions {
     ReadOptions { location: Some(loc.into()), ..Default::default() }
@@ -80,14 +80,7 @@ fn csv_empty_optional_fields_default_and_empty_location_falls_back() {
 
 #[test]
 fn location_names_are_normalised() {
-    for (raw, want) in [
-        ("US-101", "us-101"),
-        ("us_101", "us-101"),
-        (" US 101 ", "us-101"),
-        ("I-80", "i-80"),
-        ("i80", "i-80"),
-        ("Lankershim", "lankershim"),
-    ] {
+    for (raw, want) in [("US-101", "us-101"), ("us_101", "us-101"), (" US 101 ", "us-101"), ("I-80", "i-80"), ("i80", "i-80"), ("Lankershim", "lankershim")] {
         assert_eq!(normalise_location(raw), want, "{raw:?}");
     }
 }

@@ -7,7 +7,7 @@ mod common;
 
 use common::{csv_file, csv_of, error_of, gzip, strict, with_field, Line};
 use mfrbp::ngsim::{read_recordings, ReadOptions};
-use mfrbp::synth::CSV_HEADER;
+use mfrbp::units::CSV_HEADER;
 
 fn lenient() -> ReadOptions {
     ReadOptions { lenient: true, ..Default::default() }
@@ -77,14 +77,10 @@ fn txt_errors_name_the_txt_columns() {
     let abc = good.replacen(" 1 1  0 0 ", " abc 1  0 0 ", 1); // Local_X, the 5th field
     assert_eq!(abc.split_whitespace().nth(4), Some("abc"));
     let text = format!("{good}\n{abc}\n");
-    assert_eq!(
-        error_of(text.as_bytes(), name, &strict()),
-        format!("{name}:2: column 5 (Local_X): expected a number, found \"abc\"")
-    );
+    assert_eq!(error_of(text.as_bytes(), name, &strict()), format!("{name}:2: column 5 (Local_X): expected a number, found \"abc\""));
     let short: String = good.split_whitespace().take(17).collect::<Vec<_>>().join(" ");
     let text = format!("{good}\n{short}\n");
-    assert!(error_of(text.as_bytes(), name, &strict())
-        .starts_with(&format!("{name}:2: expected 18 fields, found 17, found ")));
+    assert!(error_of(text.as_bytes(), name, &strict()).starts_with(&format!("{name}:2: expected 18 fields, found 17, found ")));
 }
 
 #[test]
@@ -115,15 +111,9 @@ fn a_header_with_more_than_32_columns_is_an_error_not_a_panic() {
 #[test]
 fn unrecognised_first_line() {
     let msg = error_of(b"hello world\n1 2 3\n", "t.txt", &strict());
-    assert_eq!(
-        msg,
-        "t.txt:1: not an NGSIM file: expected a CSV header or 18 whitespace-separated columns, found 2 fields, found \"hello world\""
-    );
+    assert_eq!(msg, "t.txt:1: not an NGSIM file: expected a CSV header or 18 whitespace-separated columns, found 2 fields, found \"hello world\"");
     let msg = error_of(b"id,frame,x,y\n1,2,3,4\n", "t.csv", &lenient());
-    assert_eq!(
-        msg,
-        "t.csv:1: a comma-separated file must start with the NGSIM header (Vehicle_ID,Frame_ID,...), found \"id,frame,x,y\""
-    );
+    assert_eq!(msg, "t.csv:1: a comma-separated file must start with the NGSIM header (Vehicle_ID,Frame_ID,...), found \"id,frame,x,y\"");
     // Blank lines before it do not count as the first line, but do count as lines.
     let msg = error_of(b"\n\nhello\n", "t.txt", &strict());
     assert!(msg.starts_with("t.txt:3: not an NGSIM file"), "{msg}");
@@ -162,12 +152,7 @@ fn lenient_skips_and_counts_bad_rows() {
     assert_eq!(report.skipped, cases.len() as u64);
     // The first 5 messages, each as strict mode words it; bad row k is on line 2k + 3
     // (the header, then good, bad, good, bad, ...).
-    let want: Vec<String> = cases
-        .iter()
-        .take(5)
-        .enumerate()
-        .map(|(k, (_, m))| m.replacen("t.csv:3:", &format!("t.csv:{}:", 2 * k + 3), 1))
-        .collect();
+    let want: Vec<String> = cases.iter().take(5).enumerate().map(|(k, (_, m))| m.replacen("t.csv:3:", &format!("t.csv:{}:", 2 * k + 3), 1)).collect();
     assert_eq!(report.first_errors, want);
     // The good rows are frames 1, 3, 5, ...: every skipped row cuts the track.
     let rec = &recs[0];

@@ -3,8 +3,9 @@
 //! errors; and a scene built from a replay the page's way equals the library's scene.
 
 use mfrbp::api::{read_ngsim, scene_of, AgentInput, ReadNgsimOptions, SceneInput};
-use mfrbp::ngsim::{prepare, read_recordings, ReadOptions, Replay, M_PER_FT};
+use mfrbp::ngsim::{prepare, read_recordings, ReadOptions, Replay};
 use mfrbp::synth::{csv_bytes, SynthConfig};
+use mfrbp::units::M_PER_FT;
 
 fn synthetic(rows: u64) -> Vec<u8> {
     csv_bytes(&SynthConfig { rows, location: "us-101".into(), ..Default::default() })

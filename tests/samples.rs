@@ -15,16 +15,7 @@ use mfrbp::ngsim::{prepare, Maneuver, Split, Track};
 /// A track of vehicle 1 from frame 100 with the given lanes and longitudinal positions.
 fn track(lanes: &[u8], ys: &[f32]) -> Track {
     assert_eq!(lanes.len(), ys.len());
-    Track {
-        vehicle_id: 1,
-        first_frame: 100,
-        x: vec![0.0; lanes.len()],
-        y: ys.to_vec(),
-        lane: lanes.to_vec(),
-        length: 15.0,
-        width: 6.0,
-        class: 2,
-    }
+    Track { vehicle_id: 1, first_frame: 100, x: vec![0.0; lanes.len()], y: ys.to_vec(), lane: lanes.to_vec(), length: 15.0, width: 6.0, class: 2 }
 }
 
 /// `n` lanes: `before` up to (not including) row `at`, `after` from it.
@@ -99,8 +90,7 @@ fn maneuver_right_change_in_the_past_4_s() {
 #[test]
 fn maneuver_braking() {
     // 10 ft/frame for rows 0..=50, then 5 ft/frame: y = 10 k, then 500 + 5 (k - 50).
-    let ys: Vec<f32> =
-        (0..101).map(|k| if k <= 50 { 10.0 * k as f32 } else { 500.0 + 5.0 * (k - 50) as f32 }).collect();
+    let ys: Vec<f32> = (0..101).map(|k| if k <= 50 { 10.0 * k as f32 } else { 500.0 + 5.0 * (k - 50) as f32 }).collect();
     let t = track(&[2; 101], &ys);
     // row 20: vHist = (200 - 0) / 20 = 10, vFut = (y70 - y20) / 50 = (600 - 200) / 50 = 8: 0.8, not < 0.8
     assert_eq!(lon(&t, 20), 0);
@@ -111,8 +101,7 @@ fn maneuver_braking() {
     // row 80: vHist = (650 - 500) / 30 = 5, vFut = (750 - 650) / 20 = 5 (window clipped): 1.0
     assert_eq!(lon(&t, 80), 0);
     // Speeding up is not braking: the same track backwards in speed.
-    let ys: Vec<f32> =
-        (0..101).map(|k| if k <= 50 { 5.0 * k as f32 } else { 250.0 + 10.0 * (k - 50) as f32 }).collect();
+    let ys: Vec<f32> = (0..101).map(|k| if k <= 50 { 5.0 * k as f32 } else { 250.0 + 10.0 * (k - 50) as f32 }).collect();
     assert_eq!(lon(&track(&[2; 101], &ys), 50), 0); // 10 / 5 = 2
 }
 
@@ -245,15 +234,7 @@ fn grid_is_seen_from_every_agent() {
 #[test]
 fn split_boundaries() {
     // max 100: 65 / 100 = 0.65 is train, 75 / 100 = 0.75 validation, 76 / 100 test.
-    let cases = [
-        (0, Split::Train),
-        (1, Split::Train),
-        (65, Split::Train),
-        (66, Split::Val),
-        (75, Split::Val),
-        (76, Split::Test),
-        (100, Split::Test),
-    ];
+    let cases = [(0, Split::Train), (1, Split::Train), (65, Split::Train), (66, Split::Val), (75, Split::Val), (76, Split::Test), (100, Split::Test)];
     for (id, want) in cases {
         assert_eq!(split_of(id, 100), want, "id {id} of 100");
     }

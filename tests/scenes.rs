@@ -11,16 +11,7 @@ use mfrbp::ngsim::{prepare, Agent, Scene};
 
 /// An agent standing at (x, y) for its whole history, with no future.
 fn agent(id: u32, lane: u8, y: f32) -> Agent {
-    Agent {
-        id,
-        lane,
-        length: 15.0,
-        width: 6.0,
-        hist: [[6.0, y]; HIST_LEN],
-        fut: Vec::new(),
-        maneuver: None,
-        split: None,
-    }
+    Agent { id, lane, length: 15.0, width: 6.0, hist: [[6.0, y]; HIST_LEN], fut: Vec::new(), maneuver: None, split: None }
 }
 
 fn scene_error(agents: Vec<Agent>) -> String {
@@ -112,14 +103,8 @@ fn scenes_hold_the_histories_and_futures_of_one_frame() {
 fn scene_subset_drops_the_others_from_every_grid() {
     let sc = Scene::new(7, vec![agent(1, 2, 100.0), agent(2, 2, 115.0), agent(3, 3, 100.0)]).unwrap();
     // Agent 1: agent 2 at dy +15 (105 / 15 = 7 -> 20), agent 3 right at dy 0 (26 + 6 = 32).
-    let cells = |sc: &Scene, i: usize| {
-        sc.grid(i)
-            .iter()
-            .enumerate()
-            .filter(|(_, &a)| a != EMPTY)
-            .map(|(c, &a)| (c, sc.agents[a as usize].id))
-            .collect::<Vec<_>>()
-    };
+    let cells =
+        |sc: &Scene, i: usize| sc.grid(i).iter().enumerate().filter(|(_, &a)| a != EMPTY).map(|(c, &a)| (c, sc.agents[a as usize].id)).collect::<Vec<_>>();
     assert_eq!(cells(&sc, 0), vec![(20, 2), (32, 3)]);
     let sub = sc.subset(&[0, 2]).unwrap();
     assert_eq!(cells(&sub, 0), vec![(32, 3)]);
@@ -139,31 +124,13 @@ fn scene_new_errors_name_the_agent_and_frame() {
         vec![agent(1, 1, 0.0), a]
     };
     assert_eq!(scene_error(vec![]), "scene at frame 7 has no agents");
-    assert_eq!(
-        scene_error(vec![agent(3, 1, 0.0), agent(1, 1, 9.0), agent(3, 2, 5.0)]),
-        "scene at frame 7: agent id 3 appears twice"
-    );
-    assert_eq!(
-        scene_error(with(&|a| a.hist[2][1] = f32::NAN)),
-        "scene at frame 7, agent 4: history point 2 is not finite"
-    );
-    assert_eq!(
-        scene_error(with(&|a| a.hist[15][0] = f32::INFINITY)),
-        "scene at frame 7, agent 4: history point 15 is not finite"
-    );
+    assert_eq!(scene_error(vec![agent(3, 1, 0.0), agent(1, 1, 9.0), agent(3, 2, 5.0)]), "scene at frame 7: agent id 3 appears twice");
+    assert_eq!(scene_error(with(&|a| a.hist[2][1] = f32::NAN)), "scene at frame 7, agent 4: history point 2 is not finite");
+    assert_eq!(scene_error(with(&|a| a.hist[15][0] = f32::INFINITY)), "scene at frame 7, agent 4: history point 15 is not finite");
     assert_eq!(scene_error(with(&|a| a.lane = 0)), "scene at frame 7, agent 4: lane must be at least 1 (1 = leftmost)");
-    assert_eq!(
-        scene_error(with(&|a| a.fut = vec![[0.0, 1.0]; 26])),
-        "scene at frame 7, agent 4: future has 26 points; at most 25"
-    );
-    assert_eq!(
-        scene_error(with(&|a| a.fut = vec![[0.0, 1.0], [f32::NAN, 1.0]])),
-        "scene at frame 7, agent 4: future point 1 is not finite"
-    );
-    assert_eq!(
-        scene_error(with(&|a| a.length = f32::NAN)),
-        "scene at frame 7, agent 4: length and width must be finite"
-    );
+    assert_eq!(scene_error(with(&|a| a.fut = vec![[0.0, 1.0]; 26])), "scene at frame 7, agent 4: future has 26 points; at most 25");
+    assert_eq!(scene_error(with(&|a| a.fut = vec![[0.0, 1.0], [f32::NAN, 1.0]])), "scene at frame 7, agent 4: future point 1 is not finite");
+    assert_eq!(scene_error(with(&|a| a.length = f32::NAN)), "scene at frame 7, agent 4: length and width must be finite");
     // 25 future points is allowed.
     assert!(Scene::new(7, with(&|a| a.fut = vec![[0.0, 1.0]; 25])).is_ok());
 }

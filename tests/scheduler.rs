@@ -6,18 +6,20 @@ mod common;
 use std::cell::RefCell;
 
 use common::{cv_agent, traffic};
-use mfrbp::ngsim::samples::FUT_LEN;
 use mfrbp::ngsim::Scene;
 use mfrbp::policy::{Gaussian, Policy, Prediction};
 use mfrbp::scheduler::{is_peripheral, run, Assignment, Configuration, Policies};
+use mfrbp::units::FUT_LEN;
 use mfrbp::Result;
+
+/// One call of a recorder: the targets' ids and, for every agent j, the (id, tag) of others[j].
+type Call = (Vec<u32>, Vec<Option<(f32, f32)>>);
 
 /// A policy that records its calls and tags each prediction with (agent id, its level tag).
 struct Recorder {
     name: String,
     tag: f32,
-    /// Per call: the targets' ids and, for every agent j, the (id, tag) of others[j].
-    calls: RefCell<Vec<(Vec<u32>, Vec<Option<(f32, f32)>>)>>,
+    calls: RefCell<Vec<Call>>,
 }
 
 thread_local! {

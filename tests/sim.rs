@@ -13,7 +13,7 @@ use mfrbp::sim::fcd::{FcdReader, Step};
 use mfrbp::sim::network::{local_ft, LANE_WIDTH_M, M_PER_FT};
 use mfrbp::sim::ngsim_writer::NgsimWriter;
 use mfrbp::sim::{realism, simulate, Search, SimOptions, Site, Sumo};
-use mfrbp::synth::CSV_HEADER;
+use mfrbp::units::CSV_HEADER;
 
 /// SUMO as `simulate` finds it, or None (and a note) where it is not installed.
 fn sumo_or_skip(test: &str) -> Option<Sumo> {
@@ -193,8 +193,18 @@ fn fcd_round_trips_through_the_reader() {
     let col = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
     let pick = |r: &Vec<&str>, names: &[&str]| names.iter().map(|n| r[col(n)].to_string()).collect::<Vec<_>>().join(" ");
     let cols = [
-        "Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "v_Vel", "v_Acc", "Lane_ID", "Preceding", "Following",
-        "Space_Headway", "Time_Headway", "Location",
+        "Vehicle_ID",
+        "Frame_ID",
+        "Total_Frames",
+        "Global_Time",
+        "v_Vel",
+        "v_Acc",
+        "Lane_ID",
+        "Preceding",
+        "Following",
+        "Space_Headway",
+        "Time_Headway",
+        "Location",
     ];
     assert_eq!(pick(&rows[0], &cols), "1 1 2 1118847000100 32.81 1.64 3 2 0 100.00 3.05 us-101");
     assert_eq!(pick(&rows[1], &cols), "1 2 2 1118847000200 32.81 0.00 4 0 0 0.00 0.00 us-101"); // alone in lane 4
@@ -260,8 +270,15 @@ fn sumo_lanes_become_ngsim_lanes() {
     let us = Site::Us101.road();
     // SUMO numbers from the right (0), NGSIM from the median (1).
     for (sumo, ngsim) in [
-        ("main_up_0", 5), ("main_up_4", 1), ("approach_0", 5), ("weave_0", 6), ("weave_1", 5), ("weave_5", 1),
-        ("onramp_0", 7), ("offramp_0", 8), ("main_down_0", 5),
+        ("main_up_0", 5),
+        ("main_up_4", 1),
+        ("approach_0", 5),
+        ("weave_0", 6),
+        ("weave_1", 5),
+        ("weave_5", 1),
+        ("onramp_0", 7),
+        ("offramp_0", 8),
+        ("main_down_0", 5),
     ] {
         assert_eq!(us.ngsim_lane(sumo).unwrap(), ngsim, "{sumo}");
     }
@@ -416,10 +433,7 @@ fn realism_tables() {
         let real = realism::figures(&realism::load(&data.join(file), Some(site.location())).unwrap());
         println!("{} ({file} vs {}):", site.name(), out.display());
         println!("{}", realism::table(&[("real", &real), ("simulated", &report.figures)]));
-        println!(
-            "{} vehicles, {} rows, {} bytes, {:.1} s wall ({:.1} s in sumo)\n",
-            report.vehicles, report.rows, report.bytes, report.wall_s, report.sumo_s
-        );
+        println!("{} vehicles, {} rows, {} bytes, {:.1} s wall ({:.1} s in sumo)\n", report.vehicles, report.rows, report.bytes, report.wall_s, report.sumo_s);
         std::fs::remove_file(&out).unwrap();
     }
 }

@@ -20,12 +20,7 @@ fn crate_root() -> &'static Path {
 
 /// Runs the `mfrbp` binary in the crate root, without `NGSIM_DIR`.
 fn mfrbp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mfrbp"))
-        .args(args)
-        .current_dir(crate_root())
-        .env_remove("NGSIM_DIR")
-        .output()
-        .expect("the mfrbp binary runs")
+    Command::new(env!("CARGO_BIN_EXE_mfrbp")).args(args).current_dir(crate_root()).env_remove("NGSIM_DIR").output().expect("the mfrbp binary runs")
 }
 
 fn stdout(o: &Output) -> String {
@@ -57,17 +52,7 @@ fn stats_by_hand() {
     // with 25 points; vehicle 1 of max 1 is test.
     assert_eq!(
         s,
-        Stats {
-            rows: 40,
-            duplicate_rows: 0,
-            vehicles: 1,
-            frames: 40,
-            tracks: 1,
-            samples: [0, 0, 8],
-            full_future: [0, 0, 0],
-            lane_changes: 1,
-            neighbours: 0,
-        }
+        Stats { rows: 40, duplicate_rows: 0, vehicles: 1, frames: 40, tracks: 1, samples: [0, 0, 8], full_future: [0, 0, 0], lane_changes: 1, neighbours: 0 }
     );
 }
 
@@ -186,11 +171,7 @@ fn stats_on_a_missing_or_empty_directory_fails() {
     let dir = tempfile::tempdir().unwrap();
     let out = mfrbp(&["stats", "--data", dir.path().to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(
-        stderr(&out).contains("no NGSIM files (*.csv, *.txt, optionally .gz) in this directory"),
-        "{}",
-        stderr(&out)
-    );
+    assert!(stderr(&out).contains("no NGSIM files (*.csv, *.txt, optionally .gz) in this directory"), "{}", stderr(&out));
     let missing = dir.path().join("nope");
     let out = mfrbp(&["stats", "--data", missing.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));

@@ -81,9 +81,7 @@ fn duplicates_keep_the_first_row_in_file_order_even_unsorted() {
 #[test]
 fn us101_lanes_above_5_are_merged_into_6_but_not_elsewhere() {
     let lanes = [1u8, 5, 6, 7, 8, 9];
-    let lines = |loc| -> Vec<Line> {
-        lanes.iter().enumerate().map(|(k, &l)| Line::new(1, k as u32 + 1, 1.0, k as f32, l).at(loc)).collect()
-    };
+    let lines = |loc| -> Vec<Line> { lanes.iter().enumerate().map(|(k, &l)| Line::new(1, k as u32 + 1, 1.0, k as f32, l).at(loc)).collect() };
     assert_eq!(recording_of(&csv_of(&lines("US-101"))).tracks[0].lane, vec![1, 5, 6, 6, 6, 6]);
     assert_eq!(recording_of(&csv_of(&lines("I-80"))).tracks[0].lane, vec![1, 5, 6, 7, 8, 9]);
     // A .txt file of US-101 (location from the name) is merged too.
@@ -95,9 +93,7 @@ fn us101_lanes_above_5_are_merged_into_6_but_not_elsewhere() {
 
 #[test]
 fn two_periods_in_one_file_are_two_recordings() {
-    let period = |epoch: i64, id: u32, y: f32| -> Vec<Line> {
-        (10..13).map(|f| Line::new(id, f, 1.0, y + f as f32, 1).epoch(epoch)).collect()
-    };
+    let period = |epoch: i64, id: u32, y: f32| -> Vec<Line> { (10..13).map(|f| Line::new(id, f, 1.0, y + f as f32, 1).epoch(epoch)).collect() };
     let mut lines = period(T0 + QUARTER_MS, 1, 500.0); // 08:05; the same id as in 07:50
     lines.extend(period(T0, 1, 0.0)); // 07:50
     lines.extend(period(T0 + 120_000, 2, 0.0)); // 07:52: Global_Time jitter < 3 min, still 07:50
@@ -117,8 +113,7 @@ fn two_periods_in_one_file_are_two_recordings() {
 fn global_time_jitter_across_a_minute_boundary_keeps_one_track() {
     // Frame 0 at 07:50:29.950 (minute 0.499 -> 07:50); every other row 100 ms late
     // (minute 0.501 -> 07:51): one period, so one vehicle with one 10-frame track.
-    let lines: Vec<Line> =
-        (1..=10).map(|f| Line::new(1, f, 1.0, f as f32, 1).epoch(T0 + 29_950 + 100 * (f as i64 % 2))).collect();
+    let lines: Vec<Line> = (1..=10).map(|f| Line::new(1, f, 1.0, f as f32, 1).epoch(T0 + 29_950 + 100 * (f as i64 % 2))).collect();
     let rec = recording_of(&csv_of(&lines));
     assert_eq!(track_spans(&rec), vec![(1, 1, 10)]);
     assert_eq!((rec.name.as_str(), rec.vehicles, rec.rows), ("t.csv", 1, 10));

@@ -78,7 +78,17 @@ fn training_scene(n: usize) -> Scene {
 
 fn tiny() -> TrainConfig {
     TrainConfig {
-        model: CspConfig { input_embedding: 8, encoder: 16, dyn_embedding: 8, soc_conv: 8, conv_3x1: 4, decoder: 16, pos_scale: 10.0, cv_residual: true, ..Default::default() },
+        model: CspConfig {
+            input_embedding: 8,
+            encoder: 16,
+            dyn_embedding: 8,
+            soc_conv: 8,
+            conv_3x1: 4,
+            decoder: 16,
+            pos_scale: 10.0,
+            cv_residual: true,
+            ..Default::default()
+        },
         batch_size: 16,
         lr: 3e-3,
         mse_epochs: 2,
@@ -106,7 +116,20 @@ fn a_tiny_model_overfits_a_few_samples() {
 fn as_validation(train: &[Scene]) -> Vec<Scene> {
     train
         .iter()
-        .map(|s| Scene::new(1, s.agents.iter().cloned().map(|mut a| { a.split = Some(Split::Val); a }).collect()).unwrap())
+        .map(|s| {
+            Scene::new(
+                1,
+                s.agents
+                    .iter()
+                    .cloned()
+                    .map(|mut a| {
+                        a.split = Some(Split::Val);
+                        a
+                    })
+                    .collect(),
+            )
+            .unwrap()
+        })
         .collect()
 }
 
@@ -144,7 +167,17 @@ fn resuming_equals_uninterrupted_training() {
 fn mirroring_swaps_left_and_right_and_is_an_involution() {
     use mfrbp::ngsim::samples::{EMPTY, GRID_ROWS};
     let mut s = training_scene(10);
-    s = Scene::new(0, s.agents.into_iter().map(|mut a| { a.maneuver = Some(mfrbp::ngsim::Maneuver { lat: 1, lon: 0 }); a }).collect()).unwrap();
+    s = Scene::new(
+        0,
+        s.agents
+            .into_iter()
+            .map(|mut a| {
+                a.maneuver = Some(mfrbp::ngsim::Maneuver { lat: 1, lon: 0 });
+                a
+            })
+            .collect(),
+    )
+    .unwrap();
     let m = mfrbp::train::mirror(&s).unwrap();
     assert_eq!(mfrbp::train::mirror(&m).unwrap(), s);
     for i in 0..s.len() {
@@ -256,7 +289,8 @@ fn planning_keeps_an_ego_alone_in_range_without_a_plan() {
 #[test]
 fn weights_load_from_every_storage() {
     // --init-from and --resume read f16 and 8-bit stores (`mfrbp store`) as well as f32.
-    use mfrbp::policy::nn::weights::{store, Storage};
+    use mfrbp::policy::nn::weights::Storage;
+    use mfrbp::policy::nn::WeightSet;
     let cfg = TrainConfig { experiment: Experiment::Rbp, ..tiny() };
     let mut a = Trainer::new(cfg.clone()).unwrap();
     a.step(&[training_scene(6)], Phase::Mse).unwrap();
@@ -264,10 +298,9 @@ fn weights_load_from_every_storage() {
     a.save_weights(f32_dir.path()).unwrap();
     for (storage, tol) in [(Storage::F32, 0.0), (Storage::F16, 1e-3), (Storage::Q8, 2e-2)] {
         let dir = tempfile::tempdir().unwrap();
-        for file in ["csp.safetensors", "fccsp.safetensors"] {
-            let tensors = candle_core::safetensors::load(f32_dir.path().join(file), &Device::Cpu).unwrap();
-            candle_core::safetensors::save(&store(&tensors, storage).unwrap(), dir.path().join(file)).unwrap();
-        }
+        let stored = WeightSet::load(f32_dir.path()).unwrap().stored_as(storage).unwrap();
+        assert_eq!(stored.storage().unwrap(), storage);
+        stored.save(dir.path()).unwrap();
         let mut b = Trainer::new(TrainConfig { seed: 7, ..cfg.clone() }).unwrap();
         b.load_weights(dir.path()).unwrap();
         let copy = tempfile::tempdir().unwrap();

@@ -19,7 +19,6 @@ use crate::policy::Gaussian;
 use crate::scheduler::{Configuration, EgoRole, ScenePrediction};
 use crate::units::{FRAME_S, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP};
 
-
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct AgentInput {
@@ -130,12 +129,7 @@ fn scene_from(input: &SceneInput, y0: f64) -> Result<Scene> {
             let points: Vec<[f32; 2]> = match n {
                 HIST_LEN => a.history.clone(),
                 n if n == (HIST_LEN - 1) * STEP + 1 => a.history.iter().step_by(STEP).copied().collect(),
-                _ => {
-                    return Err(bad(format!(
-                        "history has {n} points; expected {HIST_LEN} at 5 Hz or {} at 10 Hz (3 s)",
-                        (HIST_LEN - 1) * STEP + 1
-                    )))
-                }
+                _ => return Err(bad(format!("history has {n} points; expected {HIST_LEN} at 5 Hz or {} at 10 Hz (3 s)", (HIST_LEN - 1) * STEP + 1))),
             };
             if let Some(i) = points.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
                 return Err(bad(format!("history point {i} is not finite")));
@@ -151,16 +145,7 @@ fn scene_from(input: &SceneInput, y0: f64) -> Result<Scene> {
                 Some(x) => Ok(x / M_PER_FT),
                 None => Ok(0.0),
             };
-            Ok(Agent {
-                id: a.id,
-                lane,
-                length: size(a.length, "length")?,
-                width: size(a.width, "width")?,
-                hist,
-                fut: Vec::new(),
-                maneuver: None,
-                split: None,
-            })
+            Ok(Agent { id: a.id, lane, length: size(a.length, "length")?, width: size(a.width, "width")?, hist, fut: Vec::new(), maneuver: None, split: None })
         })
         .collect::<Result<Vec<_>>>()?;
     Scene::new(input.frame, agents)
@@ -241,9 +226,7 @@ pub struct ReadNgsimOptions {
 /// The replays (one per recording, busiest first) of an NGSIM file's bytes.
 pub fn read_ngsim(bytes: &[u8], name: &str, o: &ReadNgsimOptions) -> Result<Vec<Replay>> {
     let max_frames = match o.max_seconds {
-        Some(s) if !(s.is_finite() && s >= FRAME_S) => {
-            return Err(Error::invalid(format!("maxSeconds must be a number of seconds >= {FRAME_S}, got {s}")))
-        }
+        Some(s) if !(s.is_finite() && s >= FRAME_S) => return Err(Error::invalid(format!("maxSeconds must be a number of seconds >= {FRAME_S}, got {s}"))),
         Some(s) => Some((s / FRAME_S).round() as u32),
         None => None,
     };

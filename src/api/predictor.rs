@@ -18,9 +18,8 @@ impl Models {
     /// The networks of a weight set (which must hold an FC-CSP).
     pub fn of(set: &WeightSet) -> Result<Self> {
         let dev = candle_core::Device::Cpu;
-        let fccsp = set
-            .fccsp(&dev)?
-            .ok_or_else(|| Error::invalid(format!("weights of experiment {} have no FC-CSP to predict with", set.experiment.name())))?;
+        let fccsp =
+            set.fccsp(&dev)?.ok_or_else(|| Error::invalid(format!("weights of experiment {} have no FC-CSP to predict with", set.experiment.name())))?;
         Ok(Models { csp: set.csp(&dev)?, fccsp })
     }
 }
@@ -39,12 +38,7 @@ impl Predictor {
     /// The weights embedded in the library: each configuration its own experiment's.
     pub fn embedded() -> Result<Self> {
         let models = |e| Models::of(&WeightSet::embedded(e)?);
-        Ok(Predictor {
-            cv: Cv::default(),
-            rbp: models(Experiment::Rbp)?,
-            mfrbp: models(Experiment::Mfrbp)?,
-            planning: models(Experiment::Planning)?,
-        })
+        Ok(Predictor { cv: Cv::default(), rbp: models(Experiment::Rbp)?, mfrbp: models(Experiment::Mfrbp)?, planning: models(Experiment::Planning)? })
     }
 
     /// One weight set for every configuration (e.g. a user's own training run).

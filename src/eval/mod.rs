@@ -11,10 +11,10 @@ pub mod table;
 
 use crate::error::Result;
 use crate::ngsim::{Agent, Scene, Split};
-use crate::units::{FUT_LEN, M_PER_FT};
 use crate::policy::{Policy, Prediction};
 use crate::rng::Rng;
 use crate::scheduler::{is_peripheral, Configuration, Policies};
+use crate::units::{FUT_LEN, M_PER_FT};
 
 /// 0-based future steps of 1, 2, 3, 4 and 5 s.
 pub const HORIZON_STEPS: [usize; 5] = [4, 9, 14, 19, 24];

@@ -18,12 +18,8 @@ use crate::scheduler::Policies;
 
 /// Each experiment's column: the CSP baseline (trained alone, the paper's CSP*), L1-RBP,
 /// L1-MFRBP and planning-aware L1-MFRBP.
-pub const COLUMNS: [(Experiment, &str); 4] = [
-    (Experiment::Csp, "CSP"),
-    (Experiment::Rbp, "L1-RBP"),
-    (Experiment::Mfrbp, "L1-MFRBP"),
-    (Experiment::Planning, "L1-MFRBP (planning)"),
-];
+pub const COLUMNS: [(Experiment, &str); 4] =
+    [(Experiment::Csp, "CSP"), (Experiment::Rbp, "L1-RBP"), (Experiment::Mfrbp, "L1-MFRBP"), (Experiment::Planning, "L1-MFRBP (planning)")];
 
 /// The paper's goals as RMSE ratios (numerator column, denominator column): each below 1.
 pub const GOALS: [(&str, &str); 4] = [("CSP", "CV"), ("L1-RBP", "CSP"), ("L1-MFRBP", "CSP"), ("L1-MFRBP (planning)", "L1-MFRBP")];
@@ -180,21 +176,15 @@ impl Table {
 
     /// The paper's goals that both columns of this table allow, with their intervals.
     pub fn goal_ratios(&self, resamples: usize, seed: u64) -> Vec<Ratio> {
-        let pairs: Vec<_> = GOALS
-            .iter()
-            .filter_map(|&(a, b)| Some((a.to_string(), b.to_string(), self.column(a)?.pooled(), self.column(b)?.pooled())))
-            .collect();
+        let pairs: Vec<_> =
+            GOALS.iter().filter_map(|&(a, b)| Some((a.to_string(), b.to_string(), self.column(a)?.pooled(), self.column(b)?.pooled()))).collect();
         ratios(&pairs, resamples, seed)
     }
 
     /// Each column of `other` (another weights directory, on the same vehicles and egos)
     /// over the same column here.
     pub fn ratios_against(&self, other: &Table, resamples: usize, seed: u64) -> Vec<Ratio> {
-        let pairs: Vec<_> = other
-            .columns
-            .iter()
-            .filter_map(|c| Some((c.name.clone(), c.name.clone(), c.pooled(), self.column(&c.name)?.pooled())))
-            .collect();
+        let pairs: Vec<_> = other.columns.iter().filter_map(|c| Some((c.name.clone(), c.name.clone(), c.pooled(), self.column(&c.name)?.pooled()))).collect();
         ratios(&pairs, resamples, seed)
     }
 }

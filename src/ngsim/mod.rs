@@ -16,8 +16,6 @@ pub use tracks::{Recording, RecordingBuilder, Track};
 
 use crate::error::Result;
 
-pub use crate::units::M_PER_FT;
-
 /// The recordings of one file's bytes (plain or gzip; CSV export or .txt).
 pub fn read_recordings<R: std::io::Read>(input: R, name: &str, opts: &ReadOptions) -> Result<(Vec<Recording>, ReadReport)> {
     let mut builder = RecordingBuilder::new(name);
@@ -60,10 +58,7 @@ mod native {
             .collect();
         files.sort();
         if files.is_empty() {
-            return Err(Error::invalid(format!(
-                "{}: no NGSIM files (*.csv, *.txt, optionally .gz) in this directory",
-                dir.display()
-            )));
+            return Err(Error::invalid(format!("{}: no NGSIM files (*.csv, *.txt, optionally .gz) in this directory", dir.display())));
         }
         Ok(files)
     }

@@ -71,9 +71,24 @@ const MAX_FIELDS: usize = 32;
 
 /// Column names of the .txt format, in file order (the CSV export uses the same names).
 pub const TXT_COLUMNS: [&str; 18] = [
-    "Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "Local_X", "Local_Y", "Global_X",
-    "Global_Y", "v_Length", "v_Width", "v_Class", "v_Vel", "v_Acc", "Lane_ID", "Preceding",
-    "Following", "Space_Headway", "Time_Headway",
+    "Vehicle_ID",
+    "Frame_ID",
+    "Total_Frames",
+    "Global_Time",
+    "Local_X",
+    "Local_Y",
+    "Global_X",
+    "Global_Y",
+    "v_Length",
+    "v_Width",
+    "v_Class",
+    "v_Vel",
+    "v_Acc",
+    "Lane_ID",
+    "Preceding",
+    "Following",
+    "Space_Headway",
+    "Time_Headway",
 ];
 
 /// The fields we read: (column name, required). Indices into this table are used below.
@@ -110,11 +125,7 @@ impl Columns {
                 return Err(format!("the header has no {name} column"));
             }
         }
-        Ok(Columns {
-            index,
-            count: names.len(),
-            names: names.iter().map(|n| n.as_ref().trim().to_string()).collect(),
-        })
+        Ok(Columns { index, count: names.len(), names: names.iter().map(|n| n.as_ref().trim().to_string()).collect() })
     }
 }
 
@@ -143,28 +154,15 @@ pub fn normalise_location(loc: &str) -> String {
 
 /// Read every row of `input` (plain or gzip), calling `sink(location, row)` for each.
 /// `name` is used in error messages.
-pub fn read_rows<R: Read>(
-    input: R,
-    name: &str,
-    opts: &ReadOptions,
-    mut sink: impl FnMut(&str, Row),
-) -> Result<ReadReport> {
+pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: impl FnMut(&str, Row)) -> Result<ReadReport> {
     let io_err = |e: std::io::Error| Error::Io { path: name.to_string(), source: e };
     let mut buffered = BufReader::with_capacity(1 << 16, input);
     let is_gzip = buffered.fill_buf().map_err(io_err)?.starts_with(&[0x1f, 0x8b]);
-    let mut lines: Box<dyn BufRead> = if is_gzip {
-        Box::new(BufReader::with_capacity(1 << 16, flate2::bufread::MultiGzDecoder::new(buffered)))
-    } else {
-        Box::new(buffered)
-    };
+    let mut lines: Box<dyn BufRead> =
+        if is_gzip { Box::new(BufReader::with_capacity(1 << 16, flate2::bufread::MultiGzDecoder::new(buffered))) } else { Box::new(buffered) };
 
     let mut report = ReadReport::default();
-    let fallback_location = opts
-        .location
-        .as_deref()
-        .map(normalise_location)
-        .or_else(|| guess_location(name))
-        .unwrap_or_else(|| "unknown".into());
+    let fallback_location = opts.location.as_deref().map(normalise_location).or_else(|| guess_location(name)).unwrap_or_else(|| "unknown".into());
     let mut line = String::new();
     let mut line_no = 0u64;
     let mut columns: Option<Columns> = None;
@@ -226,11 +224,7 @@ pub fn read_rows<R: Read>(
             }
             Err((column, message, found)) => {
                 let err = Error::Parse {
-                    at: Location {
-                        file: name.into(),
-                        line: line_no,
-                        column: column.map(|c| (c + 1, cols.names.get(c).cloned().unwrap_or_default())),
-                    },
+                    at: Location { file: name.into(), line: line_no, column: column.map(|c| (c + 1, cols.names.get(c).cloned().unwrap_or_default())) },
                     message,
                     text: found,
                 };
@@ -264,10 +258,7 @@ fn detect_format(first: &str) -> std::result::Result<(Format, Columns), String> 
     } else {
         let n = first.split_ascii_whitespace().count();
         if n != TXT_COLUMNS.len() {
-            return Err(format!(
-                "not an NGSIM file: expected a CSV header or {} whitespace-separated columns, found {n} fields",
-                TXT_COLUMNS.len()
-            ));
+            return Err(format!("not an NGSIM file: expected a CSV header or {} whitespace-separated columns, found {n} fields", TXT_COLUMNS.len()));
         }
         Ok((Format::Txt, Columns::from_names(&TXT_COLUMNS)?))
     }
@@ -276,11 +267,7 @@ fn detect_format(first: &str) -> std::result::Result<(Format, Columns), String> 
 type RowError = (Option<usize>, String, String);
 
 /// Parse one data line. Errors carry the 0-based field index, a message and the offending text.
-fn parse_row<'a>(
-    text: &'a str,
-    csv: bool,
-    cols: &Columns,
-) -> std::result::Result<(Row, Option<&'a str>), RowError> {
+fn parse_row<'a>(text: &'a str, csv: bool, cols: &Columns) -> std::result::Result<(Row, Option<&'a str>), RowError> {
     let mut fields: [&str; MAX_FIELDS] = [""; MAX_FIELDS];
     let mut count = 0usize;
     let mut push = |f: &'a str| {

@@ -6,8 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tracks::Recording;
 use crate::error::{Error, Result};
-use crate::units::M_PER_FT;
-pub use crate::units::FRAME_S;
+use crate::units::{FRAME_S, M_PER_FT};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]
@@ -90,13 +89,16 @@ fn lanes_of(recording: &Recording) -> Vec<Lane> {
             // A lone lane is NGSIM's 12 ft wide.
             let gap_left = if i > 0 { c - centers[i - 1].1 } else { f32::NAN };
             let gap_right = centers.get(i + 1).map_or(f32::NAN, |n| n.1 - c);
-            let half = |g: f32, other: f32| if g.is_finite() { g / 2.0 } else if other.is_finite() { other / 2.0 } else { 6.0 };
-            Lane {
-                id,
-                left: cm(c - half(gap_left, gap_right)),
-                center: cm(c),
-                right: cm(c + half(gap_right, gap_left)),
-            }
+            let half = |g: f32, other: f32| {
+                if g.is_finite() {
+                    g / 2.0
+                } else if other.is_finite() {
+                    other / 2.0
+                } else {
+                    6.0
+                }
+            };
+            Lane { id, left: cm(c - half(gap_left, gap_right)), center: cm(c), right: cm(c + half(gap_right, gap_left)) }
         })
         .collect()
 }
@@ -105,9 +107,7 @@ impl Replay {
     /// The recording's window of at most `max_frames` frames holding the most vehicle-frames
     /// (all of it when `None`).
     pub fn of(recording: &Recording, max_frames: Option<u32>) -> Result<Replay> {
-        let (lo, hi) = recording
-            .frame_range()
-            .ok_or_else(|| Error::invalid(format!("{}: the recording has no tracks", recording.name)))?;
+        let (lo, hi) = recording.frame_range().ok_or_else(|| Error::invalid(format!("{}: the recording has no tracks", recording.name)))?;
         let total = hi - lo + 1;
         let len = match max_frames {
             Some(0) => return Err(Error::invalid("a replay needs at least one frame")),

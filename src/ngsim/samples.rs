@@ -55,7 +55,6 @@ pub struct Maneuver {
     pub lon: u8,
 }
 
-
 /// Maneuver labels of `track` at `row`, exactly as preprocess_data.m, windows clipped to
 /// the track segment: lateral over +-40 frames, longitudinal vFut/vHist < 0.8 over 50
 /// frames ahead and 30 behind.
@@ -174,10 +173,7 @@ pub fn prepare(recording: Recording) -> Prepared {
         counts[i] += counts[i - 1];
     }
     let total = counts[n_frames] as usize;
-    let mut samples = vec![
-        Sample { track: 0, row: 0, maneuver: Maneuver::default(), fut_len: 0, split: Split::Train };
-        total
-    ];
+    let mut samples = vec![Sample { track: 0, row: 0, maneuver: Maneuver::default(), fut_len: 0, split: Split::Train }; total];
     let mut fill = counts.clone();
     let max_id = recording.max_vehicle_id;
     for (ti, t) in recording.tracks.iter().enumerate() {
@@ -189,13 +185,7 @@ pub fn prepare(recording: Recording) -> Prepared {
             let f = (t.first_frame as usize + row) - lo as usize;
             let s = &mut samples[fill[f] as usize];
             fill[f] += 1;
-            *s = Sample {
-                track: ti as u32,
-                row: row as u32,
-                maneuver: maneuver(t, row),
-                fut_len: ((t.len() - 1 - row) / STEP).min(FUT_LEN) as u8,
-                split,
-            };
+            *s = Sample { track: ti as u32, row: row as u32, maneuver: maneuver(t, row), fut_len: ((t.len() - 1 - row) / STEP).min(FUT_LEN) as u8, split };
         }
     }
     let mut scenes = Vec::new();

@@ -125,13 +125,7 @@ pub struct RecordingBuilder {
 
 impl RecordingBuilder {
     pub fn new(file: impl Into<String>) -> Self {
-        RecordingBuilder {
-            file: file.into(),
-            locations: Vec::new(),
-            index: HashMap::new(),
-            groups: Vec::new(),
-            last: None,
-        }
+        RecordingBuilder { file: file.into(), locations: Vec::new(), index: HashMap::new(), groups: Vec::new(), last: None }
     }
 
     pub fn push(&mut self, location: &str, row: Row) {
@@ -188,11 +182,7 @@ impl RecordingBuilder {
             .iter()
             .map(|&(loc, minute)| {
                 let location = locations[loc as usize].clone();
-                let name = if several {
-                    format!("{file} [{location} {}]", period_label(minute, &location))
-                } else {
-                    file.clone()
-                };
+                let name = if several { format!("{file} [{location} {}]", period_label(minute, &location)) } else { file.clone() };
                 Recording { name, file: file.clone(), location, ..Default::default() }
             })
             .collect();

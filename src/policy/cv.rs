@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{Gaussian, Policy, Prediction};
 use crate::error::{Error, Result};
-use crate::units::{FUT_LEN, HIST_LEN, STEPS_PER_S};
 use crate::ngsim::{Agent, Scene};
+use crate::units::{FUT_LEN, HIST_LEN, STEPS_PER_S};
 
 /// The mean position change per 5 Hz step over the last second of a history.
 pub fn velocity_per_step(hist: &[[f32; 2]; HIST_LEN]) -> [f32; 2] {
@@ -72,7 +72,8 @@ impl CvConfig {
     }
 }
 
-#[derive(Debug, Clone)]
+/// The default is the fit shipped in `weights/cv.json`.
+#[derive(Debug, Clone, Default)]
 pub struct Cv {
     cfg: CvConfig,
 }
@@ -86,18 +87,8 @@ impl Cv {
     }
 
     pub fn predict_agent(&self, agent: &Agent) -> Prediction {
-        let steps = extrapolate(agent)
-            .iter()
-            .zip(&self.cfg.sigma)
-            .map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] })
-            .collect();
+        let steps = extrapolate(agent).iter().zip(&self.cfg.sigma).map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] }).collect();
         Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new() }
-    }
-}
-
-impl Default for Cv {
-    fn default() -> Self {
-        Cv { cfg: CvConfig::default() }
     }
 }
 

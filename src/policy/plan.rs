@@ -5,8 +5,8 @@ use std::collections::HashMap;
 
 use super::{Gaussian, Policy, Prediction};
 use crate::error::{Error, Result};
-use crate::units::FUT_LEN;
 use crate::ngsim::Scene;
+use crate::units::FUT_LEN;
 
 /// A plan is known to the planner: its standard deviation is nominal (feet).
 pub const PLAN_SIGMA_FT: f32 = 0.1;
@@ -26,10 +26,7 @@ impl Plan {
     /// second where it has a single point).
     pub fn insert(&mut self, agent_id: u32, points: Vec<[f32; 2]>) -> Result<()> {
         if points.is_empty() || points.len() > FUT_LEN {
-            return Err(Error::invalid(format!(
-                "plan of agent {agent_id} has {} points; expected 1 to {FUT_LEN}",
-                points.len()
-            )));
+            return Err(Error::invalid(format!("plan of agent {agent_id} has {} points; expected 1 to {FUT_LEN}", points.len())));
         }
         if let Some(k) = points.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
             return Err(Error::invalid(format!("plan of agent {agent_id}: point {k} is not finite")));
@@ -49,25 +46,15 @@ impl Policy for Plan {
             .iter()
             .map(|&i| {
                 let agent = &scene.agents[i];
-                let plan = self
-                    .plans
-                    .get(&agent.id)
-                    .ok_or_else(|| Error::invalid(format!("agent {} was given the plan policy but has no plan", agent.id)))?;
+                let plan = self.plans.get(&agent.id).ok_or_else(|| Error::invalid(format!("agent {} was given the plan policy but has no plan", agent.id)))?;
                 let mut pts = plan.clone();
                 let n = pts.len();
-                let v = if n >= 2 {
-                    [pts[n - 1][0] - pts[n - 2][0], pts[n - 1][1] - pts[n - 2][1]]
-                } else {
-                    super::cv::velocity_per_step(&agent.hist)
-                };
+                let v = if n >= 2 { [pts[n - 1][0] - pts[n - 2][0], pts[n - 1][1] - pts[n - 2][1]] } else { super::cv::velocity_per_step(&agent.hist) };
                 while pts.len() < FUT_LEN {
                     let l = pts[pts.len() - 1];
                     pts.push([l[0] + v[0], l[1] + v[1]]);
                 }
-                let steps = pts
-                    .into_iter()
-                    .map(|mean| Gaussian { mean, sigma_x: PLAN_SIGMA_FT, sigma_y: PLAN_SIGMA_FT, rho: 0.0 })
-                    .collect();
+                let steps = pts.into_iter().map(|mean| Gaussian { mean, sigma_x: PLAN_SIGMA_FT, sigma_y: PLAN_SIGMA_FT, rho: 0.0 }).collect();
                 Ok(Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new() })
             })
             .collect()

@@ -65,7 +65,8 @@ const SIGMA: f64 = 0.5;
 /// SL2015's lane-change eagerness. US rules: overtaking on the right is allowed (also
 /// `--lanechange.overtake-right` on the sumo command line) and nobody keeps right. The
 /// assertiveness (gaps accepted in dense traffic) sets the lane-change rate.
-const LANE_CHANGE: &str = r#"laneChangeModel="SL2015" lcSpeedGain="2" lcSpeedGainRight="1" lcKeepRight="0" lcAssertive="3" latAlignment="center" maxSpeedLat="1""#;
+const LANE_CHANGE: &str =
+    r#"laneChangeModel="SL2015" lcSpeedGain="2" lcSpeedGainRight="1" lcKeepRight="0" lcAssertive="3" latAlignment="center" maxSpeedLat="1""#;
 
 /// Types drawn per class: enough that sizes look continuous.
 const CAR_TYPES: usize = 40;

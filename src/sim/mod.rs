@@ -125,10 +125,22 @@ fn prepare_inputs(sumo: &Sumo, dir: &Path, road: &Road, demand: &Demand, end_s: 
     sumo.netconvert(
         dir,
         &[
-            "--node-files", nodes, "--edge-files", edges, "--connection-files", connections, "--output-file", net,
+            "--node-files",
+            nodes,
+            "--edge-files",
+            edges,
+            "--connection-files",
+            connections,
+            "--output-file",
+            net,
             // Keep our coordinates (Local_Y = x, Local_X = -y) and let vehicles pass from
             // edge to edge with no junction lanes in between.
-            "--offset.disable-normalization", "true", "--no-internal-links", "true", "--no-turnarounds", "true",
+            "--offset.disable-normalization",
+            "true",
+            "--no-internal-links",
+            "true",
+            "--no-turnarounds",
+            "true",
         ],
     )?;
     Ok(["--net-file", net, "--route-files", routes].map(String::from).to_vec())
@@ -138,24 +150,39 @@ fn prepare_inputs(sumo: &Sumo, dir: &Path, road: &Road, demand: &Demand, end_s: 
 /// FCD of the study area only.
 fn sumo_args(seed: u64, end_s: f64, fcd: &str, study_edges: &str) -> Vec<String> {
     let args = [
-        "--step-length", "0.1",
-        "--lateral-resolution", &LATERAL_RESOLUTION_M.to_string(),
-        "--lanechange.overtake-right", "true",
-        "--seed", &seed.to_string(),
-        "--begin", "0",
-        "--end", &format!("{end_s:.1}"),
-        "--fcd-output", fcd,
-        "--fcd-output.acceleration", "true",
-        "--fcd-output.attributes", "x,y,speed,lane,type,acceleration",
-        "--fcd-output.filter-edges.input-file", study_edges,
-        "--precision", "3",
+        "--step-length",
+        "0.1",
+        "--lateral-resolution",
+        &LATERAL_RESOLUTION_M.to_string(),
+        "--lanechange.overtake-right",
+        "true",
+        "--seed",
+        &seed.to_string(),
+        "--begin",
+        "0",
+        "--end",
+        &format!("{end_s:.1}"),
+        "--fcd-output",
+        fcd,
+        "--fcd-output.acceleration",
+        "true",
+        "--fcd-output.attributes",
+        "x,y,speed,lane,type,acceleration",
+        "--fcd-output.filter-edges.input-file",
+        study_edges,
+        "--precision",
+        "3",
         // A vehicle stuck in the queue waits, as a real one would.
-        "--time-to-teleport", "-1",
+        "--time-to-teleport",
+        "-1",
         // Demand above what the road takes waits at the entry; drop it after a while so
         // that the backlog stays small.
-        "--max-depart-delay", "10",
-        "--no-step-log", "true",
-        "--no-warnings", "true",
+        "--max-depart-delay",
+        "10",
+        "--no-step-log",
+        "true",
+        "--no-warnings",
+        "true",
     ];
     args.map(String::from).to_vec()
 }

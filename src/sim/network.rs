@@ -56,10 +56,7 @@ impl Site {
 
     pub fn parse(s: &str) -> Result<Site> {
         let key = s.trim().to_ascii_lowercase().replace(['-', '_', ' '], "");
-        Site::ALL
-            .into_iter()
-            .find(|site| site.name() == key)
-            .ok_or_else(|| Error::invalid(format!("unknown site {s:?}: expected us101 or i80")))
+        Site::ALL.into_iter().find(|site| site.name() == key).ok_or_else(|| Error::invalid(format!("unknown site {s:?}: expected us101 or i80")))
     }
 
     /// Epoch ms of frame 0: the start of the site's first NGSIM period (US-101 2005-06-15

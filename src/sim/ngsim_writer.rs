@@ -48,14 +48,7 @@ pub struct NgsimWriter<'a> {
 impl<'a> NgsimWriter<'a> {
     /// Steps before `first_s` (the warm-up) are dropped.
     pub fn new(road: &'a Road, types: &'a [VehicleType], first_s: f64) -> Self {
-        NgsimWriter {
-            road,
-            types: types.iter().map(|t| (t.id.as_str(), t)).collect(),
-            first_s,
-            ids: HashMap::new(),
-            tracks: Vec::new(),
-            frames: 0,
-        }
+        NgsimWriter { road, types: types.iter().map(|t| (t.id.as_str(), t)).collect(), first_s, ids: HashMap::new(), tracks: Vec::new(), frames: 0 }
     }
 
     pub fn vehicles(&self) -> usize {
@@ -77,10 +70,7 @@ impl<'a> NgsimWriter<'a> {
         }
         let frame = k as u32 + 1;
         if frame <= self.frames {
-            return Err(Error::invalid(format!(
-                "FCD step at {:.2} s gives frame {frame} again: SUMO must run with --step-length 0.1",
-                step.time
-            )));
+            return Err(Error::invalid(format!("FCD step at {:.2} s gives frame {frame} again: SUMO must run with --step-length 0.1", step.time)));
         }
         self.frames = frame;
         // (vehicle index, row) of this frame, for the neighbour search.
@@ -91,9 +81,10 @@ impl<'a> NgsimWriter<'a> {
             let id = match self.ids.get(&v.id) {
                 Some(&id) => id,
                 None => {
-                    let t = self.types.get(v.vehicle_type.as_str()).ok_or_else(|| {
-                        Error::invalid(format!("vehicle {}: type {:?} is not one of the generated types", v.id, v.vehicle_type))
-                    })?;
+                    let t = self
+                        .types
+                        .get(v.vehicle_type.as_str())
+                        .ok_or_else(|| Error::invalid(format!("vehicle {}: type {:?} is not one of the generated types", v.id, v.vehicle_type)))?;
                     self.tracks.push((t, Vec::new()));
                     self.ids.insert(v.id.clone(), self.tracks.len() as u32);
                     self.tracks.len() as u32

@@ -99,10 +99,7 @@ pub fn figures(recordings: &[Recording]) -> Figures {
     }
     let dist: f64 = lane_dist.iter().sum();
     let steps: u64 = lane_steps.iter().sum();
-    let lane_speed_mps = (0..256)
-        .filter(|&l| lane_steps[l] > 0)
-        .map(|l| (l as u8, lane_dist[l] / (lane_steps[l] as f64 * FRAME_S)))
-        .collect();
+    let lane_speed_mps = (0..256).filter(|&l| lane_steps[l] > 0).map(|l| (l as u8, lane_dist[l] / (lane_steps[l] as f64 * FRAME_S))).collect();
     headways.sort_unstable_by(f32::total_cmp);
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
     Figures {
@@ -147,9 +144,7 @@ pub fn table(columns: &[(&str, &Figures)]) -> String {
     row("vehicle-km".into(), &|f| num(f.vehicle_km, 1));
     row("mean speed (m/s)".into(), &|f| num(f.mean_speed_mps, 2));
     for &lane in &lanes {
-        row(format!("  lane {lane} speed (m/s)"), &|f| {
-            f.lane_speed_mps.iter().find(|&&(l, _)| l == lane).map_or("-".into(), |&(_, v)| num(v, 2))
-        });
+        row(format!("  lane {lane} speed (m/s)"), &|f| f.lane_speed_mps.iter().find(|&&(l, _)| l == lane).map_or("-".into(), |&(_, v)| num(v, 2)));
     }
     row("time headway median (s)".into(), &|f| num(f.headway_median_s, 2));
     row("time headway mean (s)".into(), &|f| num(f.headway_mean_s, 2));
@@ -157,11 +152,8 @@ pub fn table(columns: &[(&str, &Figures)]) -> String {
     row("density (veh/km/lane)".into(), &|f| num(f.density_veh_per_km_lane, 1));
 
     let first = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(0);
-    let widths: Vec<usize> = columns
-        .iter()
-        .enumerate()
-        .map(|(k, (label, _))| rows.iter().map(|(_, v)| v[k].len()).chain([label.len()]).max().unwrap_or(0))
-        .collect();
+    let widths: Vec<usize> =
+        columns.iter().enumerate().map(|(k, (label, _))| rows.iter().map(|(_, v)| v[k].len()).chain([label.len()]).max().unwrap_or(0)).collect();
     let mut out = String::new();
     write!(out, "{:first$}", "").unwrap();
     for ((label, _), w) in columns.iter().zip(&widths) {

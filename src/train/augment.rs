@@ -40,4 +40,3 @@ pub(super) fn dropout_mask(xs: &Tensor, p: f64, rng: &mut Rng) -> Result<Tensor>
     let mask: Vec<f32> = (0..xs.elem_count()).map(|_| if (rng.uniform() as f64) < p { 0.0 } else { keep }).collect();
     Ok((xs * Tensor::from_vec(mask, xs.dims(), xs.device())?)?)
 }
-

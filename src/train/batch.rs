@@ -17,13 +17,16 @@ use crate::units::FUT_LEN;
 
 use super::loss;
 
+/// Per agent of a scene: its fixed level-0 prediction (absolute means), if it has one.
+pub(super) type Fixed = Vec<Option<Vec<[f32; 2]>>>;
+
 /// One scene of a batch as the experiment sees it.
 pub(super) struct PartData {
     pub scene: Scene,
     /// Agents predicted by CSP then FC-CSP.
     pub level1: Vec<usize>,
     /// Level-0 predictions (absolute means) of the other agents: CV or the ego's plan.
-    pub fixed: Vec<Option<Vec<[f32; 2]>>>,
+    pub fixed: Fixed,
     /// Per level-1 agent: does it count in the loss (its split, a known future)?
     pub counts: Vec<bool>,
 }
@@ -48,7 +51,7 @@ impl Trainer {
                 }
                 let ego = scene.agents[candidates[rng.below(candidates.len())]].id;
                 let (sub, e) = within_range(scene, ego, self.cfg.range_ft)?;
-                let roles = |planning: bool| -> Result<(Vec<usize>, Vec<Option<Vec<[f32; 2]>>>)> {
+                let roles = |planning: bool| -> Result<(Vec<usize>, Fixed)> {
                     let mut plan = Plan::new();
                     if planning {
                         plan.insert(ego, sub.agents[e].fut.clone())?;
@@ -165,8 +168,8 @@ impl Truth {
         Ok(match phase {
             Phase::Mse => loss::masked_mse(traj, &self.fut, &self.mask)?,
             Phase::Nll => {
-                let ce = (loss::weighted_cross_entropy(lat_logits, &self.lat, &self.weight)?
-                    + loss::weighted_cross_entropy(lon_logits, &self.lon, &self.weight)?)?;
+                let ce =
+                    (loss::weighted_cross_entropy(lat_logits, &self.lat, &self.weight)? + loss::weighted_cross_entropy(lon_logits, &self.lon, &self.weight)?)?;
                 (loss::masked_nll(traj, &self.fut, &self.mask)? + ce)?
             }
         })
@@ -216,4 +219,3 @@ pub fn scenes_for(prepared: &[&Prepared], split: Split) -> Vec<Scene> {
     }
     out
 }
-

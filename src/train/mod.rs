@@ -28,12 +28,12 @@ use crate::policy::nn::decode;
 use crate::policy::{Csp, FcCsp};
 use crate::rng::Rng;
 use adam::Adam;
-pub use augment::mirror;
 use augment::dropout_mask;
+pub use augment::mirror;
 pub use batch::scenes_for;
 use batch::{PartData, Truth};
-pub use checkpoint::{EpochLog, TrainState};
 use checkpoint::{append_log, io};
+pub use checkpoint::{EpochLog, TrainState};
 pub use config::{default_out, Experiment, Phase, TrainConfig};
 
 /// A training run of one experiment: CSP and (but for the csp baseline) FC-CSP, their
@@ -284,6 +284,4 @@ impl Trainer {
             self.state.finished = false;
         }
     }
-
 }
-

@@ -4,11 +4,10 @@
 
 use std::io::Write;
 
-use mfrbp::ngsim::samples::HIST_LEN;
-use mfrbp::ngsim::{
-    prepare, read_recordings, read_rows, Agent, Prepared, ReadOptions, ReadReport, Recording, Row, Scene,
-};
-use mfrbp::synth::{csv_bytes, SynthConfig, CSV_HEADER};
+use mfrbp::ngsim::{prepare, read_recordings, read_rows, Agent, Prepared, ReadOptions, ReadReport, Recording, Row, Scene};
+use mfrbp::synth::{csv_bytes, SynthConfig};
+use mfrbp::units::CSV_HEADER;
+use mfrbp::units::HIST_LEN;
 
 /// An agent driving at a constant velocity (feet per 5 Hz step), at `pos` now.
 pub fn cv_agent(id: u32, lane: u8, pos: [f32; 2], v: [f32; 2]) -> Agent {

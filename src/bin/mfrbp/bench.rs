@@ -189,11 +189,22 @@ fn prepare(rows: u64, n_files: usize, dir: &Path, source: Source) -> Result<()> 
         }
     }
     let bytes: u64 = files.iter().map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0)).sum();
-    println!("prepare benchmark ({} input): {} files, {} rows, {:.0} MB of CSV, {} threads", source.name(), n_files, total.rows, bytes as f64 / 1e6,
-        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    println!(
+        "prepare benchmark ({} input): {} files, {} rows, {:.0} MB of CSV, {} threads",
+        source.name(),
+        n_files,
+        total.rows,
+        bytes as f64 / 1e6,
+        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    );
     println!("  wall time        {secs:.2} s (read, tracks, samples, grids, labels, split)");
     println!("  rows/s           {:.2} M", total.rows as f64 / secs / 1e6);
-    println!("  samples/s        {:.2} M ({} samples with a 3 s history, {} with a future)", all_samples as f64 / secs / 1e6, all_samples, total.total_samples());
+    println!(
+        "  samples/s        {:.2} M ({} samples with a 3 s history, {} with a future)",
+        all_samples as f64 / secs / 1e6,
+        all_samples,
+        total.total_samples()
+    );
     if let Some(mib) = peak_rss_mib() {
         println!("  peak memory      {mib:.0} MiB");
     }
@@ -232,12 +243,14 @@ fn predict(agents: usize, runs: usize, range_m: f32, scene_out: Option<&Path>) -
     }
     let predictor = Predictor::embedded()?;
     let ego = agents as u32 / 2;
-    println!("native (threads: RAYON_NUM_THREADS={}), {agents} agents, {nbrs:.1} neighbours each on average, {runs} runs", std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into()));
+    println!(
+        "native (threads: RAYON_NUM_THREADS={}), {agents} agents, {nbrs:.1} neighbours each on average, {runs} runs",
+        std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into())
+    );
     println!("{:<28} {:>10} {:>10} {:>8}", "configuration", "median ms", "p90 ms", "agents");
-    for (name, options) in [
-        ("rbp", r#"{"configuration":"rbp"}"#.to_string()),
-        ("mfrbp", format!(r#"{{"configuration":"mfrbp","ego":{ego},"rangeM":{range_m}}}"#)),
-    ] {
+    for (name, options) in
+        [("rbp", r#"{"configuration":"rbp"}"#.to_string()), ("mfrbp", format!(r#"{{"configuration":"mfrbp","ego":{ego},"rangeM":{range_m}}}"#))]
+    {
         let options: Options = serde_json::from_str(&options)?;
         let mut out = predictor.predict(&scene, &options)?;
         let mut times: Vec<f64> = (0..runs)

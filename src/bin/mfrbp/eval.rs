@@ -99,7 +99,14 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     };
     let table = evaluate(&args.weights, true)?;
     let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
-    println!("RMSE (m) on the {} split of {} ({} scenes); ego-centric columns: mean +- std over {} passes, range {} m", args.split.name(), names.join(", "), scenes.len(), args.passes, args.range_m);
+    println!(
+        "RMSE (m) on the {} split of {} ({} scenes); ego-centric columns: mean +- std over {} passes, range {} m",
+        args.split.name(),
+        names.join(", "),
+        scenes.len(),
+        args.passes,
+        args.range_m
+    );
     print!("{}", table.text());
     // The goals' ratios with intervals: is a difference more than which vehicles the split drew?
     let (mut ratios, mut against) = (Vec::new(), Vec::new());

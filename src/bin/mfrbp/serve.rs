@@ -88,7 +88,7 @@ pub fn export_scenes(files: &[PathBuf], opts: &ReadOptions, out: &Path, max_seco
         bail!("--max-seconds must be at least 1, got {max_seconds}");
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let max_frames = Some((max_seconds / ngsim::replay::FRAME_S).round() as u32);
+    let max_frames = Some((max_seconds / mfrbp::units::FRAME_S).round() as u32);
     let mut replays: Vec<Replay> = Vec::new();
     for f in files {
         let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
@@ -127,10 +127,8 @@ pub fn default_scenes(root: &Path) -> Vec<PathBuf> {
 
 /// `wasm-pack build --target web` into www/pkg, the package the page imports.
 pub fn build_web_package(root: &Path) -> Result<()> {
-    let status = Command::new("wasm-pack")
-        .args(["build", "--release", "--target", "web", "--out-dir", "www/pkg", "--no-default-features"])
-        .current_dir(root)
-        .status();
+    let status =
+        Command::new("wasm-pack").args(["build", "--release", "--target", "web", "--out-dir", "www/pkg", "--no-default-features"]).current_dir(root).status();
     match status {
         Ok(s) if s.success() => Ok(()),
         Ok(s) => bail!("wasm-pack build failed ({s}); its output above says why"),
@@ -193,11 +191,7 @@ fn respond(mut stream: TcpStream, root: &Path, scenes: &Path) -> std::io::Result
         None if method != "GET" && method != "HEAD" => ("405 Method Not Allowed", b"GET only\n".to_vec(), "text/plain"),
         None => ("404 Not Found", format!("not found: {target}\n").into_bytes(), "text/plain"),
     };
-    write!(
-        stream,
-        "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n",
-        body.len()
-    )?;
+    write!(stream, "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n", body.len())?;
     if method != "HEAD" {
         stream.write_all(&body)?;
     }

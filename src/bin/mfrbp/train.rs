@@ -117,7 +117,14 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         t
     };
     let files_used: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
-    println!("training {:?} on {}: {} training scenes, {} validation scenes -> {}", experiment, files_used.join(", "), train_scenes.len(), val_scenes.len(), out.display());
+    println!(
+        "training {:?} on {}: {} training scenes, {} validation scenes -> {}",
+        experiment,
+        files_used.join(", "),
+        train_scenes.len(),
+        val_scenes.len(),
+        out.display()
+    );
     let bar = count_bar(0, "{msg} [{bar:30}] {pos}/{len} batches eta {eta}");
     let start = Instant::now();
     trainer.fit(&train_scenes, &val_scenes, &out, args.stop_after, &mut |state, done, total, loss, sps| {

@@ -8,11 +8,11 @@
 
 use candle_core::{Device, Tensor};
 
-use crate::policy::{check_targets, Prediction};
 use crate::error::{Error, Result};
 use crate::ngsim::samples::EMPTY;
-use crate::units::{FUT_LEN, GRID_CELLS, HIST_LEN};
 use crate::ngsim::Scene;
+use crate::policy::{check_targets, Prediction};
+use crate::units::{FUT_LEN, GRID_CELLS, HIST_LEN};
 
 /// The agents to predict in one scene.
 #[derive(Debug, Clone, Copy)]
@@ -112,17 +112,10 @@ impl Inputs {
                 continue;
             }
             let pred = others[p].get(a).copied().flatten().ok_or_else(|| {
-                Error::invalid(format!(
-                    "FC-CSP needs a lower-level prediction of agent {} (it is a neighbour of a target); none was made",
-                    agent.id
-                ))
+                Error::invalid(format!("FC-CSP needs a lower-level prediction of agent {} (it is a neighbour of a target); none was made", agent.id))
             })?;
             if pred.steps.len() != FUT_LEN {
-                return Err(Error::invalid(format!(
-                    "prediction of agent {} has {} steps; FC-CSP needs {FUT_LEN}",
-                    agent.id,
-                    pred.steps.len()
-                )));
+                return Err(Error::invalid(format!("prediction of agent {} has {} steps; FC-CSP needs {FUT_LEN}", agent.id, pred.steps.len())));
             }
             if pred.steps.iter().any(|g| !g.mean[0].is_finite() || !g.mean[1].is_finite()) {
                 return Err(Error::invalid(format!("prediction of agent {} has a non-finite mean", agent.id)));

@@ -13,9 +13,9 @@ use super::batch::{Inputs, Part};
 use super::csp::{Csp, CspConfig, Modes};
 use super::decode::Output;
 use super::social::{SocialPooling, TrackEncoder};
-use crate::policy::{Policy, Prediction};
 use crate::error::{Error, Result};
 use crate::ngsim::Scene;
+use crate::policy::{Policy, Prediction};
 
 #[derive(Debug, Clone)]
 pub struct FcCsp {

@@ -152,7 +152,19 @@ fn sigmoid(x: f32) -> f32 {
 
 /// `dst (m x n) += lhs (m x k) * rhs (k x n)`, row/column strides in elements.
 #[allow(clippy::too_many_arguments)]
-fn gemm_acc(m: usize, n: usize, k: usize, dst: &mut [f32], dst_rs: usize, lhs: &[f32], lhs_rs: usize, lhs_cs: usize, rhs: &[f32], rhs_rs: usize, rhs_cs: usize) {
+fn gemm_acc(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    lhs: &[f32],
+    lhs_rs: usize,
+    lhs_cs: usize,
+    rhs: &[f32],
+    rhs_rs: usize,
+    rhs_cs: usize,
+) {
     // Bounds: the last element each operand touches lies inside its slice.
     assert!(m == 0 || n == 0 || (m - 1) * dst_rs + n <= dst.len());
     assert!(m == 0 || k == 0 || (m - 1) * lhs_rs + (k - 1) * lhs_cs < lhs.len());
@@ -372,7 +384,11 @@ mod tests {
                         let mut v = base.clone();
                         v[k] += d;
                         let t = Tensor::from_vec(v, shape.clone(), &dev).unwrap();
-                        if name == "gx" { loss(&t, w.as_tensor()) } else { loss(gx.as_tensor(), &t) }
+                        if name == "gx" {
+                            loss(&t, w.as_tensor())
+                        } else {
+                            loss(gx.as_tensor(), &t)
+                        }
                     };
                     let numeric = (at(eps) - at(-eps)) / (2.0 * eps);
                     let err = (numeric - analytic[k]).abs();
@@ -404,7 +420,8 @@ mod tests {
         let d = (fused.last_hidden(&xs).unwrap() - plain.last_hidden(&xs).unwrap()).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
         assert!(d < 1e-5, "fused and plain recurrences differ by {d}");
         let x = Tensor::randn(0f32, 1.0, (2, 5), &dev).unwrap();
-        let d = (fused.repeat_input(&x, 4).unwrap() - plain.repeat_input(&x, 4).unwrap()).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        let d =
+            (fused.repeat_input(&x, 4).unwrap() - plain.repeat_input(&x, 4).unwrap()).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
         assert!(d < 1e-5, "fused and plain repeated inputs differ by {d}");
     }
 }

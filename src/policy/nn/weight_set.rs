@@ -13,6 +13,9 @@ use super::{Csp, CspConfig, FcCsp};
 
 use crate::error::{Error, Result};
 
+/// Named tensors of one network.
+pub type Tensors = HashMap<String, Tensor>;
+
 pub const CONFIG_FILE: &str = "config.json";
 pub const CSP_FILE: &str = "csp.safetensors";
 pub const FCCSP_FILE: &str = "fccsp.safetensors";
@@ -83,12 +86,9 @@ impl WeightSet {
     /// From `config.json` text and the safetensors bytes (FC-CSP's: None for the csp
     /// experiment), checking that they belong together.
     pub fn from_bytes(config_json: &str, csp: Vec<u8>, fccsp: Option<Vec<u8>>) -> Result<Self> {
-        let header: Header =
-            serde_json::from_str(config_json).map_err(|e| Error::invalid(format!("weights {CONFIG_FILE}: {e}")))?;
+        let header: Header = serde_json::from_str(config_json).map_err(|e| Error::invalid(format!("weights {CONFIG_FILE}: {e}")))?;
         match (header.experiment.has_fccsp(), fccsp.is_some()) {
-            (true, false) => {
-                return Err(Error::invalid(format!("weights of experiment {} need {FCCSP_FILE}", header.experiment.name())))
-            }
+            (true, false) => return Err(Error::invalid(format!("weights of experiment {} need {FCCSP_FILE}", header.experiment.name()))),
             (false, true) => return Err(Error::invalid(format!("weights of experiment csp have no {FCCSP_FILE}"))),
             _ => {}
         }
@@ -101,7 +101,7 @@ impl WeightSet {
     }
 
     /// From f32 tensors (a training run's variables) and the configuration to record.
-    pub fn from_tensors(config: &impl Serialize, csp: &HashMap<String, Tensor>, fccsp: Option<&HashMap<String, Tensor>>) -> Result<Self> {
+    pub fn from_tensors(config: &impl Serialize, csp: &Tensors, fccsp: Option<&Tensors>) -> Result<Self> {
         let json = serde_json::to_string_pretty(config).map_err(|e| Error::invalid(format!("weights config: {e}")))? + "\n";
         Self::from_bytes(&json, safetensors_bytes(csp)?, fccsp.map(safetensors_bytes).transpose()?)
     }
@@ -137,7 +137,7 @@ impl WeightSet {
     }
 
     /// CSP's and FC-CSP's tensors as f32, whatever their storage.
-    pub fn tensors(&self) -> Result<(HashMap<String, Tensor>, Option<HashMap<String, Tensor>>)> {
+    pub fn tensors(&self) -> Result<(Tensors, Option<Tensors>)> {
         let load = |b: &[u8]| weights::load(candle_core::safetensors::load_buffer(b, &Device::Cpu)?);
         Ok((load(&self.csp)?, self.fccsp.as_deref().map(load).transpose()?))
     }
@@ -174,7 +174,7 @@ impl WeightSet {
     }
 }
 
-fn safetensors_bytes(tensors: &HashMap<String, Tensor>) -> Result<Vec<u8>> {
+fn safetensors_bytes(tensors: &Tensors) -> Result<Vec<u8>> {
     safetensors::tensor::serialize(tensors.iter(), None).map_err(|e| Error::invalid(format!("serialising weights: {e}")))
 }
 
@@ -201,8 +201,7 @@ mod dir {
         /// The weight set in `dir`, stored in any of f32, f16 or q8.
         pub fn load(dir: &Path) -> Result<Self> {
             let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| io(&dir.join(name), e));
-            let config = String::from_utf8(read(CONFIG_FILE)?)
-                .map_err(|_| Error::invalid(format!("{}: not UTF-8 text", dir.join(CONFIG_FILE).display())))?;
+            let config = String::from_utf8(read(CONFIG_FILE)?).map_err(|_| Error::invalid(format!("{}: not UTF-8 text", dir.join(CONFIG_FILE).display())))?;
             let fccsp_path = dir.join(FCCSP_FILE);
             let fccsp = if fccsp_path.exists() { Some(read(FCCSP_FILE)?) } else { None };
             Self::from_bytes(&config, read(CSP_FILE)?, fccsp).map_err(|e| Error::invalid(format!("{}: {e}", dir.display())))
