@@ -175,5 +175,19 @@ fn stats_on_a_missing_or_empty_directory_fails() {
     let missing = dir.path().join("nope");
     let out = mfrbp(&["stats", "--data", missing.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out).contains("nope: no such directory"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("nope: no such file or directory"), "{}", stderr(&out));
+}
+
+#[test]
+fn stats_takes_one_file_as_well_as_a_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("synthetic-us101.csv");
+    std::fs::write(&file, mfrbp::synth::csv_bytes(&mfrbp::synth::SynthConfig { rows: 3000, ..Default::default() })).unwrap();
+    std::fs::write(dir.path().join("other-us101.csv"), mfrbp::synth::csv_bytes(&mfrbp::synth::SynthConfig { rows: 3000, seed: 2, ..Default::default() }))
+        .unwrap();
+    let (one, all) = (mfrbp(&["stats", "--data", file.to_str().unwrap()]), mfrbp(&["stats", "--data", dir.path().to_str().unwrap()]));
+    assert_eq!((one.status.code(), all.status.code()), (Some(0), Some(0)), "{}", stderr(&one));
+    let recordings = |o: &Output| stdout(o).lines().filter(|l| l.starts_with("synthetic-") || l.starts_with("other-")).count();
+    assert_eq!((recordings(&one), recordings(&all)), (1, 2), "{}\n{}", stdout(&one), stdout(&all));
+    assert!(stdout(&one).contains(&format!("NGSIM data in {}", file.display())), "{}", stdout(&one));
 }

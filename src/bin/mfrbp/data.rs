@@ -12,8 +12,8 @@ use mfrbp::units::{DT_S, M_PER_FT};
 
 #[derive(clap::Args, Clone)]
 pub struct DataArgs {
-    /// Directory of NGSIM files (*.csv, *.txt, optionally .gz) [default: $NGSIM_DIR, else ../shared/ngsim]
-    #[arg(long, value_name = "DIR")]
+    /// Directory of NGSIM files (*.csv, *.txt, optionally .gz), or one such file [default: $NGSIM_DIR, else ../shared/ngsim]
+    #[arg(long, value_name = "DIR_OR_FILE")]
     pub data: Option<PathBuf>,
     /// Skip malformed rows (and report how many) instead of stopping at the first
     #[arg(long)]
@@ -23,11 +23,16 @@ pub struct DataArgs {
     pub location: Option<String>,
 }
 
-pub fn data_dir(args: &DataArgs) -> Result<PathBuf> {
+/// The data given (a directory or one file) and its NGSIM files.
+pub fn data_files(args: &DataArgs) -> Result<(PathBuf, Vec<PathBuf>)> {
     match args.data.clone().or_else(ngsim::default_data_dir) {
-        Some(d) if d.is_dir() => Ok(d),
-        Some(d) => bail!("{}: no such directory (give NGSIM data with --data DIR or NGSIM_DIR)", d.display()),
-        None => bail!("no NGSIM data: give --data DIR or set NGSIM_DIR (see the README's Data section)"),
+        Some(d) if d.is_dir() => {
+            let files = ngsim::data_files(&d)?;
+            Ok((d, files))
+        }
+        Some(f) if f.is_file() => Ok((f.clone(), vec![f])),
+        Some(d) => bail!("{}: no such file or directory (give NGSIM data with --data DIR_OR_FILE or NGSIM_DIR)", d.display()),
+        None => bail!("no NGSIM data: give --data DIR_OR_FILE or set NGSIM_DIR (see the README's Data section)"),
     }
 }
 
@@ -36,11 +41,9 @@ pub fn read_options(args: &DataArgs) -> ReadOptions {
 }
 
 pub fn selected_files(args: &DataArgs, only: &[String]) -> Result<Vec<PathBuf>> {
-    let dir = data_dir(args)?;
-    let files: Vec<PathBuf> = ngsim::data_files(&dir)?
-        .into_iter()
-        .filter(|f| only.is_empty() || only.iter().any(|o| f.file_name().is_some_and(|n| n.to_string_lossy().contains(o.as_str()))))
-        .collect();
+    let (dir, files) = data_files(args)?;
+    let files: Vec<PathBuf> =
+        files.into_iter().filter(|f| only.is_empty() || only.iter().any(|o| f.file_name().is_some_and(|n| n.to_string_lossy().contains(o.as_str())))).collect();
     if files.is_empty() {
         bail!("no file in {} matches --only {}", dir.display(), only.join(", "));
     }
@@ -81,8 +84,7 @@ pub fn load(files: &[PathBuf], args: &DataArgs) -> Result<Vec<LoadedFile>> {
 }
 
 pub fn stats(args: &DataArgs, json: Option<&Path>) -> Result<()> {
-    let dir = data_dir(args)?;
-    let files = ngsim::data_files(&dir)?;
+    let (dir, files) = data_files(args)?;
     let loaded = load(&files, args)?;
     println!("NGSIM data in {}", dir.display());
     println!(
@@ -130,8 +132,7 @@ fn print_stats(name: &str, s: &Stats) {
     );
 }
 pub fn fit_cv(args: &DataArgs, out: &Path) -> Result<()> {
-    let dir = data_dir(args)?;
-    let files = ngsim::data_files(&dir)?;
+    let (_, files) = data_files(args)?;
     let loaded = load(&files, args)?;
     let mut agents = Vec::new();
     let mut names = Vec::new();
@@ -156,7 +157,7 @@ pub fn fit_cv(args: &DataArgs, out: &Path) -> Result<()> {
 
 /// `export-scenes`: the page's replays of every file of the data directory.
 pub fn export_scenes(data: &DataArgs, out: &Path, max_seconds: f32) -> Result<()> {
-    let files = ngsim::data_files(&data_dir(data)?)?;
+    let (_, files) = data_files(data)?;
     let n = crate::serve::export_scenes(&files, &read_options(data), out, max_seconds)?;
     println!("wrote {n} replays and index.json to {}", out.display());
     Ok(())

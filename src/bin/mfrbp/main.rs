@@ -26,7 +26,7 @@ use data::DataArgs;
     long_about = "Multi-Fidelity Recursive Behavior Prediction (MFRBP): level-k trajectory prediction \
 with constant velocity (CV), convolutional social pooling (CSP) and future-conditional CSP (FC-CSP).\n\n\
 Data: NGSIM trajectory files (the US DOT CSV export or the original whitespace .txt, plain or \
-.gz) are read from --data DIR, else $NGSIM_DIR, else ../shared/ngsim when it exists."
+.gz) are read from --data DIR (or one file), else $NGSIM_DIR, else ../shared/ngsim when it exists."
 )]
 struct Cli {
     #[command(subcommand)]

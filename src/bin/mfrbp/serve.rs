@@ -9,7 +9,7 @@ use std::process::Command;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
-use crate::data::{data_dir, read_options, DataArgs};
+use crate::data::{data_files, read_options, DataArgs};
 use mfrbp::ngsim::{self, read_replays, ReadOptions, Replay};
 
 #[derive(clap::Args)]
@@ -45,7 +45,7 @@ pub fn serve(args: ServeArgs) -> Result<()> {
     }
     if !no_export {
         let mut files = match data.data.clone().or_else(ngsim::default_data_dir) {
-            Some(_) => ngsim::data_files(&data_dir(&data)?)?,
+            Some(_) => data_files(&data)?.1,
             None => {
                 println!("no NGSIM data (give --data DIR or NGSIM_DIR): the page replays the simulated default scene");
                 Vec::new()
