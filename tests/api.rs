@@ -1,7 +1,7 @@
 #![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! The JS-facing API in plain Rust: units, 10 Hz downsampling, lanes, the embedded weights.
 
-use mfrbp::api::{configuration_of, scene_of, AgentInput, Options, Predictor, SceneInput};
+use mfrbp::api::{configuration_of, scene_of, AgentInput, ConfigurationKind, Options, Predictor, SceneInput};
 use mfrbp::policy::nn::{Experiment, WeightSet};
 use mfrbp::scheduler::{Configuration, EgoRole};
 use mfrbp::units::M_PER_FT;
@@ -110,12 +110,12 @@ fn each_prediction_says_the_role_the_scheduler_gave_it() {
 }
 
 #[test]
-fn the_predictor_refuses_an_unknown_configuration_by_name() {
-    let p = Predictor::embedded().unwrap();
-    let opts: Options = serde_json::from_str(r#"{"configuration":"l2-rbp"}"#).unwrap();
-    let e = p.predict(&spread_scene(), &opts).unwrap_err().to_string();
+fn options_refuse_an_unknown_configuration_by_name() {
+    let e = serde_json::from_str::<Options>(r#"{"configuration":"l2-rbp"}"#).unwrap_err().to_string();
     assert!(e.contains("unknown configuration \"l2-rbp\"") && e.contains("\"planning\""), "{e}");
-    assert!(p.models("csp").is_err(), "the baseline alone is not a configuration");
+    assert!(serde_json::from_str::<Options>(r#"{"configuration":"csp"}"#).is_err(), "the baseline alone is not a configuration");
+    let o: Options = serde_json::from_str(r#"{"configuration":"planning"}"#).unwrap();
+    assert_eq!((o.configuration, o.configuration.experiment()), (ConfigurationKind::Planning, Experiment::Planning));
 }
 
 #[test]

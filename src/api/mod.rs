@@ -17,7 +17,7 @@ use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene};
 use crate::policy::nn::Experiment;
 use crate::policy::Gaussian;
 use crate::scheduler::{Configuration, EgoRole, ScenePrediction};
-use crate::units::{FRAME_S, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP};
+use crate::units::{FRAME_S, HIST_FRAMES, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
@@ -40,11 +40,47 @@ pub struct SceneInput {
     pub frame: u32,
 }
 
+/// A configuration of the JS API by name: "rbp", "mfrbp" or "planning", each run with the
+/// weights of the experiment of the same name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(try_from = "String")]
+pub enum ConfigurationKind {
+    Rbp,
+    Mfrbp,
+    Planning,
+}
+
+impl ConfigurationKind {
+    pub fn name(self) -> &'static str {
+        self.experiment().name()
+    }
+
+    /// The experiment whose weights it runs.
+    pub fn experiment(self) -> Experiment {
+        match self {
+            ConfigurationKind::Rbp => Experiment::Rbp,
+            ConfigurationKind::Mfrbp => Experiment::Mfrbp,
+            ConfigurationKind::Planning => Experiment::Planning,
+        }
+    }
+}
+
+impl TryFrom<String> for ConfigurationKind {
+    type Error = Error;
+    fn try_from(name: String) -> Result<Self> {
+        match name.as_str() {
+            "rbp" => Ok(ConfigurationKind::Rbp),
+            "mfrbp" => Ok(ConfigurationKind::Mfrbp),
+            "planning" => Ok(ConfigurationKind::Planning),
+            _ => Err(Error::invalid(format!("unknown configuration {name:?}: expected \"rbp\", \"mfrbp\" or \"planning\""))),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct Options {
-    /// "rbp", "mfrbp" or "planning".
-    pub configuration: String,
+    pub configuration: ConfigurationKind,
     pub ego: Option<u32>,
     /// Sensor range (metres) of mfrbp and planning.
     pub range_m: Option<f32>,
@@ -128,8 +164,8 @@ fn scene_from(input: &SceneInput, y0: f64) -> Result<Scene> {
             let n = a.history.len();
             let points: Vec<[f32; 2]> = match n {
                 HIST_LEN => a.history.clone(),
-                n if n == (HIST_LEN - 1) * STEP + 1 => a.history.iter().step_by(STEP).copied().collect(),
-                _ => return Err(bad(format!("history has {n} points; expected {HIST_LEN} at 5 Hz or {} at 10 Hz (3 s)", (HIST_LEN - 1) * STEP + 1))),
+                n if n == HIST_FRAMES + 1 => a.history.iter().step_by(STEP).copied().collect(),
+                _ => return Err(bad(format!("history has {n} points; expected {HIST_LEN} at 5 Hz or {} at 10 Hz (3 s)", HIST_FRAMES + 1))),
             };
             if let Some(i) = points.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
                 return Err(bad(format!("history point {i} is not finite")));
@@ -159,27 +195,19 @@ pub fn configuration_of(o: &Options) -> Result<Configuration> {
 /// `configuration_of` with the plan's y measured from `y0` metres.
 fn configuration_from(o: &Options, y0: f64) -> Result<Configuration> {
     let max_level = o.max_level.unwrap_or(1);
-    let ego = || o.ego.ok_or_else(|| Error::invalid(format!("configuration {:?} needs an ego id", o.configuration)));
+    let name = o.configuration.name();
+    let ego = || o.ego.ok_or_else(|| Error::invalid(format!("configuration {name:?} needs an ego id")));
     let range_ft = || match o.range_m {
         Some(r) => Ok(r / M_PER_FT),
-        None => Err(Error::invalid(format!("configuration {:?} needs rangeM (the sensor range in metres)", o.configuration))),
+        None => Err(Error::invalid(format!("configuration {name:?} needs rangeM (the sensor range in metres)"))),
     };
-    match experiment_of(&o.configuration)? {
-        Experiment::Mfrbp => Ok(Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }),
-        Experiment::Planning => {
+    match o.configuration {
+        ConfigurationKind::Rbp => Ok(Configuration::Rbp { max_level }),
+        ConfigurationKind::Mfrbp => Ok(Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }),
+        ConfigurationKind::Planning => {
             let plan = o.plan.as_ref().ok_or_else(|| Error::invalid("configuration \"planning\" needs the ego's plan"))?;
             Ok(Configuration::Planning { ego: ego()?, range_ft: range_ft()?, max_level, plan: plan.iter().map(|&p| ft(p, y0)).collect() })
         }
-        // experiment_of gives rbp, mfrbp or planning only.
-        Experiment::Rbp | Experiment::Csp => Ok(Configuration::Rbp { max_level }),
-    }
-}
-
-/// The experiment whose weights a configuration name ("rbp", "mfrbp", "planning") runs.
-pub(crate) fn experiment_of(configuration: &str) -> Result<Experiment> {
-    match configuration.parse() {
-        Ok(e) if e != Experiment::Csp => Ok(e),
-        _ => Err(Error::invalid(format!("unknown configuration {configuration:?}: expected \"rbp\", \"mfrbp\" or \"planning\""))),
     }
 }
 

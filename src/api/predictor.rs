@@ -1,7 +1,7 @@
 //! The Predictor: the weights of each configuration and the one way to predict a JS scene
 //! with them. wasm's `Predictor`, the CLI's `predict` and the benchmarks wrap it.
 
-use super::{configuration_from, experiment_of, outputs, scene_from, y_origin, AgentOutput, Options, SceneInput};
+use super::{configuration_from, outputs, scene_from, y_origin, AgentOutput, ConfigurationKind, Options, SceneInput};
 use crate::error::{Error, Result};
 use crate::policy::nn::{Experiment, WeightSet};
 use crate::policy::{Csp, Cv, FcCsp, Modes};
@@ -47,19 +47,19 @@ impl Predictor {
         Ok(Predictor { cv: Cv::default(), rbp: m.clone(), mfrbp: m.clone(), planning: m })
     }
 
-    /// The networks a configuration name runs.
-    pub fn models(&self, configuration: &str) -> Result<&Models> {
-        Ok(match experiment_of(configuration)? {
-            Experiment::Mfrbp => &self.mfrbp,
-            Experiment::Planning => &self.planning,
-            Experiment::Rbp | Experiment::Csp => &self.rbp,
-        })
+    /// The networks a configuration runs.
+    pub fn models(&self, configuration: ConfigurationKind) -> &Models {
+        match configuration {
+            ConfigurationKind::Rbp => &self.rbp,
+            ConfigurationKind::Mfrbp => &self.mfrbp,
+            ConfigurationKind::Planning => &self.planning,
+        }
     }
 
     /// Predicts a JS scene under `options` with the weights of its configuration: one output
     /// per predicted agent (for MFRBP and planning, those within the sensor range).
     pub fn predict(&self, scene: &SceneInput, options: &Options) -> Result<Vec<AgentOutput>> {
-        let ms = self.models(&options.configuration)?;
+        let ms = self.models(options.configuration);
         let y0 = y_origin(scene);
         let lib_scene = scene_from(scene, y0)?;
         let config = configuration_from(options, y0)?;

@@ -46,7 +46,7 @@ mod native {
 
     /// NGSIM files in `dir` (`.csv`, `.txt`, optionally `.gz`), sorted by name.
     pub fn data_files(dir: &Path) -> Result<Vec<PathBuf>> {
-        let io = |e| Error::Io { path: dir.display().to_string(), source: e };
+        let io = |e| Error::io(dir, e);
         let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
             .map_err(io)?
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -106,7 +106,7 @@ mod native {
 
     pub fn load_file(path: &Path, opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<LoadedFile> {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let file = std::fs::File::open(path).map_err(|e| Error::Io { path: path.display().to_string(), source: e })?;
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
         let mut opts = opts.clone();
         if opts.location.is_none() {
             opts.location = reader::guess_location(&path.to_string_lossy());

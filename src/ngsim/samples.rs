@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::tracks::{Recording, Track};
 
 // The sample's shape lives in `crate::units`; re-exported where samples are built.
-pub use crate::units::{CELL_FT, FUT_LEN, GRID_CELLS, GRID_LANES, GRID_REACH_FT, GRID_ROWS, HIST_FRAMES, HIST_LEN, LAT_MODES, LON_MODES, STEP};
+pub use crate::units::{CELL_FT, FUT_LEN, GRID_CELLS, GRID_LANES, GRID_REACH_FT, GRID_ROWS, HIST_FRAMES, HIST_LEN, STEP};
 
 /// Marks an empty grid cell.
 pub const EMPTY: u16 = u16::MAX;

@@ -6,8 +6,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::samples::{neighbour_grid, Grid, Maneuver, Prepared, Split, FUT_LEN, HIST_LEN, STEP};
+use super::samples::{neighbour_grid, Grid, Maneuver, Prepared, Split};
 use crate::error::{Error, Result};
+use crate::units::{FUT_LEN, HIST_LEN, STEP};
 
 /// Positions are NGSIM's road-following frame in feet: x lateral (right), y longitudinal.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -90,7 +90,7 @@ impl WorkDir {
                 (std::env::temp_dir().join(format!("mfrbp-sumo-{}-{nanos}", std::process::id())), true)
             }
         };
-        std::fs::create_dir_all(&path).map_err(|e| io(&path, e))?;
+        std::fs::create_dir_all(&path).map_err(|e| Error::io(&path, e))?;
         Ok(WorkDir { path, remove })
     }
 }
@@ -103,14 +103,10 @@ impl Drop for WorkDir {
     }
 }
 
-fn io(path: &Path, source: std::io::Error) -> Error {
-    Error::Io { path: path.display().to_string(), source }
-}
-
 /// Writes `text` to `dir/name`; returns the name.
 fn write_input(dir: &Path, name: &'static str, text: &str) -> Result<&'static str> {
     let path = dir.join(name);
-    std::fs::write(&path, text).map_err(|e| io(&path, e))?;
+    std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
     Ok(name)
 }
 
@@ -216,7 +212,7 @@ pub fn simulate(opts: &SimOptions, progress: &dyn Fn(&str)) -> Result<SimReport>
 
     progress(&format!("writing {}", opts.out.display()));
     let fcd_path = work.path.join(fcd_name);
-    let fcd = File::open(&fcd_path).map_err(|e| io(&fcd_path, e))?;
+    let fcd = File::open(&fcd_path).map_err(|e| Error::io(&fcd_path, e))?;
     let mut reader = FcdReader::new(BufReader::with_capacity(1 << 16, fcd), &fcd_path.display().to_string());
     let mut writer = NgsimWriter::new(&road, &demand.types, opts.warmup_s);
     while let Some(step) = reader.next_step()? {
@@ -230,7 +226,7 @@ pub fn simulate(opts: &SimOptions, progress: &dyn Fn(&str)) -> Result<SimReport>
 
     progress("reading it back with the NGSIM reader");
     let figures = realism::figures(&realism::load(&opts.out, Some(opts.site.location()))?);
-    let bytes = std::fs::metadata(&opts.out).map_err(|e| io(&opts.out, e))?.len();
+    let bytes = std::fs::metadata(&opts.out).map_err(|e| Error::io(&opts.out, e))?.len();
     Ok(SimReport {
         out: opts.out.clone(),
         sumo_version,
@@ -248,7 +244,7 @@ pub fn simulate(opts: &SimOptions, progress: &dyn Fn(&str)) -> Result<SimReport>
 /// half-written file under the real name.
 fn write_csv(out: &Path, writer: &NgsimWriter) -> Result<u64> {
     let partial = out.with_extension("partial");
-    let fail = |e| io(&partial, e);
+    let fail = |e| Error::io(&partial, e);
     let file = BufWriter::with_capacity(1 << 16, File::create(&partial).map_err(fail)?);
     let gz = out.extension().is_some_and(|e| e.eq_ignore_ascii_case("gz"));
     let rows = if gz {
@@ -262,6 +258,6 @@ fn write_csv(out: &Path, writer: &NgsimWriter) -> Result<u64> {
         file.flush().map_err(fail)?;
         rows
     };
-    std::fs::rename(&partial, out).map_err(|e| io(out, e))?;
+    std::fs::rename(&partial, out).map_err(|e| Error::io(out, e))?;
     Ok(rows)
 }

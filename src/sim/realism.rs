@@ -120,7 +120,7 @@ pub fn load(path: &Path, location: Option<&str>) -> Result<Vec<Recording>> {
     let files = if path.is_dir() { ngsim::data_files(path)? } else { vec![path.to_path_buf()] };
     let mut out = Vec::new();
     for f in &files {
-        let file = std::fs::File::open(f).map_err(|e| Error::Io { path: f.display().to_string(), source: e })?;
+        let file = std::fs::File::open(f).map_err(|e| Error::io(f, e))?;
         let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let opts = ReadOptions { location: guess_location(&f.to_string_lossy()), ..Default::default() };
         let (recordings, _) = ngsim::read_recordings(file, &name, &opts)?;

@@ -82,7 +82,7 @@ impl Sumo {
 
     /// `sumo --version`'s first line, e.g. "Eclipse SUMO sumo 1.28.0".
     pub fn version(&self) -> Result<String> {
-        let out = self.command(&self.sumo).arg("--version").output().map_err(|e| io(&self.sumo, e))?;
+        let out = self.command(&self.sumo).arg("--version").output().map_err(|e| Error::io(&self.sumo, e))?;
         Ok(String::from_utf8_lossy(&out.stdout).lines().next().unwrap_or("").trim().to_string())
     }
 
@@ -106,7 +106,7 @@ impl Sumo {
 
     /// Runs a SUMO program; a failure shows its last lines of output.
     fn run<S: AsRef<OsStr>>(&self, program: &Path, dir: &Path, args: &[S]) -> Result<()> {
-        let out = self.command(program).args(args).current_dir(dir).output().map_err(|e| io(program, e))?;
+        let out = self.command(program).args(args).current_dir(dir).output().map_err(|e| Error::io(program, e))?;
         if out.status.success() {
             return Ok(());
         }
@@ -115,10 +115,6 @@ impl Sumo {
         let tail = lines[lines.len().saturating_sub(15)..].join("\n  ");
         Err(Error::invalid(format!("{} failed ({}) in {}:\n  {tail}", program.display(), out.status, dir.display())))
     }
-}
-
-fn io(program: &Path, source: std::io::Error) -> Error {
-    Error::Io { path: program.display().to_string(), source }
 }
 
 /// `sumo.SUMO_HOME` of the eclipse-sumo wheel, if `python` has it.

@@ -64,13 +64,13 @@ impl Trainer {
         self.save_weights(dir)?;
         candle_core::safetensors::save(&self.adam.state(), dir.join("adam.safetensors"))?;
         let state = serde_json::to_string_pretty(&self.state).expect("state serialises");
-        std::fs::write(dir.join("state.json"), state).map_err(|e| io(dir, e))
+        std::fs::write(dir.join("state.json"), state).map_err(|e| Error::io(dir, e))
     }
 
     /// A trainer continuing from `dir` (a `checkpoint/` written by [`Trainer::fit`]).
     pub fn resume(dir: &Path) -> Result<Self> {
         let cfg: TrainConfig = WeightSet::load(dir)?.config()?;
-        let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| io(&dir.join(f), e));
+        let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| Error::io(&dir.join(f), e));
         let state: TrainState = serde_json::from_str(&read("state.json")?).map_err(|e| Error::invalid(format!("{}: {e}", dir.display())))?;
         let mut t = Trainer::new(cfg)?;
         t.load_weights(dir)?;
@@ -95,13 +95,9 @@ fn set_vars(vm: &VarMap, tensors: &HashMap<String, Tensor>, path: &Path) -> Resu
     Ok(())
 }
 
-pub(super) fn io(path: &Path, e: std::io::Error) -> Error {
-    Error::Io { path: path.display().to_string(), source: e }
-}
-
 pub(super) fn append_log(out: &Path, log: &EpochLog) -> Result<()> {
     use std::io::Write;
     let path = out.join("train.log");
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).map_err(|e| io(&path, e))?;
-    writeln!(f, "{}", serde_json::to_string(log).expect("log serialises")).map_err(|e| io(&path, e))
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).map_err(|e| Error::io(&path, e))?;
+    writeln!(f, "{}", serde_json::to_string(log).expect("log serialises")).map_err(|e| Error::io(&path, e))
 }

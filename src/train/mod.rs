@@ -32,7 +32,7 @@ use augment::dropout_mask;
 pub use augment::mirror;
 pub use batch::scenes_for;
 use batch::{PartData, Truth};
-use checkpoint::{append_log, io};
+use checkpoint::append_log;
 pub use checkpoint::{EpochLog, TrainState};
 pub use config::{default_out, Experiment, Phase, TrainConfig};
 
@@ -237,7 +237,7 @@ impl Trainer {
         stop_after: Option<usize>,
         progress: &mut dyn FnMut(&TrainState, usize, usize, f64, f64),
     ) -> Result<()> {
-        std::fs::create_dir_all(out.join("checkpoint")).map_err(|e| io(out, e))?;
+        std::fs::create_dir_all(out.join("checkpoint")).map_err(|e| Error::io(out, e))?;
         let mut epochs = 0;
         while !self.state.finished && stop_after.is_none_or(|n| epochs < n) {
             epochs += 1;

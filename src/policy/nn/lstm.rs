@@ -59,7 +59,7 @@ impl Lstm {
     fn fused(&self, gx: &Tensor, repeat: Option<usize>) -> Result<Tensor> {
         // Gate activations are kept for the backward only where a gradient can flow.
         let keep = gx.track_op() || self.w_hh.track_op();
-        gx.contiguous()?.apply_op2(&self.w_hh.contiguous()?, LstmRecurrence { repeat, keep, saved: Mutex::new(None) })
+        gx.contiguous()?.apply_op2(&self.w_hh.contiguous()?, LstmRecurrence::new(repeat, keep))
     }
 
     /// The same recurrence as plain candle ops, one small graph per step (the baseline the
@@ -109,15 +109,11 @@ struct LstmRecurrence {
     saved: Mutex<Option<Saved>>,
 }
 
-#[cfg(test)]
 impl LstmRecurrence {
-    /// The op on a (B, T, 4H) input, keeping what its backward needs.
-    pub fn new() -> Self {
-        LstmRecurrence { repeat: None, keep: true, saved: Mutex::new(None) }
-    }
-    /// The op on a (B, 1, 4H) input fed at each of `steps` steps.
-    pub fn repeated(steps: usize) -> Self {
-        LstmRecurrence { repeat: Some(steps), ..Self::new() }
+    /// The op on a (B, T, 4H) input, or with `repeat` on a (B, 1, 4H) input fed at each of
+    /// that many steps; `keep`: keep what its backward needs.
+    fn new(repeat: Option<usize>, keep: bool) -> Self {
+        LstmRecurrence { repeat, keep, saved: Mutex::new(None) }
     }
 }
 
@@ -364,7 +360,7 @@ mod tests {
         let (b, t, h) = (3, 5, 4);
         // A sequence input, and one input repeated at every step (the decoder's).
         for repeated in [false, true] {
-            let op = || if repeated { LstmRecurrence::repeated(t) } else { LstmRecurrence::new() };
+            let op = || LstmRecurrence::new(repeated.then_some(t), true);
             let gx = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, if repeated { 1 } else { t }, 4 * h), &dev).unwrap()).unwrap();
             let w = Var::from_tensor(&Tensor::randn(0f32, 0.5, (4 * h, h), &dev).unwrap()).unwrap();
             let r = Tensor::randn(0f32, 1.0, (b, t, h), &dev).unwrap();

@@ -36,8 +36,6 @@ pub enum Experiment {
 }
 
 impl Experiment {
-    pub const ALL: [Experiment; 4] = [Experiment::Csp, Experiment::Rbp, Experiment::Mfrbp, Experiment::Planning];
-
     /// The name in files and on the command line: csp, rbp, mfrbp, planning.
     pub fn name(self) -> &'static str {
         match self {
@@ -51,16 +49,6 @@ impl Experiment {
     /// Whether its set holds an FC-CSP (all but the CSP baseline).
     pub fn has_fccsp(self) -> bool {
         self != Experiment::Csp
-    }
-}
-
-impl std::str::FromStr for Experiment {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Experiment::ALL
-            .into_iter()
-            .find(|e| e.name() == s)
-            .ok_or_else(|| Error::invalid(format!("unknown experiment {s:?}: expected csp, rbp, mfrbp or planning")))
     }
 }
 
@@ -138,7 +126,7 @@ impl WeightSet {
 
     /// CSP's and FC-CSP's tensors as f32, whatever their storage.
     pub fn tensors(&self) -> Result<(Tensors, Option<Tensors>)> {
-        let load = |b: &[u8]| weights::load(candle_core::safetensors::load_buffer(b, &Device::Cpu)?);
+        let load = |b: &[u8]| weights::load_bytes(b, &Device::Cpu);
         Ok((load(&self.csp)?, self.fccsp.as_deref().map(load).transpose()?))
     }
 
@@ -188,10 +176,6 @@ mod dir {
 
     use super::*;
 
-    fn io(path: &Path, e: std::io::Error) -> Error {
-        Error::Io { path: path.display().to_string(), source: e }
-    }
-
     impl WeightSet {
         /// Whether `dir` holds a weight set (its `config.json`).
         pub fn exists(dir: &Path) -> bool {
@@ -200,7 +184,7 @@ mod dir {
 
         /// The weight set in `dir`, stored in any of f32, f16 or q8.
         pub fn load(dir: &Path) -> Result<Self> {
-            let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| io(&dir.join(name), e));
+            let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| Error::io(&dir.join(name), e));
             let config = String::from_utf8(read(CONFIG_FILE)?).map_err(|_| Error::invalid(format!("{}: not UTF-8 text", dir.join(CONFIG_FILE).display())))?;
             let fccsp_path = dir.join(FCCSP_FILE);
             let fccsp = if fccsp_path.exists() { Some(read(FCCSP_FILE)?) } else { None };
@@ -209,8 +193,8 @@ mod dir {
 
         /// Writes `config.json` and the safetensors files into `dir` (created if needed).
         pub fn save(&self, dir: &Path) -> Result<()> {
-            std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-            let write = |name: &str, bytes: &[u8]| std::fs::write(dir.join(name), bytes).map_err(|e| io(&dir.join(name), e));
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            let write = |name: &str, bytes: &[u8]| std::fs::write(dir.join(name), bytes).map_err(|e| Error::io(&dir.join(name), e));
             write(CONFIG_FILE, self.config_json.as_bytes())?;
             write(CSP_FILE, &self.csp)?;
             match &self.fccsp {

@@ -94,8 +94,12 @@ pub fn load(tensors: HashMap<String, Tensor>) -> Result<HashMap<String, Tensor>>
     Ok(out)
 }
 
+/// f32 tensors of safetensors bytes stored in any of the three storages.
+pub fn load_bytes(bytes: &[u8], device: &Device) -> Result<HashMap<String, Tensor>> {
+    load(candle_core::safetensors::load_buffer(bytes, device)?)
+}
+
 /// A VarBuilder over safetensors bytes stored in any of the three storages.
 pub fn var_builder(bytes: &[u8], device: &Device) -> Result<VarBuilder<'static>> {
-    let tensors = candle_core::safetensors::load_buffer(bytes, device)?;
-    Ok(VarBuilder::from_tensors(load(tensors)?, DType::F32, device))
+    Ok(VarBuilder::from_tensors(load_bytes(bytes, device)?, DType::F32, device))
 }
