@@ -24,10 +24,12 @@ impl fmt::Display for Location {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A malformed row or header of an NGSIM file.
-    #[error("{at}: {message}{}", found(.text))]
+    #[error("{at}: {message}{}", found(.text, .at.column.is_some()))]
     Parse { at: Location, message: String, text: String },
-    #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    /// Not `#[source]`: the message already says it, and a reporter that walks the chain
+    /// would print it twice.
+    #[error("{path}: {error}")]
+    Io { path: String, error: std::io::Error },
     /// Input that is well-formed but unusable (an empty scene, an unknown ego id, ...).
     #[error("{0}")]
     Invalid(String),
@@ -35,12 +37,14 @@ pub enum Error {
     Model(#[from] candle_core::Error),
 }
 
-fn found(text: &str) -> String {
-    if text.is_empty() {
-        String::new()
-    } else {
-        let shown: String = text.chars().take(80).collect();
-        format!(", found {shown:?}")
+/// The offending text: a field's value (`, found "abc"`) or, for a problem with a whole
+/// line, the line itself.
+fn found(text: &str, in_field: bool) -> String {
+    let shown: String = text.chars().take(80).collect();
+    match (text.is_empty(), in_field) {
+        (true, _) => String::new(),
+        (false, true) => format!(", found {shown:?}"),
+        (false, false) => format!("; the line reads {shown:?}"),
     }
 }
 
@@ -51,7 +55,7 @@ impl Error {
 
     /// An I/O error on `path`.
     pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
-        Error::Io { path: path.display().to_string(), source }
+        Error::Io { path: path.display().to_string(), error: source }
     }
 }
 

@@ -165,8 +165,25 @@ fn gzip_errors_name_the_same_line() {
     let want = "t.csv.gz:3: column 5 (Local_X): expected a number, found \"abc\"";
     assert_eq!(error_of(text.as_bytes(), "t.csv.gz", &strict()), want);
     assert_eq!(error_of(&gzip(text.as_bytes()), "t.csv.gz", &strict()), want);
-    // A truncated gzip stream is an I/O error naming the file.
-    let gz = gzip(text.as_bytes());
-    let msg = error_of(&gz[..gz.len() / 2], "t.csv.gz", &strict());
-    assert!(msg.starts_with("t.csv.gz: "), "{msg}");
+}
+
+/// A gzip file cut short: strict reading says so once (not "incomplete deflate stream:
+/// incomplete deflate stream") and how to go on; lenient reading keeps the rows before the
+/// break and reports where it stopped.
+#[test]
+fn a_truncated_gzip_is_named_and_lenient_reading_keeps_what_was_read() {
+    let lines: Vec<String> = (1..=2000).map(|f| Line::new(1, f, 1.0, f as f32, 1).csv()).collect();
+    let gz = gzip(csv_file(&lines).as_bytes());
+    let cut = &gz[..gz.len() / 2];
+    let msg = error_of(cut, "t.csv.gz", &strict());
+    assert!(msg.starts_with("t.csv.gz:"), "{msg}");
+    assert_eq!(msg.matches("incomplete deflate stream").count(), 1, "{msg}");
+    assert!(msg.contains("the file is probably truncated; download it again, or read it leniently (--lenient) to keep the"), "{msg}");
+    let (rows, report) = rows_of(cut, "t.csv.gz", &ReadOptions { lenient: true, ..Default::default() }).unwrap();
+    assert!(rows.len() > 100 && rows.len() < 2000, "{} rows", rows.len());
+    assert_eq!(report.rows as usize, rows.len());
+    let why = report.stopped_early.expect("the report says reading stopped early");
+    assert!(why.starts_with("t.csv.gz:") && why.contains("ends early"), "{why}");
+    // Rows are whole: the kept ones are frames 1..=n in order (a cut last line is skipped).
+    assert!(rows.iter().enumerate().all(|(k, (_, r))| r.frame == k as u32 + 1));
 }

@@ -33,7 +33,7 @@ fn bad_row_cases() -> Vec<(String, String)> {
     };
     let whole = "expected a whole number in 0..=4294967295";
     vec![
-        ("1,2,3".to_string(), "t.csv:3: expected 25 fields, found 3, found \"1,2,3\"".to_string()),
+        ("1,2,3".to_string(), "t.csv:3: expected 25 fields, found 3; the line reads \"1,2,3\"".to_string()),
         case(4, "abc", "expected a number", "Local_X"),
         case(5, "12.5.1", "expected a number", "Local_Y"),
         case(4, "nan", "non-finite value", "Local_X"),
@@ -67,7 +67,7 @@ fn every_malformed_row_names_file_line_column_and_text() {
 fn too_many_fields_are_reported_too() {
     let text = csv_with_bad_line(&(Line::new(1, 2, 1.0, 1.0, 1).csv() + ","));
     let msg = error_of(text.as_bytes(), "t.csv", &strict());
-    assert!(msg.starts_with("t.csv:3: expected 25 fields, found 26, found \"1,2,10,"), "{msg}");
+    assert!(msg.starts_with("t.csv:3: expected 25 fields, found 26; the line reads \"1,2,10,"), "{msg}");
 }
 
 #[test]
@@ -80,7 +80,7 @@ fn txt_errors_name_the_txt_columns() {
     assert_eq!(error_of(text.as_bytes(), name, &strict()), format!("{name}:2: column 5 (Local_X): expected a number, found \"abc\""));
     let short: String = good.split_whitespace().take(17).collect::<Vec<_>>().join(" ");
     let text = format!("{good}\n{short}\n");
-    assert!(error_of(text.as_bytes(), name, &strict()).starts_with(&format!("{name}:2: expected 18 fields, found 17, found ")));
+    assert!(error_of(text.as_bytes(), name, &strict()).starts_with(&format!("{name}:2: expected 18 fields, found 17; the line reads ")));
 }
 
 #[test]
@@ -94,7 +94,7 @@ fn header_missing_a_required_column() {
         if missing == "Vehicle_ID" {
             assert!(msg.starts_with("t.csv:1: a comma-separated file must start with the NGSIM header"), "{msg}");
         } else {
-            assert_eq!(msg, format!("t.csv:1: the header has no {missing} column, found {shown:?}"));
+            assert_eq!(msg, format!("t.csv:1: the header has no {missing} column; the line reads {shown:?}"));
         }
     }
 }
@@ -111,9 +111,9 @@ fn a_header_with_more_than_32_columns_is_an_error_not_a_panic() {
 #[test]
 fn unrecognised_first_line() {
     let msg = error_of(b"hello world\n1 2 3\n", "t.txt", &strict());
-    assert_eq!(msg, "t.txt:1: not an NGSIM file: expected a CSV header or 18 whitespace-separated columns, found 2 fields, found \"hello world\"");
+    assert_eq!(msg, "t.txt:1: not an NGSIM file: expected a CSV header or 18 whitespace-separated columns, found 2 fields; the line reads \"hello world\"");
     let msg = error_of(b"id,frame,x,y\n1,2,3,4\n", "t.csv", &lenient());
-    assert_eq!(msg, "t.csv:1: a comma-separated file must start with the NGSIM header (Vehicle_ID,Frame_ID,...), found \"id,frame,x,y\"");
+    assert_eq!(msg, "t.csv:1: a comma-separated file must start with the NGSIM header (Vehicle_ID,Frame_ID,...); the line reads \"id,frame,x,y\"");
     // Blank lines before it do not count as the first line, but do count as lines.
     let msg = error_of(b"\n\nhello\n", "t.txt", &strict());
     assert!(msg.starts_with("t.txt:3: not an NGSIM file"), "{msg}");

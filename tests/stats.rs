@@ -191,3 +191,30 @@ fn stats_takes_one_file_as_well_as_a_directory() {
     assert_eq!((recordings(&one), recordings(&all)), (1, 2), "{}\n{}", stdout(&one), stdout(&all));
     assert!(stdout(&one).contains(&format!("NGSIM data in {}", file.display())), "{}", stdout(&one));
 }
+
+/// A truncated gzip: `stats` names it once and stops; with --lenient it keeps the rows read
+/// and warns; `export-scenes` skips the unreadable file (with a warning) and exports the rest.
+#[test]
+fn a_truncated_gzip_stops_stats_unless_lenient_and_export_skips_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let gz = common::gzip(&mfrbp::synth::csv_bytes(&mfrbp::synth::SynthConfig { rows: 20_000, ..Default::default() }));
+    std::fs::write(dir.path().join("cut-us101.csv.gz"), &gz[..gz.len() / 2]).unwrap();
+    std::fs::write(dir.path().join("whole-us101.csv"), mfrbp::synth::csv_bytes(&mfrbp::synth::SynthConfig { rows: 3000, seed: 2, ..Default::default() }))
+        .unwrap();
+    let cut = dir.path().join("cut-us101.csv.gz");
+    let out = mfrbp(&["stats", "--data", cut.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(stderr(&out).matches("incomplete deflate stream").count(), 1, "{}", stderr(&out));
+    let out = mfrbp(&["stats", "--data", cut.to_str().unwrap(), "--lenient"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("warning: kept the ") && stderr(&out).contains("rows read before the break"), "{}", stderr(&out));
+    let (rows, _) = stats_row(&stdout(&out), "cut-us101.csv.gz").expect("a row for the cut file");
+    assert!(rows > 1000 && rows < 20_000, "{rows} rows");
+
+    let scenes = dir.path().join("scenes");
+    let out = mfrbp(&["export-scenes", "--data", dir.path().to_str().unwrap(), "--out", scenes.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("warning: skipped ") && stderr(&out).contains("cut-us101.csv.gz"), "{}", stderr(&out));
+    let index: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(scenes.join("index.json")).unwrap()).unwrap();
+    assert_eq!(index.as_array().map(|a| a.len()), Some(1), "{index}");
+}

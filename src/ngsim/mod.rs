@@ -8,7 +8,7 @@ pub mod stats;
 pub mod tracks;
 
 pub use reader::{read_rows, Format, ReadOptions, ReadReport, Row};
-pub use replay::{read_replays, Replay};
+pub use replay::{read_replays, read_replays_reported, Replay};
 pub use samples::{prepare, Maneuver, Prepared, Sample, SceneRef, Split};
 pub use scene::{Agent, Scene};
 pub use stats::Stats;
@@ -83,9 +83,10 @@ mod native {
         pub recordings: Vec<Prepared>,
     }
 
-    /// Reads and prepares `files` on all cores (one file per thread at a time).
-    /// `progress` is called with the number of file bytes read as they are read.
-    pub fn load_files(files: &[PathBuf], opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<Vec<LoadedFile>> {
+    /// Reads and prepares `files` on all cores (one file per thread at a time), each file's
+    /// result in the order of `files`. `progress` is called with the number of file bytes
+    /// read as they are read.
+    pub fn load_files(files: &[PathBuf], opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Vec<Result<LoadedFile>> {
         let next = AtomicUsize::new(0);
         let results: Mutex<Vec<Option<Result<LoadedFile>>>> = Mutex::new((0..files.len()).map(|_| None).collect());
         let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(files.len()).max(1);

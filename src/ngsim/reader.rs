@@ -58,6 +58,9 @@ pub struct ReadReport {
     /// Rows skipped in lenient mode, and the first few reasons.
     pub skipped: u64,
     pub first_errors: Vec<String>,
+    /// In lenient mode, why reading stopped before the end (a truncated or damaged gzip
+    /// stream); the rows before the break are kept.
+    pub stopped_early: Option<String>,
 }
 
 const KEEP_ERRORS: usize = 5;
@@ -155,7 +158,7 @@ pub fn normalise_location(loc: &str) -> String {
 /// Read every row of `input` (plain or gzip), calling `sink(location, row)` for each.
 /// `name` is used in error messages.
 pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: impl FnMut(&str, Row)) -> Result<ReadReport> {
-    let io_err = |e: std::io::Error| Error::Io { path: name.to_string(), source: e };
+    let io_err = |e: std::io::Error| Error::Io { path: name.to_string(), error: e };
     let mut buffered = BufReader::with_capacity(1 << 16, input);
     let is_gzip = buffered.fill_buf().map_err(io_err)?.starts_with(&[0x1f, 0x8b]);
     let mut lines: Box<dyn BufRead> =
@@ -178,6 +181,17 @@ pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: im
                     message: "the file is not UTF-8 text (is it an NGSIM trajectory file?)".into(),
                     text: String::new(),
                 })
+            }
+            Err(e) if is_gzip => {
+                // flate2 reports a cut or damaged stream as an I/O error; say what it means.
+                let at = Location { file: name.into(), line: line_no + 1, column: None };
+                let what = format!("the gzip data ends early or is damaged ({e}): the file is probably truncated");
+                if !opts.lenient || report.format.is_none() {
+                    let message = format!("{what}; download it again, or read it leniently (--lenient) to keep the {} rows before the break", report.rows);
+                    return Err(Error::Parse { at, message, text: String::new() });
+                }
+                report.stopped_early = Some(format!("{at}: {what}"));
+                break;
             }
             Err(e) => return Err(io_err(e)),
         };

@@ -176,11 +176,16 @@ impl Replay {
 
 /// The replays of one NGSIM file's bytes (plain or gzip, CSV export or .txt), busiest first.
 pub fn read_replays(bytes: &[u8], name: &str, opts: &super::ReadOptions, max_frames: Option<u32>) -> Result<Vec<Replay>> {
-    let (recordings, _) = super::read_recordings(bytes, name, opts)?;
+    read_replays_reported(bytes, name, opts, max_frames).map(|(replays, _)| replays)
+}
+
+/// [`read_replays`] with the reader's report (rows skipped, a stream that stopped early).
+pub fn read_replays_reported(bytes: &[u8], name: &str, opts: &super::ReadOptions, max_frames: Option<u32>) -> Result<(Vec<Replay>, super::ReadReport)> {
+    let (recordings, report) = super::read_recordings(bytes, name, opts)?;
     if recordings.is_empty() {
         return Err(Error::invalid(format!("{name}: no trajectory rows")));
     }
     let mut replays = recordings.iter().map(|r| Replay::of(r, max_frames)).collect::<Result<Vec<_>>>()?;
     replays.sort_by(|a, b| b.mean_vehicles().total_cmp(&a.mean_vehicles()));
-    Ok(replays)
+    Ok((replays, report))
 }

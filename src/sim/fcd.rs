@@ -57,7 +57,7 @@ impl<R: BufRead> FcdReader<R> {
     /// Reads up to and including `delim`, counting lines; false at the end of input.
     fn read_until(&mut self, delim: u8, buf: &mut Vec<u8>) -> Result<bool> {
         let start = buf.len();
-        let n = self.input.read_until(delim, buf).map_err(|e| Error::Io { path: self.name.clone(), source: e })?;
+        let n = self.input.read_until(delim, buf).map_err(|e| Error::Io { path: self.name.clone(), error: e })?;
         self.line += buf[start..].iter().filter(|&&b| b == b'\n').count() as u64;
         Ok(n > 0 && buf.last() == Some(&delim))
     }

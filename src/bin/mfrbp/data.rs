@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use mfrbp::ngsim::{self, LoadedFile, ReadOptions, Split, Stats};
+use mfrbp::ngsim::{self, LoadedFile, ReadOptions, ReadReport, Split, Stats};
 use mfrbp::policy::CvConfig;
 use mfrbp::units::{DT_S, M_PER_FT};
 
@@ -71,16 +71,24 @@ pub fn load(files: &[PathBuf], args: &DataArgs) -> Result<Vec<LoadedFile>> {
     let bar = bytes_bar(total, "reading");
     let loaded = ngsim::load_files(files, &read_options(args), &|n| bar.inc(n));
     bar.finish_and_clear();
-    let loaded = loaded?;
+    let loaded = loaded.into_iter().collect::<mfrbp::Result<Vec<_>>>()?;
     for f in &loaded {
-        if f.report.skipped > 0 {
-            eprintln!("{}: skipped {} malformed rows, e.g.:", f.path.display(), f.report.skipped);
-            for e in &f.report.first_errors {
-                eprintln!("  {e}");
-            }
-        }
+        warn_of_report(&f.path, &f.report);
     }
     Ok(loaded)
+}
+
+/// What lenient reading passed over in one file: skipped rows, a stream that stopped early.
+pub fn warn_of_report(path: &Path, report: &ReadReport) {
+    if report.skipped > 0 {
+        eprintln!("{}: skipped {} malformed rows, e.g.:", path.display(), report.skipped);
+        for e in &report.first_errors {
+            eprintln!("  {e}");
+        }
+    }
+    if let Some(why) = &report.stopped_early {
+        eprintln!("warning: kept the {} rows read before the break: {why}", report.rows);
+    }
 }
 
 pub fn stats(args: &DataArgs, json: Option<&Path>) -> Result<()> {

@@ -9,8 +9,8 @@ use std::process::Command;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
-use crate::data::{data_files, read_options, DataArgs};
-use mfrbp::ngsim::{self, read_replays, ReadOptions, Replay};
+use crate::data::{data_files, read_options, warn_of_report, DataArgs};
+use mfrbp::ngsim::{self, read_replays_reported, ReadOptions, Replay};
 
 #[derive(clap::Args)]
 pub struct ServeArgs {
@@ -90,10 +90,20 @@ pub fn export_scenes(files: &[PathBuf], opts: &ReadOptions, out: &Path, max_seco
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let max_frames = Some((max_seconds / mfrbp::units::FRAME_S).round() as u32);
     let mut replays: Vec<Replay> = Vec::new();
+    // One unreadable file costs its own replays only.
     for f in files {
-        let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
         let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        replays.extend(read_replays(&bytes, &name, opts, max_frames)?);
+        let read = std::fs::read(f).map_err(|e| mfrbp::Error::io(f, e)).and_then(|bytes| read_replays_reported(&bytes, &name, opts, max_frames));
+        match read {
+            Ok((found, report)) => {
+                warn_of_report(f, &report);
+                replays.extend(found);
+            }
+            Err(e) => eprintln!("warning: skipped {}: {e}", f.display()),
+        }
+    }
+    if replays.is_empty() && !files.is_empty() {
+        bail!("none of the {} files could be read (the warnings above say why)", files.len());
     }
     // Real recordings first, then simulated ones; the busiest first within each.
     replays.sort_by(|a, b| a.simulated.cmp(&b.simulated).then(b.mean_vehicles().total_cmp(&a.mean_vehicles())));
