@@ -5,11 +5,12 @@
 import { el } from './dom.js';
 import { state, CONFIGS, SPEEDS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp, ranged, scheduleHash } from './state.js';
 import { requestPrediction } from './predict.js';
-import { updatePanels, updateNotice } from './panels.js';
+import { updatePanels, updateNotice, toast } from './panels.js';
 import { render } from './road.js';
 
 /** After any change of scene, frame, ego or setting. */
 export function onStateChanged() {
+  keepEgo();
   syncControls();
   requestPrediction();
   updatePanels();
@@ -31,6 +32,27 @@ export function setEgo(id) {
   state.ego = id;
   state.follow = true;
   onStateChanged();
+}
+
+/**
+ * The ego stays a vehicle that can be predicted: when its recorded track ends (or, scrubbing
+ * back, has not begun or is younger than 3 s), the page picks a vehicle near where it was
+ * and says so. Nothing changes at a frame with no vehicle to pick.
+ */
+function keepEgo() {
+  const ix = state.index;
+  if (!ix) return;
+  const lost = state.ego === null ? { why: null, at: null } : ix.egoLost(state.ego, state.frame);
+  if (!lost) return;
+  const next = ix.pickEgo(state.frame, lost.at, state.rangeM);
+  if (next === null) return;
+  const from = state.ego;
+  state.ego = next;
+  state.follow = true;
+  if (from === null) return;
+  const text = `${lost.why[0].toUpperCase()}${lost.why.slice(1)}; ego is now ${next}.`;
+  state.egoSwitch = { from, to: next, frame: state.frame, text };
+  toast(text);
 }
 
 export function setConfiguration(c) {
@@ -118,7 +140,8 @@ function tick(ts) {
   const n = Math.floor(due / state.index.frameS);
   if (n > 0) {
     due -= n * state.index.frameS;
-    const f = Math.min(state.frame + n, state.index.frames - 1);
+    // Stretches with nothing to predict are skipped (stepping still lands on them).
+    const f = state.index.nextBusy(Math.min(state.frame + n, state.index.frames - 1));
     setFrame(f);
     if (f >= state.index.frames - 1) { pause(); return; }
   }

@@ -19,8 +19,8 @@ import { fetchIndex, fillSceneMenu, applyHash } from './replays.js';
 import { currentRequest } from './predict.js';
 import { shownCars } from './cars.js';
 import { buildLegend, renderTable, updatePanels, showError } from './panels.js';
-import { sizeCanvases, render } from './road.js';
-import { GUTTER, carCentre } from './draw.js';
+import { sizeCanvases, render, pointer } from './road.js';
+import { carCentre, corners } from './draw.js';
 
 // ---------------------------------------------------------------- test hook
 
@@ -41,6 +41,10 @@ window.mfrbpState = Object.freeze({
   get lastPredictions() { return copy(state.last ? state.last.predictions : null); },
   get lastFrame() { return state.last ? state.last.frame : null; },
   get lastNotice() { return state.last ? state.last.notice : null; },
+  /** The last time the page changed the ego itself (its track ended): { from, to, frame, text }. */
+  get lastEgoSwitch() { return copy(state.egoSwitch); },
+  /** The stretches of frames with nothing to predict: [{ from, to }]. */
+  get emptyRuns() { return state.index ? copy(state.index.emptyRuns) : []; },
   get predictions() { return state.predictions; },
   get lastPredictMs() { return state.last && state.last.ms !== undefined ? state.last.ms : null; },
   get predictTimes() { return copy(state.times); },
@@ -65,15 +69,29 @@ window.mfrbpState = Object.freeze({
     const car = shownCars().find((c) => c.id === id);
     if (!car) return null;
     const c = carCentre(view, car);
-    if (c.x < GUTTER || c.y < 0 || c.x > view.w || c.y > view.h) return null;
+    if (c.x < 0 || c.y < 0 || c.x > view.w || c.y > view.h) return null;
     const r = el.road.getBoundingClientRect();
     return { x: r.left + c.x, y: r.top + c.y };
+  },
+  /** Viewport (client) bounding box of a vehicle as drawn: { left, top, right, bottom }, or null. */
+  boxOf(id) {
+    const car = shownCars().find((c) => c.id === id);
+    if (!car) return null;
+    const pts = corners(car.x, car.y, car.heading, car.len, car.wid).map(([x, y]) => [view.sx(y), view.sy(x)]);
+    const r = el.road.getBoundingClientRect();
+    const xs = pts.map((p) => p[0] + r.left), ys = pts.map((p) => p[1] + r.top);
+    return { left: Math.min(...xs), top: Math.min(...ys), right: Math.max(...xs), bottom: Math.max(...ys) };
+  },
+  /** The focused vehicle's mode probability labels as last drawn (viewport px): { x, y, w, h, text }. */
+  modeLabels() {
+    const r = el.road.getBoundingClientRect();
+    return pointer.drawn.modeLabels.map((b) => ({ ...b, x: b.x + r.left, y: b.y + r.top }));
   },
   /** Ids of the vehicles drawn on the canvas at this frame. */
   visibleIds() {
     return shownCars().filter((car) => {
       const c = carCentre(view, car);
-      return c.x >= GUTTER && c.y >= 0 && c.x <= view.w && c.y <= view.h;
+      return c.x >= 0 && c.y >= 0 && c.x <= view.w && c.y <= view.h;
     }).map((c) => c.id);
   },
 });

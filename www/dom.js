@@ -11,7 +11,7 @@ export const el = {
   empty: $('empty'), drop: $('drop'), legend: $('legend'),
   showTruth: $('show-truth'), showPaths: $('show-paths'), uncertainty: $('uncertainty'), showModes: $('show-modes'),
   latScale: $('lat-scale'), follow: $('follow'), resetView: $('reset-view'),
-  stepBack: $('step-back'), play: $('play'), stepForward: $('step-forward'), speed: $('speed'), timeline: $('timeline'),
+  stepBack: $('step-back'), play: $('play'), stepForward: $('step-forward'), speed: $('speed'), timeline: $('timeline'), timelineGaps: $('timeline-gaps'),
   time: $('time'), share: $('share'),
   focusTitle: $('focus-title'), focusBody: $('focus-body'), accuracy: $('accuracy'), perf: $('perf'),
   agentsBody: document.querySelector('#agents tbody'), agentsCount: $('agents-count'),

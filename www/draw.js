@@ -3,27 +3,9 @@
 // the lateral x down the screen (lane 1, the leftmost, at the top), metres at the same scale
 // on both axes unless the lateral exaggeration is set (the view says so).
 
-import { SECOND_INDICES, GRID_HALF_WIDTH_M, GRID_REACH_M } from './scene.js';
-
-/** Okabe-Ito colours: readable by colour-blind viewers, distinct on the grey road. */
-export const COLORS = {
-  CV: '#E69F00',
-  CSP: '#009E73',
-  'FC-CSP': '#56B4E9',
-  plan: '#CC79A7',
-  none: '#8b929a',
-  pending: '#c3cad2',
-  ego: '#D55E00',
-  truth: '#F0E442',
-  road: '#40474f',
-  shoulder: '#5a626b',
-  roadEdge: '#f4f6f8',
-  divider: 'rgba(236, 240, 244, 0.78)',
-  offroad: '#e4e8ec',
-  range: 'rgba(255, 255, 255, 0.07)',
-  rangeLine: 'rgba(255, 255, 255, 0.75)',
-  rangeLineOff: 'rgba(64, 71, 79, 0.55)',
-};
+import { GRID_HALF_WIDTH_M, GRID_REACH_M } from './scene.js';
+import { COLORS, label, roundRect } from './paint.js';
+import { drawTruth, drawPrediction, drawModes, drawModeLabels } from './forecast.js';
 
 export const POLICY_LABELS = {
   CV: 'CV · level 0',
@@ -56,11 +38,6 @@ function nice(m) {
   return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
 }
 
-function withAlpha(hex, a) {
-  const n = parseInt(hex.slice(1), 16);
-  return `rgba(${(n >> 16) & 255}, ${(n >> 8) & 255}, ${n & 255}, ${a})`;
-}
-
 /** The corners (world) of a vehicle: front centre (x, y), heading h, length, width. */
 export function corners(x, y, h, len, wid) {
   const dx = Math.sin(h), dy = Math.cos(h); // along the vehicle
@@ -82,25 +59,6 @@ function polygon(ctx, view, pts) {
     if (k === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
   });
   ctx.closePath();
-}
-
-/**
- * The k-sigma ellipse of a bivariate Gaussian at world (x, y) with sigma_x, sigma_y, rho,
- * in screen terms: centre, radii and rotation (canvas radians).
- */
-export function ellipseOf(view, x, y, sx, sy, rho, k) {
-  // Screen X is world y, screen Y is world x (times the lateral exaggeration).
-  const gx = sy * view.ppm, gy = sx * view.ppm * view.lat;
-  const a = gx * gx, c = gy * gy, b = rho * gx * gy;
-  const mid = (a + c) / 2, diff = Math.sqrt(((a - c) / 2) ** 2 + b * b);
-  const l1 = Math.max(mid + diff, 0), l2 = Math.max(mid - diff, 0);
-  const theta = 0.5 * Math.atan2(2 * b, a - c);
-  return { cx: view.sx(y), cy: view.sy(x), r1: k * Math.sqrt(l1), r2: k * Math.sqrt(l2), theta };
-}
-
-function drawEllipse(ctx, e) {
-  ctx.beginPath();
-  ctx.ellipse(e.cx, e.cy, Math.max(e.r1, 0.5), Math.max(e.r2, 0.5), e.theta, 0, 2 * Math.PI);
 }
 
 /** Boundary (world offsets from the ego) of the region whose agents get the full level-k
@@ -224,116 +182,6 @@ function drawRangeOnRoad(ctx, view, index, ego, rangeM) {
   ctx.restore();
 }
 
-function drawPath(ctx, view, start, points, color, width, dash) {
-  ctx.beginPath();
-  ctx.moveTo(view.sx(start[1]), view.sy(start[0]));
-  for (const [x, y] of points) ctx.lineTo(view.sx(y), view.sy(x));
-  ctx.setLineDash(dash || []);
-  ctx.lineWidth = width;
-  ctx.strokeStyle = color;
-  ctx.stroke();
-  ctx.setLineDash([]);
-}
-
-function drawTruth(ctx, view, car, strong) {
-  if (!car.future.length) return;
-  ctx.save();
-  if (strong) drawPath(ctx, view, [car.x, car.y], car.future, 'rgba(20, 20, 20, 0.55)', 3.4);
-  drawPath(ctx, view, [car.x, car.y], car.future, strong ? COLORS.truth : withAlpha(COLORS.truth, 0.75), strong ? 1.8 : 1.1, [4, 3]);
-  // A tick every whole second of the recorded future.
-  ctx.fillStyle = COLORS.truth;
-  for (let k = 9; k < car.future.length; k += 10) {
-    const [x, y] = car.future[k];
-    ctx.beginPath();
-    ctx.arc(view.sx(y), view.sy(x), strong ? 2.4 : 1.6, 0, 2 * Math.PI);
-    ctx.fill();
-  }
-  ctx.restore();
-}
-
-/** 1-sigma (solid) and 2-sigma (dashed) ellipses at 1..5 s; faint ones for the other agents. */
-function drawUncertainty(ctx, view, p, color, strong) {
-  for (let s = SECOND_INDICES.length - 1; s >= 0; s--) {
-    const k = SECOND_INDICES[s];
-    const m = p.mean[k], sg = p.sigma[k];
-    if (!m || !sg) continue;
-    const e2 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], 2);
-    const e1 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], 1);
-    drawEllipse(ctx, e2);
-    ctx.fillStyle = withAlpha(color, strong ? 0.08 : 0.025);
-    ctx.fill();
-    ctx.setLineDash([3, 3]);
-    ctx.lineWidth = 1;
-    ctx.strokeStyle = withAlpha(color, strong ? 0.85 : 0.22);
-    ctx.stroke();
-    ctx.setLineDash([]);
-    drawEllipse(ctx, e1);
-    ctx.fillStyle = withAlpha(color, strong ? 0.24 : 0.08);
-    ctx.fill();
-    ctx.lineWidth = strong ? 1.5 : 0.9;
-    ctx.strokeStyle = withAlpha(color, strong ? 1 : 0.45);
-    ctx.stroke();
-  }
-}
-
-function drawPrediction(ctx, view, car, p, opts, strong) {
-  const color = COLORS[p.policy] || COLORS.pending;
-  if (opts.uncertainty === 'all' || (opts.uncertainty === 'focus' && strong)) drawUncertainty(ctx, view, p, color, strong);
-  if (opts.showPaths || strong) {
-    const start = car.predStart || [car.x, car.y];
-    drawPath(ctx, view, start, p.mean, 'rgba(15, 18, 22, 0.5)', strong ? 4.6 : 3);
-    drawPath(ctx, view, start, p.mean, color, strong ? 2.6 : 1.4);
-    ctx.fillStyle = color;
-    for (const k of SECOND_INDICES) {
-      const m = p.mean[k];
-      if (!m) continue;
-      ctx.beginPath();
-      ctx.arc(view.sx(m[1]), view.sy(m[0]), strong ? 3.2 : 1.9, 0, 2 * Math.PI);
-      ctx.fill();
-      ctx.lineWidth = 1;
-      ctx.strokeStyle = 'rgba(15, 18, 22, 0.7)';
-      ctx.stroke();
-    }
-  }
-}
-
-/** The 6 maneuver modes' mean paths of one agent (white, dashed, bolder when likelier). */
-function drawModes(ctx, view, car, p) {
-  if (!p.modes) return;
-  const start = car.predStart || [car.x, car.y];
-  for (const md of p.modes) {
-    const a = 0.4 + 0.6 * Math.min(1, md.probability);
-    drawPath(ctx, view, start, md.mean, `rgba(255, 255, 255, ${a})`, 1.2 + 2 * md.probability, [5, 4]);
-    const end = md.mean[md.mean.length - 1];
-    if (end && md.probability >= 0.05) {
-      label(ctx, view.sx(end[1]) + 6, view.sy(end[0]), `${(md.probability * 100).toFixed(0)}%`, 'rgba(20,25,31,0.78)', '#fff', 'left');
-    }
-  }
-}
-
-function label(ctx, x, y, text, bg, fg, align = 'center', font = '600 11px system-ui, sans-serif') {
-  ctx.font = font;
-  const w = ctx.measureText(text).width + 8, h = 16;
-  const left = align === 'center' ? x - w / 2 : align === 'right' ? x - w : x;
-  ctx.fillStyle = bg;
-  roundRect(ctx, left, y - h / 2, w, h, 3);
-  ctx.fill();
-  ctx.fillStyle = fg;
-  ctx.textAlign = 'left';
-  ctx.textBaseline = 'middle';
-  ctx.fillText(text, left + 4, y + 0.5);
-}
-
-function roundRect(ctx, x, y, w, h, r) {
-  ctx.beginPath();
-  ctx.moveTo(x + r, y);
-  ctx.arcTo(x + w, y, x + w, y + h, r);
-  ctx.arcTo(x + w, y + h, x, y + h, r);
-  ctx.arcTo(x, y + h, x, y, r);
-  ctx.arcTo(x, y, x + w, y, r);
-  ctx.closePath();
-}
-
 /** Where a car is on the canvas: its box's centre (CSS pixels). */
 export function carCentre(view, car) {
   const cxw = car.x - (car.len / 2) * Math.sin(car.heading);
@@ -341,7 +189,7 @@ export function carCentre(view, car) {
   return { x: view.sx(cyw), y: view.sy(cxw) };
 }
 
-function drawCar(ctx, view, car, isEgo, isFocus) {
+function drawCar(ctx, view, car, isEgo, isFocus, withId = true) {
   const pts = corners(car.x, car.y, car.heading, car.len, car.wid);
   polygon(ctx, view, pts);
   const st = car.status;
@@ -376,7 +224,7 @@ function drawCar(ctx, view, car, isEgo, isFocus) {
   }
   // The id inside the box where there is room.
   const lenPx = car.len * view.ppm, widPx = car.wid * view.ppm * view.lat;
-  if (lenPx >= 16 && widPx >= 10) {
+  if (withId && lenPx >= 16 && widPx >= 10) {
     ctx.font = `600 ${widPx >= 15 ? 11 : 9.5}px system-ui, sans-serif`;
     const text = String(car.id);
     if (ctx.measureText(text).width + 4 <= lenPx) {
@@ -390,7 +238,7 @@ function drawCar(ctx, view, car, isEgo, isFocus) {
 }
 
 /** Width (CSS px) of the lane-number gutter at the left of the road view. */
-export const GUTTER = 52;
+const GUTTER = 52;
 
 function drawAxes(ctx, view, index) {
   const bottom = view.sy(index.roadRight);
@@ -433,10 +281,18 @@ function drawAxes(ctx, view, index) {
   if (top > 22) ctx.fillText('direction of travel  →', GUTTER + 10, top - 6);
 }
 
-/** The gutter at the left: lane numbers level with their lanes. */
-function drawGutter(ctx, view, index) {
-  ctx.fillStyle = '#eef1f4';
+/** The gutter at the left: lane numbers level with their lanes. The vehicles under it show
+ * through (faded), so that one near the left edge is not hidden. */
+function drawGutter(ctx, view, index, cars) {
+  ctx.fillStyle = 'rgba(238, 241, 244, 0.9)';
   ctx.fillRect(0, 0, GUTTER, view.h);
+  ctx.save();
+  ctx.beginPath();
+  ctx.rect(0, 0, GUTTER, view.h);
+  ctx.clip();
+  ctx.globalAlpha = 0.5;
+  for (const car of cars) if (view.sx(car.y - car.len) < GUTTER) drawCar(ctx, view, car, false, false, false);
+  ctx.restore();
   ctx.fillStyle = '#d3d9df';
   ctx.fillRect(GUTTER - 1, 0, 1, view.h);
   const lanes = index.lanes;
@@ -448,6 +304,9 @@ function drawGutter(ctx, view, index) {
     for (const lane of lanes) {
       const py = view.sy((lane.left + lane.right) / 2);
       if (py < 0 || py > view.h) continue;
+      ctx.lineWidth = 3; // a halo: legible over a vehicle beneath
+      ctx.strokeStyle = 'rgba(238, 241, 244, 0.95)';
+      ctx.strokeText(`lane ${lane.id}`, GUTTER - 7, py + 0.5);
       ctx.fillStyle = '#4a5562';
       ctx.fillText(`lane ${lane.id}`, GUTTER - 7, py + 0.5);
     }
@@ -502,10 +361,11 @@ export function drawRoadView(ctx, view, m) {
   }
   ctx.restore();
   if (focus && m.opts.showTruth) drawTruth(ctx, view, focus, true);
+  let modeEnds = [];
   if (focus && focus.pred) {
     ctx.save();
     if (m.stale) ctx.globalAlpha = 0.55;
-    if (m.opts.showModes) drawModes(ctx, view, focus, focus.pred);
+    if (m.opts.showModes) modeEnds = drawModes(ctx, view, focus, focus.pred);
     drawPrediction(ctx, view, focus, focus.pred, m.opts, true);
     ctx.restore();
   }
@@ -521,8 +381,10 @@ export function drawRoadView(ctx, view, m) {
     label(ctx, c.x, top - 11, text, isEgo ? COLORS.ego : 'rgba(20, 25, 31, 0.85)', '#fff');
     if (car === focus && isEgo) break;
   }
-  drawGutter(ctx, view, m.index);
+  const modeLabels = drawModeLabels(ctx, view, modeEnds, GUTTER);
+  drawGutter(ctx, view, m.index, m.cars);
   drawScale(ctx, view);
+  return { modeLabels };
 }
 
 /**

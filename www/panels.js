@@ -6,7 +6,7 @@
 import { el, esc, fmt } from './dom.js';
 import { state, shownPrediction } from './state.js';
 import { shownCars, refreshCars } from './cars.js';
-import { COLORS } from './draw.js';
+import { COLORS } from './paint.js';
 import { speedOf } from './scene.js';
 
 const LAT_NAMES = ['keep lane', 'left', 'right'];
@@ -184,8 +184,10 @@ export function updatePerf() {
   if (ix) {
     const src = ix.source;
     rows.push(['Scene', `${esc(ix.name)}${ix.replay.simulated ? ' <span class="badge plain">simulated</span>' : ''}${src.kind === 'file' ? ' <span class="badge plain">opened file</span>' : ''}`]);
-    const present = ix.present(state.frame).length, pred = ix.predictable[state.frame];
-    rows.push(['On the road', `${present} vehicles, ${pred} with 3 s of history`]);
+    // One frame's figures: the shown prediction's (while playing it lags the replay a little).
+    const f = last ? last.frame : state.frame;
+    rows.push(['Frame', `${f} (t = ${(f * ix.frameS).toFixed(1)} s)`]);
+    rows.push(['On the road', `${ix.present(f).length} vehicles, ${ix.predictable[f]} with 3 s of history`]);
   }
   if (last && !last.notice) {
     const counts = {};
@@ -193,7 +195,7 @@ export function updatePerf() {
     const summary = Object.entries(counts).sort().map(([k, n]) => `${n} ${k}`).join(', ');
     rows.push(['Predicted', `${last.predictions.length} agents${summary ? ` (${summary})` : ''}`]);
     const times = state.times[last.options.configuration].filter((t) => t.scene === state.sceneKey).slice(-20).map((t) => t.ms);
-    rows.push(['Time', `<strong>${fmt(last.ms, 0)} ms</strong> in the worker, frame ${last.frame}`]);
+    rows.push(['Time', `<strong>${fmt(last.ms, 0)} ms</strong> in the worker`]);
     rows.push(['Median', `${fmt(median(times), 0)} ms over the last ${times.length} prediction${times.length === 1 ? '' : 's'} of this configuration and scene`]);
   } else if (last && last.notice) {
     rows.push(['Predicted', esc(last.notice)]);
@@ -203,22 +205,27 @@ export function updatePerf() {
     const o = JSON.stringify(last.options.plan ? { ...last.options, plan: '…' } : last.options).replace('"…"', '[…]');
     rows.push(['Export', `<button type="button" class="button small" data-download="scene">scene.json</button>
       <button type="button" class="button small" data-download="predictions">predictions.json</button>
-      <details class="repro"><summary>Reproduce with the CLI</summary><code>mfrbp predict --scene scene.json --options '${esc(o)}'</code>${last.options.plan ? '<span class="muted"> (the plan is in predictions.json: options.plan)</span>' : ''}</details>`]);
+      <details class="repro"><summary>Reproduce with the CLI</summary><code>mfrbp predict --scene ${esc(exportName(last, 'scene'))} --options '${esc(o)}'</code>${last.options.plan ? `<span class="muted"> (the plan is in ${esc(exportName(last, 'predictions'))}: options.plan)</span>` : ''}</details>`]);
   }
   el.perf.innerHTML = rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join('');
+}
+
+/** The file name of a prediction's export: its input ('scene') or output ('predictions'). */
+function exportName(last, kind) {
+  const base = (state.index ? state.index.name : 'scene').replace(/[^A-Za-z0-9_-]+/g, '-');
+  return `${base}-f${last.frame}-${kind}.json`;
 }
 
 /** Saves the last prediction's input ('scene') or output ('predictions') as JSON. */
 export function download(kind) {
   const last = state.last;
   if (!last || !last.scene) return;
-  const base = `${(state.index ? state.index.name : 'scene').replace(/[^A-Za-z0-9_-]+/g, '-')}-f${last.frame}`;
   const body = kind === 'scene' ? last.scene
     : { replay: state.index ? state.index.name : null, frame: last.frame, timeS: last.frame * (state.index ? state.index.frameS : 0.1), options: last.options, predictMs: last.ms, predictions: last.predictions };
   const url = URL.createObjectURL(new Blob([JSON.stringify(body, null, 1)], { type: 'application/json' }));
   const a = document.createElement('a');
   a.href = url;
-  a.download = `${base}-${kind}.json`;
+  a.download = exportName(last, kind);
   document.body.append(a);
   a.click();
   a.remove();
@@ -288,6 +295,7 @@ export function buildLegend() {
     sw(COLORS.plan, "ego's plan"),
     sw('transparent', 'ego', `border:2.5px solid ${COLORS.ego}`),
     sw(COLORS.none, 'no prediction (history < 3 s)'),
+    sw(COLORS.pending, 'awaiting its prediction'),
     sw('#5b636c', 'out of sensor range', 'border:1.5px dashed #ccd3da'),
     `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="25" y2="7" stroke="${COLORS.truth}" stroke-width="2" stroke-dasharray="4 3"/></svg>ground truth</span>`,
     `<span class="item"><svg viewBox="0 0 26 14"><ellipse cx="13" cy="7" rx="11" ry="5.5" fill="none" stroke="#56B4E9" stroke-dasharray="2 2"/><ellipse cx="13" cy="7" rx="6" ry="3" fill="rgba(86,180,233,.35)" stroke="#56B4E9"/></svg>1σ / 2σ at 1…5 s</span>`,

@@ -96,7 +96,7 @@ export function requestPrediction() {
   }
   const id = ++reqSeq;
   state.inFlight = { id, key: want.key, frame: state.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options };
-  setEngine('busy', `Predicting frame ${state.frame} (${want.scene.agents.length} agents with 3 s of history)…`);
+  setEngine('busy', `Predicting frame ${state.frame} · ${want.scene.agents.length} agents…`);
   worker.postMessage({ type: 'predict', id, scene: want.scene, options: want.options });
 }
 

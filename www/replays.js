@@ -8,6 +8,7 @@ import { state, CONFIGS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp } fro
 import { showError, setEngine, engineIdle, toast } from './panels.js';
 import { parse } from './predict.js';
 import { resetView } from './road.js';
+import { markTimeline } from './timeline.js';
 import { onStateChanged, pause, syncControls } from './actions.js';
 
 function optionLabel(e) {
@@ -100,9 +101,10 @@ export async function loadScene(key, restore = null) {
   state.requestedKey = null;
   el.scene.value = key;
   el.timeline.max = String(index.frames - 1);
+  markTimeline(index);
   const f = restore && Number.isInteger(restore.frame) ? clamp(restore.frame, 0, index.frames - 1) : index.defaultFrame();
   state.frame = f;
-  state.ego = restore && restore.ego !== undefined ? restore.ego : index.defaultEgo(f);
+  state.ego = restore && restore.ego !== undefined ? restore.ego : index.pickEgo(f);
   state.follow = true;
   resetView();
   engineIdle();

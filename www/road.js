@@ -5,13 +5,14 @@
 import { el } from './dom.js';
 import { state, view, clamp, ranged, currentKey } from './state.js';
 import { refreshCars, shownCars } from './cars.js';
-import { GUTTER, drawRoadView, drawOverview } from './draw.js';
+import { drawRoadView, drawOverview } from './draw.js';
 import { renderFocus, highlightRows, tooltipHtml } from './panels.js';
 
 /** What the road view's input handlers share with the drawing. */
 export const pointer = {
   mouse: null, // the pointer over the road canvas (CSS pixels), null when elsewhere
   overview: null, // the overview strip's mapping as last drawn: { ox, y0, y1, pad }
+  drawn: { modeLabels: [] }, // what the road view's last draw placed (drawRoadView)
 };
 
 let dpr = 1;
@@ -28,11 +29,12 @@ export function sizeCanvases() {
   view.h = r.height;
 }
 
-/** The zoom that shows about 150 m of road, all of its width. */
+/** The zoom that shows about 150 m of road (less on a narrow screen, so that a car is large
+ * enough to tap), all of its width. */
 export function defaultPpm() {
   const ix = state.index;
   const roadW = ix ? ix.roadRight - ix.roadLeft : 22;
-  let ppm = view.w / 150;
+  let ppm = Math.max(view.w / 150, 6);
   ppm = Math.min(ppm, (view.h - 80) / (roadW * view.lat));
   return clamp(ppm, 1.5, 60);
 }
@@ -73,7 +75,7 @@ function renderNow() {
   };
   const ctx = el.road.getContext('2d');
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-  drawRoadView(ctx, view, m);
+  pointer.drawn = drawRoadView(ctx, view, m) || { modeLabels: [] };
   const octx = el.overview.getContext('2d');
   octx.setTransform(dpr, 0, 0, dpr, 0, 0);
   const r = el.overview.getBoundingClientRect();
@@ -82,11 +84,11 @@ function renderNow() {
   if (pointer.mouse && !el.road.classList.contains('panning')) hoverAt(pointer.mouse.x, pointer.mouse.y);
 }
 
-/** The car under a canvas point (CSS pixels), the nearest when several. */
+/** The car under a canvas point (CSS pixels), the nearest when several. A touch (a coarse
+ * pointer) gets a margin around each car: a finger is larger than a car on a phone. */
 export function carAt(px, py) {
-  if (px < GUTTER) return null;
   let best = null, bestD = Infinity;
-  const padM = 4 / view.ppm;
+  const padM = (matchMedia('(pointer: coarse)').matches ? 12 : 4) / view.ppm;
   const wx = view.worldX(py), wy = view.worldY(px);
   for (const car of shownCars()) {
     // In the car's frame: along (from the front, negative backwards) and across.

@@ -64,6 +64,13 @@ export class ReplayIndex {
     this.yMax = Number.isFinite(yMax) ? yMax : 100;
     // Vehicles with a full 3 s history, per frame: where a scene can be predicted.
     this.predictable = byFrame.map((ts, f) => ts.filter((t) => f - replay.vehicles[t].start >= HISTORY_FRAMES).length);
+    /** The stretches of frames with nothing to predict (no vehicle has 3 s of history): [{ from, to }]. */
+    this.emptyRuns = [];
+    this.predictable.forEach((n, f) => {
+      const run = this.emptyRuns[this.emptyRuns.length - 1];
+      if (n) return;
+      if (run && run.to === f - 1) run.to = f; else this.emptyRuns.push({ from: f, to: f });
+    });
   }
 
   get name() { return this.replay.name; }
@@ -137,18 +144,56 @@ export class ReplayIndex {
     return this.predictable.findIndex((n) => n >= 0.8 * max);
   }
 
+  /** True when vehicle `id` can be the ego at `frame`: a full 3 s history and a recorded future. */
+  canLead(id, frame) {
+    const tr = this.track(id, frame);
+    return !!tr && tr.i >= HISTORY_FRAMES && tr.i < tr.v.x.length - 1;
+  }
+
   /**
-   * An ego to open on: the predictable vehicle nearest the middle of the traffic at `frame`,
-   * preferring one with a full 5 s recorded future (so the planning configuration has a plan).
+   * An ego the page picks itself (on opening, or when the ego's track ends): of the vehicles
+   * that can be the ego at `frame`, those within `radiusM` of `near` ({ x, y }; default the
+   * middle of the traffic), else the 3 nearest, the one whose recorded track lasts longest,
+   * so that it stays the ego for long. Null when there is none.
    */
-  defaultEgo(frame) {
-    const cands = this.present(frame).filter(({ i }) => i >= HISTORY_FRAMES);
+  pickEgo(frame, near = null, radiusM = 60) {
+    const cands = this.present(frame).filter(({ v, i }) => i >= HISTORY_FRAMES && i < v.x.length - 1)
+      .map(({ v, i }) => ({ id: v.id, x: v.x[i], y: v.y[i], left: v.x.length - 1 - i }));
     if (!cands.length) return null;
-    const ys = cands.map(({ v, i }) => v.y[i]).sort((a, b) => a - b);
-    const mid = ys[Math.floor(ys.length / 2)];
-    const score = ({ v, i }) => Math.abs(v.y[i] - mid) + (i + HORIZON_FRAMES < v.x.length ? 0 : 1000);
-    cands.sort((a, b) => score(a) - score(b));
-    return cands[0].v.id;
+    if (!near) {
+      const mid = (xs) => [...xs].sort((a, b) => a - b)[xs.length >> 1];
+      near = { x: mid(cands.map((c) => c.x)), y: mid(cands.map((c) => c.y)) };
+    }
+    for (const c of cands) c.d = Math.hypot(c.x - near.x, c.y - near.y);
+    cands.sort((a, b) => a.d - b.d);
+    const within = cands.filter((c) => c.d <= radiusM);
+    const pool = within.length ? within : cands.slice(0, 3);
+    pool.sort((a, b) => b.left - a.left || a.d - b.d);
+    return pool[0].id;
+  }
+
+  /**
+   * Why vehicle `id` cannot be the ego at `frame`, and where it was last: { why, at: { x, y } }
+   * (its track's nearest point), or null when it can be.
+   */
+  egoLost(id, frame) {
+    if (this.canLead(id, frame)) return null;
+    const tracks = (this.byId.get(id) || []).map((t) => this.replay.vehicles[t]);
+    if (!tracks.length) return { why: `vehicle ${id} is not in this replay`, at: null };
+    const gap = (v) => Math.max(v.start - frame, frame - (v.start + v.x.length - 1), 0);
+    const v = tracks.reduce((a, b) => (gap(b) < gap(a) ? b : a));
+    const end = v.start + v.x.length - 1;
+    const k = Math.max(0, Math.min(v.x.length - 1, frame - v.start));
+    const at = { x: v.x[k], y: v.y[k] };
+    if (frame >= end) return { why: `ego ${id}'s recorded track ends at frame ${end}`, at };
+    if (frame < v.start) return { why: `ego ${id}'s recorded track starts at frame ${v.start}`, at };
+    return { why: `ego ${id} has ${(k * this.frameS).toFixed(1)} s of history at frame ${frame} (3 s needed)`, at };
+  }
+
+  /** The first frame at or after `frame` with something to predict (frames - 1 when none). */
+  nextBusy(frame) {
+    for (let f = frame; f < this.frames; f++) if (this.predictable[f]) return f;
+    return this.frames - 1;
   }
 }
 

@@ -36,6 +36,7 @@ export const state = {
   load: null, // { compileMs, modelMs }
   acc: null, // running errors since the last change: { key, sq[5], n[5], frames:Set }
   toast: null,
+  egoSwitch: null, // the last ego the page changed itself: { from, to, frame, text }
 };
 
 /** The road view's mapping between metres and canvas pixels (draw.js). */

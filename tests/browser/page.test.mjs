@@ -162,6 +162,7 @@ test('clicking a vehicle makes it the ego', async () => {
   assert.match(await page.textContent('#tooltip'), new RegExp(`Vehicle ${target.id}(?!\\d)`));
   await page.mouse.click(target.at.x, target.at.y);
   await page.waitForFunction((id) => window.mfrbpState.ego === id, target.id, { timeout: TIMEOUT });
+  await page.mouse.move(5, 5); // the view now follows the new ego: another vehicle may lie under the pointer
   await settled();
   const s = await state();
   assert.notEqual(s.ego, before_.ego);
@@ -443,6 +444,212 @@ test('the URL restores scene, frame, ego, range, configuration and level', async
   assert.equal(await second.inputValue('#range-number'), '70');
   await shot('09-restored-from-url', second);
   await second.close();
+});
+
+/** Samples `fn` (run in the page) on every animation frame until `until` is true there, or `ms` pass. */
+async function sample(fn, until, ms = 15_000) {
+  return page.evaluate(({ fn, until, ms }) => new Promise((resolve) => {
+    const f = new Function(`return (${fn})()`), u = new Function(`return (${until})()`);
+    const out = [], t0 = performance.now();
+    const loop = () => {
+      out.push(f());
+      if (u() || performance.now() - t0 > ms) resolve(out); else requestAnimationFrame(loop);
+    };
+    loop();
+  }), { fn: fn.toString(), until: until.toString(), ms });
+}
+
+test('when the ego\'s recorded track ends, the page picks a vehicle near it and says so', async () => {
+  await page.click('#config button[data-config="mfrbp"]');
+  await page.selectOption('#max-level', '1');
+  await page.selectOption('#speed', '2');
+  await settled();
+  // The predicted agent whose track ends soonest (but not at once) becomes the ego.
+  const pick = await page.evaluate(() => {
+    const s = window.mfrbpState;
+    const ids = s.lastPredictions.map((p) => p.id).filter((id) => s.remainingFrames(id) >= 3);
+    ids.sort((a, b) => s.remainingFrames(a) - s.remainingFrames(b));
+    return ids.length ? { id: ids[0], end: s.frame + s.remainingFrames(ids[0]) } : null;
+  });
+  assert.ok(pick, 'a predicted agent stays on the road a few frames');
+  await page.click(`#agents tbody tr[data-id="${pick.id}"]`);
+  await page.waitForFunction((id) => window.mfrbpState.ego === id, pick.id);
+  await settled();
+  await page.click('#play');
+  await page.waitForFunction((id) => window.mfrbpState.ego !== id || !window.mfrbpState.playing, pick.id, { timeout: TIMEOUT });
+  await page.click('#play');
+  const sw = await page.evaluate(() => window.mfrbpState.lastEgoSwitch);
+  assert.ok(sw, 'the page changed the ego itself');
+  assert.equal(sw.from, pick.id);
+  assert.ok(sw.frame >= pick.end, `at the end of its recorded track or after (frame ${sw.frame})`);
+  assert.equal(sw.text, `Ego ${pick.id}'s recorded track ends at frame ${pick.end}; ego is now ${sw.to}.`);
+  assert.ok(await page.locator('#notice').isVisible(), 'the notice is shown');
+  assert.equal(await page.textContent('#notice'), sw.text);
+  await settled();
+  const s = await state();
+  assert.equal(s.ego, sw.to);
+  assert.equal(s.lastNotice, null, 'the page goes on predicting');
+  const { options, agents } = await page.evaluate(() => ({ options: window.mfrbpState.lastOptions, agents: window.mfrbpState.lastScene.agents.map((a) => a.id) }));
+  assert.equal(options.ego, sw.to, 'the prediction is for the new ego');
+  assert.ok(agents.includes(sw.to), 'the new ego has 3 s of history');
+  assert.ok(await page.evaluate((id) => window.mfrbpState.remainingFrames(id) > 0, sw.to), 'the new ego has a recorded future');
+  await shot('10-ego-track-ended');
+  await page.selectOption('#speed', '1');
+});
+
+test('stretches with nothing to predict are marked on the timeline and skipped while playing', async () => {
+  const { runs, counts, frames } = await page.evaluate(() => ({
+    runs: window.mfrbpState.emptyRuns, counts: window.mfrbpState.predictableCounts, frames: window.mfrbpState.frames,
+  }));
+  // The runs are exactly the frames with no vehicle with 3 s of history.
+  const empty = counts.map((n) => n === 0);
+  assert.deepEqual(runs.flatMap(({ from, to }) => Array.from({ length: to - from + 1 }, (_, k) => from + k)), empty.flatMap((e, f) => (e ? [f] : [])));
+  const marks = await page.$$eval('#timeline-gaps span', (ss) => ss.map((x) => ({ from: Number(x.dataset.from), to: Number(x.dataset.to), w: x.getBoundingClientRect().width })));
+  assert.deepEqual(marks.map(({ from, to }) => ({ from, to })), runs, 'each empty stretch is marked on the timeline');
+  assert.ok(marks.every((m) => m.w >= 1), 'the marks are drawn');
+  const run = runs.find((r) => r.to < frames - 2);
+  assert.ok(run, 'the replay has an empty stretch before its end (the first 3 s at least)');
+  // Playing from just before it jumps over it.
+  await page.fill('#timeline', String(Math.max(0, run.from - 3)));
+  await settled();
+  const start = (await state()).frame;
+  await page.evaluate((to) => { window.__skipTo = to + 2; }, run.to);
+  await page.click('#play');
+  const frames2 = await sample(() => window.mfrbpState.frame, () => window.mfrbpState.frame > window.__skipTo || !window.mfrbpState.playing, 20_000);
+  await page.click('#play');
+  const landed = frames2.filter((f) => f >= run.from && f <= run.to && f !== start);
+  assert.deepEqual(landed, [], `playing from frame ${start} skips frames ${run.from}-${run.to} (shown: ${[...new Set(frames2)].join(',')})`);
+  assert.ok(frames2[frames2.length - 1] > run.to, 'and plays on after it');
+  // Stepping lands on it.
+  const into = run.from > 0 ? run.from - 1 : 1;
+  await page.fill('#timeline', String(into));
+  await settled();
+  await page.click('.footer');
+  await page.keyboard.press(run.from > 0 ? 'ArrowRight' : 'ArrowLeft');
+  await page.waitForFunction((f) => window.mfrbpState.frame === f, run.from);
+  await settled();
+  assert.match((await state()).lastNotice || '', /No vehicle has 3 s of history/);
+  await shot('11-empty-stretch');
+});
+
+test('while playing, the header status keeps its width and the prediction card describes one frame', async () => {
+  await page.click('#config button[data-config="rbp"]');
+  const counts = await page.evaluate(() => window.mfrbpState.predictableCounts);
+  const busy = counts.findIndex((n, f) => n > 0 && counts.slice(f, f + 60).every((m) => m > 0));
+  assert.ok(busy >= 0, 'the replay has 6 s with traffic');
+  await page.fill('#timeline', String(busy));
+  await settled();
+  const measure = () => {
+    const dd = (k) => [...document.querySelectorAll('#perf dt')].find((d) => d.textContent === k)?.nextElementSibling?.textContent || '';
+    return {
+      engine: document.getElementById('engine').getBoundingClientRect().width,
+      scene: document.getElementById('scene').getBoundingClientRect().width,
+      status: document.getElementById('engine-text').textContent,
+      frame: dd('Frame'), road: dd('On the road'), predicted: dd('Predicted'),
+    };
+  };
+  const idle = await page.evaluate(`(${measure})()`);
+  await page.click('#play');
+  await page.evaluate(() => { window.__n0 = window.mfrbpState.predictTimes.rbp.length; });
+  const rows = await sample(measure, () => window.mfrbpState.predictTimes.rbp.length >= window.__n0 + 15 || !window.mfrbpState.playing, 20_000);
+  await page.click('#play');
+  await settled();
+  assert.ok(rows.some((r) => /^Predicting frame/.test(r.status)), 'the status said it was predicting');
+  assert.match(idle.status, /^Model ready/);
+  rows.push(idle);
+  assert.equal(new Set(rows.map((r) => r.engine.toFixed(1))).size, 1, `the status keeps one width: ${[...new Set(rows.map((r) => r.engine))]}`);
+  assert.equal(new Set(rows.map((r) => r.scene.toFixed(1))).size, 1, `the scene menu keeps one width: ${[...new Set(rows.map((r) => r.scene))]}`);
+  // L1-RBP predicts every vehicle with 3 s of history: the card's two counts agree when they are of one frame.
+  const both = rows.filter((r) => /^\d+ agents/.test(r.predicted));
+  assert.ok(both.length > 10, 'the card showed predictions while playing');
+  for (const r of both) {
+    assert.equal(Number(r.predicted.match(/^(\d+) agents/)[1]), Number(r.road.match(/(\d+) with 3 s of history/)[1]), `one frame's figures: ${r.frame} · ${r.road} · ${r.predicted}`);
+  }
+  await page.click('#config button[data-config="mfrbp"]');
+  await settled();
+});
+
+test('the CLI hint names the file the scene download saves', async () => {
+  await page.click('#perf .repro summary');
+  const hint = await page.textContent('#perf .repro code');
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('#perf [data-download="scene"]')]);
+  const name = download.suggestedFilename();
+  const s = await state();
+  assert.match(name, new RegExp(`-f${s.lastFrame}-scene\\.json$`));
+  assert.ok(hint.startsWith(`mfrbp predict --scene ${name} --options '`), `the hint (${hint}) names ${name}`);
+  const saved = JSON.parse(fs.readFileSync(await download.path(), 'utf8'));
+  assert.deepEqual(saved, await page.evaluate(() => window.mfrbpState.lastScene), 'the file holds the scene predicted');
+});
+
+test('the focused vehicle\'s mode labels do not collide', async () => {
+  await page.check('#show-modes');
+  await settled();
+  await page.mouse.move(5, 5); // no hover: the ego is the focused vehicle
+  await page.waitForTimeout(150);
+  const labels = await page.evaluate(() => window.mfrbpState.modeLabels());
+  const road = await page.locator('#road').boundingBox();
+  const policy = await page.evaluate(() => window.mfrbpState.lastPredictions.find((p) => p.id === window.mfrbpState.ego)?.policy);
+  if (policy === 'CSP' || policy === 'FC-CSP') assert.ok(labels.length >= 1, 'the ego\'s modes are labelled');
+  for (const [k, a] of labels.entries()) {
+    assert.ok(a.x >= road.x && a.y >= road.y && a.x + a.w <= road.x + road.width && a.y + a.h <= road.y + road.height, `label ${a.text} inside the road view`);
+    for (const b of labels.slice(k + 1)) {
+      const apart = a.x + a.w <= b.x || b.x + b.w <= a.x || a.y + a.h <= b.y || b.y + b.h <= a.y;
+      assert.ok(apart, `labels ${a.text} and ${b.text} do not overlap: ${JSON.stringify([a, b])}`);
+    }
+  }
+  await stageShot('12-modes');
+  await page.uncheck('#show-modes');
+  await settled();
+});
+
+test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fit and a tap picks a vehicle', async () => {
+  const ctx = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true, deviceScaleFactor: 2 });
+  const phone = await ctx.newPage();
+  watch(phone);
+  await phone.goto(URL_);
+  await phone.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  await settled(phone);
+  for (const width of [390, 360]) {
+    await phone.setViewportSize({ width, height: 844 });
+    await phone.waitForTimeout(150);
+    const layout = await phone.evaluate((vw) => {
+      const box = (e) => { const r = e.getBoundingClientRect(); return { left: r.left, right: r.right }; };
+      const clipped = (e) => e.scrollWidth > e.clientWidth + 1;
+      const time = document.getElementById('time');
+      return {
+        scrollWidth: document.documentElement.scrollWidth,
+        outside: [...document.querySelectorAll('header *, .controls *, .transport *, .view-bar *, .panels .card')]
+          .filter((e) => e.getClientRects().length && !e.closest('.visually-hidden, option, .table-wrap'))
+          .filter((e) => { const r = box(e); return r.left < -0.5 || r.right > vw + 0.5; }).map((e) => e.id || e.className || e.tagName),
+        clipped: [...document.querySelectorAll('.control > label, .control > .label, #config button, .button, #share')].filter(clipped).map((e) => e.textContent.trim()),
+        timeLines: time.getBoundingClientRect().height / parseFloat(getComputedStyle(time).lineHeight),
+      };
+    }, width);
+    assert.ok(layout.scrollWidth <= width, `the page is ${layout.scrollWidth} px wide in a ${width} px viewport`);
+    assert.deepEqual(layout.outside, [], `at ${width} px every control lies within the viewport`);
+    assert.deepEqual(layout.clipped, [], `at ${width} px no label or button is clipped`);
+    assert.ok(layout.timeLines < 1.6, `at ${width} px the time readout is one line (${layout.timeLines.toFixed(2)} lines)`);
+  }
+  await phone.setViewportSize({ width: 390, height: 844 });
+  await phone.waitForTimeout(150);
+  await shot('13-phone-390', phone);
+  // A tap a few pixels off a car (a finger is larger than a car) makes it the ego.
+  const target = await phone.evaluate(() => {
+    const s = window.mfrbpState;
+    const ids = new Set(s.lastScene.agents.map((a) => a.id));
+    const road = document.getElementById('road').getBoundingClientRect();
+    const boxes = s.visibleIds().map((id) => ({ id, b: s.boxOf(id) }));
+    const free = boxes.filter(({ id, b }) => ids.has(id) && id !== s.ego && b.left > road.left + 60 && b.right < road.right - 10 && b.bottom + 30 < road.bottom
+      && boxes.every((o) => o.id === id || o.b.top > b.bottom + 20 || o.b.bottom < b.top - 20 || o.b.left > b.right + 20 || o.b.right < b.left - 20));
+    return free.length ? { id: free[0].id, x: (free[0].b.left + free[0].b.right) / 2, y: free[0].b.bottom + 6, h: free[0].b.bottom - free[0].b.top, w: free[0].b.right - free[0].b.left } : null;
+  });
+  assert.ok(target, 'a predictable vehicle with free room around it is on the phone\'s road view');
+  assert.ok(target.w >= 20, `a car is drawn ${target.w.toFixed(0)} px long on the phone`);
+  await phone.touchscreen.tap(target.x, target.y);
+  await phone.waitForFunction((id) => window.mfrbpState.ego === id, target.id, { timeout: TIMEOUT });
+  await settled(phone);
+  await shot('14-phone-tapped', phone);
+  await ctx.close();
 });
 
 test('no console errors, page errors or failed requests', () => {
