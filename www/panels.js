@@ -46,6 +46,7 @@ export function showError(title, message) {
 export function setEngine(kind, text) {
   el.engine.dataset.state = kind;
   el.engineText.textContent = text;
+  el.engine.title = text; // the box keeps one width: a long text is cut short there
 }
 
 export function engineIdle() {
