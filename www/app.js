@@ -8,7 +8,10 @@
 //   cars.js      the vehicles at the shown frame, with the library's prediction and role
 //   road.js      the road view and overview on screen, hover, tooltip
 //   panels.js    the cards, the table, the legend, the notice, errors and engine status
-//   dom.js       the page's elements; scene.js, draw.js: replays indexed, the canvas drawing
+//   timeline.js  the timeline's marks of the stretches with nothing to predict
+//   exports.js   the prediction card's exports and their file names
+//   dom.js       the page's elements; scene.js: replays indexed
+//   draw.js      the canvas drawing (forecast.js: one agent's forecast; paint.js: primitives)
 // This module starts the page and exposes window.mfrbpState, a read-only view for tests.
 
 import { el } from './dom.js';

@@ -6,7 +6,8 @@ import { el } from './dom.js';
 import { state, view, CONFIGS, RANGE_MIN, RANGE_MAX, clamp, hashOf, parseHash } from './state.js';
 import { onStateChanged, setFrame, setEgo, setConfiguration, setRange, setMaxLevel, syncControls, pause, togglePlay, changeSpeed } from './actions.js';
 import { loadScene, openFile, applyHash } from './replays.js';
-import { toast, download } from './panels.js';
+import { toast } from './panels.js';
+import { download } from './exports.js';
 import { pointer, render, resetView, defaultPpm, carAt, hoverAt, setHover, hideTooltip } from './road.js';
 
 export function wireControls() {

@@ -283,7 +283,7 @@ function drawAxes(ctx, view, index) {
 
 /** The gutter at the left: lane numbers level with their lanes. The vehicles under it show
  * through (faded), so that one near the left edge is not hidden. */
-function drawGutter(ctx, view, index, cars) {
+function drawGutter(ctx, view, index, cars, egoId, focus) {
   ctx.fillStyle = 'rgba(238, 241, 244, 0.9)';
   ctx.fillRect(0, 0, GUTTER, view.h);
   ctx.save();
@@ -291,7 +291,7 @@ function drawGutter(ctx, view, index, cars) {
   ctx.rect(0, 0, GUTTER, view.h);
   ctx.clip();
   ctx.globalAlpha = 0.5;
-  for (const car of cars) if (view.sx(car.y - car.len) < GUTTER) drawCar(ctx, view, car, false, false, false);
+  for (const car of cars) if (view.sx(car.y - car.len) < GUTTER) drawCar(ctx, view, car, car.id === egoId, car === focus, false);
   ctx.restore();
   ctx.fillStyle = '#d3d9df';
   ctx.fillRect(GUTTER - 1, 0, 1, view.h);
@@ -382,7 +382,7 @@ export function drawRoadView(ctx, view, m) {
     if (car === focus && isEgo) break;
   }
   const modeLabels = drawModeLabels(ctx, view, modeEnds, GUTTER);
-  drawGutter(ctx, view, m.index, m.cars);
+  drawGutter(ctx, view, m.index, m.cars, m.egoId, focus);
   drawScale(ctx, view);
   return { modeLabels };
 }

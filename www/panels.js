@@ -8,6 +8,7 @@ import { state, shownPrediction } from './state.js';
 import { shownCars, refreshCars } from './cars.js';
 import { COLORS } from './paint.js';
 import { speedOf } from './scene.js';
+import { exportName } from './exports.js';
 
 const LAT_NAMES = ['keep lane', 'left', 'right'];
 const LON_NAMES = ['normal', 'braking'];
@@ -209,28 +210,6 @@ export function updatePerf() {
       <details class="repro"><summary>Reproduce with the CLI</summary><code>mfrbp predict --scene ${esc(exportName(last, 'scene'))} --options '${esc(o)}'</code>${last.options.plan ? `<span class="muted"> (the plan is in ${esc(exportName(last, 'predictions'))}: options.plan)</span>` : ''}</details>`]);
   }
   el.perf.innerHTML = rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join('');
-}
-
-/** The file name of a prediction's export: its input ('scene') or output ('predictions'). */
-function exportName(last, kind) {
-  const base = (state.index ? state.index.name : 'scene').replace(/[^A-Za-z0-9_-]+/g, '-');
-  return `${base}-f${last.frame}-${kind}.json`;
-}
-
-/** Saves the last prediction's input ('scene') or output ('predictions') as JSON. */
-export function download(kind) {
-  const last = state.last;
-  if (!last || !last.scene) return;
-  const body = kind === 'scene' ? last.scene
-    : { replay: state.index ? state.index.name : null, frame: last.frame, timeS: last.frame * (state.index ? state.index.frameS : 0.1), options: last.options, predictMs: last.ms, predictions: last.predictions };
-  const url = URL.createObjectURL(new Blob([JSON.stringify(body, null, 1)], { type: 'application/json' }));
-  const a = document.createElement('a');
-  a.href = url;
-  a.download = exportName(last, kind);
-  document.body.append(a);
-  a.click();
-  a.remove();
-  setTimeout(() => URL.revokeObjectURL(url), 2000);
 }
 
 // ---------------------------------------------------------------- the table of agents

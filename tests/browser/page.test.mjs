@@ -602,6 +602,34 @@ test('the focused vehicle\'s mode labels do not collide', async () => {
   await settled();
 });
 
+test('a vehicle under the lane-number strip at the left is shown and can be hovered', async () => {
+  const road = await page.locator('#road').boundingBox();
+  const target = await page.evaluate(({ left, right }) => {
+    const s = window.mfrbpState;
+    const c = s.visibleIds().map((id) => ({ id, at: s.screenOf(id) })).filter(({ at }) => at && at.x > left + 200 && at.x < right - 100);
+    return c[0] || null;
+  }, { left: road.x, right: road.x + road.width });
+  assert.ok(target, 'a vehicle is on the road view');
+  // Drag the road so that the vehicle's centre lies in the strip (26 px from the left edge).
+  const dx = road.x + 26 - target.at.x;
+  const y = target.at.y;
+  await page.mouse.move(target.at.x + 40, y);
+  await page.mouse.down();
+  await page.mouse.move(target.at.x + 40 + dx / 2, y, { steps: 4 });
+  await page.mouse.move(target.at.x + 40 + dx, y, { steps: 4 });
+  await page.mouse.up();
+  await page.waitForTimeout(150);
+  const at = await page.evaluate((id) => window.mfrbpState.screenOf(id), target.id);
+  assert.ok(at && Math.abs(at.x - (road.x + 26)) < 3, `the vehicle's centre is under the strip (${JSON.stringify(at)})`);
+  assert.ok((await page.evaluate(() => window.mfrbpState.visibleIds())).includes(target.id), 'it counts as shown');
+  await page.mouse.move(at.x, at.y);
+  await page.waitForSelector('#tooltip:not([hidden])');
+  assert.match(await page.textContent('#tooltip'), new RegExp(`Vehicle ${target.id}(?!\\d)`));
+  await stageShot('13-under-lane-strip');
+  await page.mouse.move(5, 5);
+  await page.click('#reset-view');
+});
+
 test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fit and a tap picks a vehicle', async () => {
   const ctx = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true, deviceScaleFactor: 2 });
   const phone = await ctx.newPage();
@@ -632,7 +660,7 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   }
   await phone.setViewportSize({ width: 390, height: 844 });
   await phone.waitForTimeout(150);
-  await shot('13-phone-390', phone);
+  await shot('14-phone-390', phone);
   // A tap a few pixels off a car (a finger is larger than a car) makes it the ego.
   const target = await phone.evaluate(() => {
     const s = window.mfrbpState;
@@ -648,7 +676,7 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   await phone.touchscreen.tap(target.x, target.y);
   await phone.waitForFunction((id) => window.mfrbpState.ego === id, target.id, { timeout: TIMEOUT });
   await settled(phone);
-  await shot('14-phone-tapped', phone);
+  await shot('15-phone-tapped', phone);
   await ctx.close();
 });
 
