@@ -661,17 +661,20 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   await phone.setViewportSize({ width: 390, height: 844 });
   await phone.waitForTimeout(150);
   await shot('14-phone-390', phone);
-  // A tap a few pixels off a car (a finger is larger than a car) makes it the ego.
+  // A tap a few pixels in front of a car (a finger is larger than a car) makes it the ego;
+  // a car is chosen that no other car's margin reaches there.
   const target = await phone.evaluate(() => {
     const s = window.mfrbpState;
     const ids = new Set(s.lastScene.agents.map((a) => a.id));
     const road = document.getElementById('road').getBoundingClientRect();
     const boxes = s.visibleIds().map((id) => ({ id, b: s.boxOf(id) }));
-    const free = boxes.filter(({ id, b }) => ids.has(id) && id !== s.ego && b.left > road.left + 60 && b.right < road.right - 10 && b.bottom + 30 < road.bottom
-      && boxes.every((o) => o.id === id || o.b.top > b.bottom + 20 || o.b.bottom < b.top - 20 || o.b.left > b.right + 20 || o.b.right < b.left - 20));
-    return free.length ? { id: free[0].id, x: (free[0].b.left + free[0].b.right) / 2, y: free[0].b.bottom + 6, h: free[0].b.bottom - free[0].b.top, w: free[0].b.right - free[0].b.left } : null;
+    const tapOf = (b) => ({ x: b.right + 5, y: (b.top + b.bottom) / 2 });
+    const near = (o, p) => p.x > o.left - 14 && p.x < o.right + 14 && p.y > o.top - 14 && p.y < o.bottom + 14;
+    const free = boxes.filter(({ id, b }) => ids.has(id) && id !== s.ego && b.left > road.left + 60 && b.right < road.right - 20
+      && boxes.every((o) => o.id === id || !near(o.b, tapOf(b))));
+    return free.length ? { id: free[0].id, ...tapOf(free[0].b), w: free[0].b.right - free[0].b.left } : null;
   });
-  assert.ok(target, 'a predictable vehicle with free room around it is on the phone\'s road view');
+  assert.ok(target, 'a predictable vehicle with room in front of it is on the phone\'s road view');
   assert.ok(target.w >= 20, `a car is drawn ${target.w.toFixed(0)} px long on the phone`);
   await phone.touchscreen.tap(target.x, target.y);
   await phone.waitForFunction((id) => window.mfrbpState.ego === id, target.id, { timeout: TIMEOUT });
