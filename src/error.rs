@@ -24,7 +24,7 @@ impl fmt::Display for Location {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A malformed row or header of an NGSIM file.
-    #[error("{at}: {message}{}", found(.text, .at.column.is_some()))]
+    #[error("{at}: {message}{}", found(.text))]
     Parse { at: Location, message: String, text: String },
     /// Not `#[source]`: the message already says it, and a reporter that walks the chain
     /// would print it twice.
@@ -37,20 +37,27 @@ pub enum Error {
     Model(#[from] candle_core::Error),
 }
 
-/// The offending text: a field's value (`, found "abc"`) or, for a problem with a whole
-/// line, the line itself.
-fn found(text: &str, in_field: bool) -> String {
-    let shown: String = text.chars().take(80).collect();
-    match (text.is_empty(), in_field) {
-        (true, _) => String::new(),
-        (false, true) => format!(", found {shown:?}"),
-        (false, false) => format!("; the line reads {shown:?}"),
+/// The offending value, shortened: `, found "abc"`.
+fn found(text: &str) -> String {
+    if text.is_empty() {
+        String::new()
+    } else {
+        format!(", found {:?}", shortened(text))
     }
+}
+
+fn shortened(text: &str) -> String {
+    text.chars().take(80).collect()
 }
 
 impl Error {
     pub fn invalid(msg: impl Into<String>) -> Self {
         Error::Invalid(msg.into())
+    }
+
+    /// A problem with a whole line (not one value): `at: message; the line reads "..."`.
+    pub fn in_line(at: Location, message: impl Into<String>, line: &str) -> Self {
+        Error::Parse { at, message: format!("{}; the line reads {:?}", message.into(), shortened(line)), text: String::new() }
     }
 
     /// An I/O error on `path`.

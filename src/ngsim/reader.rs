@@ -207,11 +207,8 @@ pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: im
             Some(c) => c,
             None => {
                 // The first line decides the format.
-                let (format, cols) = detect_format(text).map_err(|message| Error::Parse {
-                    at: Location { file: name.into(), line: line_no, column: None },
-                    message,
-                    text: text.to_string(),
-                })?;
+                let (format, cols) =
+                    detect_format(text).map_err(|message| Error::in_line(Location { file: name.into(), line: line_no, column: None }, message, text))?;
                 report.format = Some(format);
                 columns = Some(cols);
                 if format == Format::Csv {
@@ -237,11 +234,8 @@ pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: im
                 sink(location, row);
             }
             Err((column, message, found)) => {
-                let err = Error::Parse {
-                    at: Location { file: name.into(), line: line_no, column: column.map(|c| (c + 1, cols.names.get(c).cloned().unwrap_or_default())) },
-                    message,
-                    text: found,
-                };
+                let at = Location { file: name.into(), line: line_no, column: column.map(|c| (c + 1, cols.names.get(c).cloned().unwrap_or_default())) };
+                let err = if column.is_some() { Error::Parse { at, message, text: found } } else { Error::in_line(at, message, &found) };
                 if !opts.lenient {
                     return Err(err);
                 }
