@@ -1,10 +1,11 @@
 //! The `mfrbp` command line: clap definitions and dispatch. The work lives in the library;
 //! each command family has a file here: data (stats, fit-cv, export-scenes, synth), train,
-//! eval, predict, weights (store), bench, serve, simulate.
+//! eval, predict, weights (store), import (import-torch), bench, serve, simulate.
 
 mod bench;
 mod data;
 mod eval;
+mod import;
 mod predict;
 mod serve;
 mod simulate;
@@ -75,6 +76,8 @@ enum Command {
         #[arg(long = "as")]
         storage: mfrbp::policy::nn::weights::Storage,
     },
+    /// Import a PyTorch checkpoint of the reference CS-LSTM (highwayNet state dict) as a weights directory (DIR/csp/)
+    ImportTorch(import::ImportArgs),
     /// Benchmarks that print figures
     #[command(subcommand)]
     Bench(bench::Bench),
@@ -122,6 +125,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Eval(args) => eval::eval(&args),
         Command::Store { input, out, storage } => weights::store(&input, &out, storage),
         Command::Predict { scene, options } => predict::predict(&scene, &options),
+        Command::ImportTorch(args) => import::import_torch(&args),
         Command::Bench(b) => bench::run(b),
         Command::ExportScenes { data, out, max_seconds } => data::export_scenes(&data, &out, max_seconds),
         Command::Serve(args) => serve::serve(args),

@@ -9,11 +9,11 @@ use candle_core::{Device, Module, Tensor, D};
 use candle_nn::{linear, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
-use super::batch::{Inputs, Part};
+use super::batch::{Inputs, NeighbourFrame, Part};
 use super::decode::{self, Output};
 use super::lstm::Lstm;
 use super::social::{leaky, SocialPooling, TrackEncoder, POOLED_ROWS};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::ngsim::Scene;
 use crate::policy::{Policy, Prediction};
 use crate::units::{FUT_LEN, HIST_LEN, LAT_MODES, LON_MODES, MANEUVER_WIDTH, STEPS_PER_S};
@@ -35,10 +35,22 @@ pub struct CspConfig {
     /// (the reference: false).
     #[serde(default)]
     pub cv_residual: bool,
+    /// Where neighbour histories are measured from (ours: their own position; the reference:
+    /// the target's, one encoding per target-neighbour pair).
+    #[serde(default)]
+    pub neighbour_frame: NeighbourFrame,
+    /// The decoder takes the maneuver encoding and the maneuver heads exist (the reference's
+    /// `use_maneuvers`); without, one trajectory per target and no maneuver probabilities.
+    #[serde(default = "yes")]
+    pub maneuvers: bool,
 }
 
 fn one() -> f32 {
     1.0
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for CspConfig {
@@ -54,6 +66,8 @@ impl Default for CspConfig {
             leaky_slope: 0.1,
             pos_scale: 1.0,
             cv_residual: false,
+            neighbour_frame: NeighbourFrame::Own,
+            maneuvers: true,
         }
     }
 }
@@ -77,18 +91,18 @@ pub enum Modes {
 /// Maneuver heads and the LSTM decoder: context -> trajectory distribution.
 #[derive(Debug, Clone)]
 pub(crate) struct Decoder {
-    op_lat: Linear,
-    op_lon: Linear,
+    /// The lateral and longitudinal heads; None without maneuvers.
+    heads: Option<(Linear, Linear)>,
     lstm: Lstm,
     op: Linear,
 }
 
 impl Decoder {
-    fn new(context: usize, hidden: usize, vb: VarBuilder) -> Result<Self> {
+    fn new(context: usize, hidden: usize, maneuvers: bool, vb: VarBuilder) -> Result<Self> {
+        let heads = if maneuvers { Some((linear(context, LAT_MODES, vb.pp("op_lat"))?, linear(context, LON_MODES, vb.pp("op_lon"))?)) } else { None };
         Ok(Decoder {
-            op_lat: linear(context, LAT_MODES, vb.pp("op_lat"))?,
-            op_lon: linear(context, LON_MODES, vb.pp("op_lon"))?,
-            lstm: Lstm::new(context + MANEUVER_WIDTH, hidden, vb.pp("lstm"))?,
+            heads,
+            lstm: Lstm::new(context + if maneuvers { MANEUVER_WIDTH } else { 0 }, hidden, vb.pp("lstm"))?,
             // Per step: mu_x, mu_y, log 1/sigma_x, log 1/sigma_y, atanh rho.
             op: linear(hidden, 5, vb.pp("op"))?,
         })
@@ -99,8 +113,16 @@ impl Decoder {
         self
     }
 
+    /// Without maneuver heads the logits are zeros: every mode equally likely (and all decode
+    /// the same trajectory).
     fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
-        Ok((self.op_lat.forward(ctx)?, self.op_lon.forward(ctx)?))
+        match &self.heads {
+            Some((lat, lon)) => Ok((lat.forward(ctx)?, lon.forward(ctx)?)),
+            None => {
+                let b = ctx.dim(0)?;
+                Ok((Tensor::zeros((b, LAT_MODES), ctx.dtype(), ctx.device())?, Tensor::zeros((b, LON_MODES), ctx.dtype(), ctx.device())?))
+            }
+        }
     }
 
     /// `maneuvers`: (K * B, 5) one-hot lat|lon rows, mode-major, to decode K given modes per
@@ -117,8 +139,15 @@ impl Decoder {
             }
         };
         let k = onehot.dim(0)? / b;
-        let ctx = ctx.unsqueeze(0)?.broadcast_as((k, b, ctx.dim(1)?))?.reshape((k * b, ()))?;
-        let hs = self.lstm.repeat_input(&Tensor::cat(&[&ctx, onehot], 1)?, FUT_LEN)?; // (K B, 25, H)
+        let hs = if self.heads.is_some() {
+            let ctx = ctx.unsqueeze(0)?.broadcast_as((k, b, ctx.dim(1)?))?.reshape((k * b, ()))?;
+            self.lstm.repeat_input(&Tensor::cat(&[&ctx, onehot], 1)?, FUT_LEN)? // (K B, 25, H)
+        } else {
+            // No maneuver input: one decoding, the same for every mode asked for.
+            let hs = self.lstm.repeat_input(ctx, FUT_LEN)?;
+            let (_, t, h) = hs.dims3()?;
+            hs.unsqueeze(0)?.broadcast_as((k, b, t, h))?.reshape((k * b, t, h))?
+        };
         let raw = self.op.forward(&hs)?;
         let mu = raw.narrow(D::Minus1, 0, 2)?;
         let inv_sigma = raw.narrow(D::Minus1, 2, 2)?.exp()?;
@@ -159,7 +188,7 @@ impl Csp {
             enc: TrackEncoder::new(cfg.input_embedding, cfg.encoder, s, vb.pp("enc"))?,
             dyn_emb: linear(cfg.encoder, cfg.dyn_embedding, vb.pp("dyn_emb"))?,
             soc: SocialPooling::new(cfg.encoder, cfg.soc_conv, cfg.conv_3x1, s, vb.pp("soc"))?,
-            dec: Decoder::new(context, cfg.decoder, vb.pp("dec"))?,
+            dec: Decoder::new(context, cfg.decoder, cfg.maneuvers, vb.pp("dec"))?,
             cfg: cfg.clone(),
             device: vb.device().clone(),
             modes: Modes::default(),
@@ -195,6 +224,12 @@ impl Csp {
 
     /// The history context of each target: (B, social 80 + dynamics 32).
     pub fn context(&self, inp: &Inputs) -> Result<Tensor> {
+        if inp.frame != self.cfg.neighbour_frame {
+            return Err(Error::invalid(format!(
+                "inputs built in the {:?} neighbour frame for a model whose convention is {:?} (build them with Inputs::in_frame)",
+                inp.frame, self.cfg.neighbour_frame
+            )));
+        }
         let hist = scale(&inp.hist, self.cfg.pos_scale)?;
         let enc = self.enc.forward(&hist)?;
         let dynamics = leaky(&self.dyn_emb.forward(&enc.index_select(&inp.targets, 0)?)?, self.cfg.leaky_slope)?;
@@ -222,6 +257,14 @@ impl Csp {
 
     /// The targets' predictions from their context, decoding the modes this model is set to.
     pub(crate) fn predict_context(&self, inp: &Inputs, parts: &[Part], ctx: &Tensor) -> Result<Vec<Prediction>> {
+        if !self.cfg.maneuvers {
+            // One trajectory: no maneuver probabilities, no modes (as CV).
+            let mut out = self.decode(inp, ctx, Some(&decode::onehot(&vec![0; inp.n_targets()], ctx.device())?))?;
+            out.most_likely = Some(vec![0; inp.n_targets()]);
+            let mut preds = out.predictions(inp, parts)?;
+            preds.iter_mut().for_each(|p| (p.lat_probs, p.lon_probs, p.modes) = (None, None, Vec::new()));
+            return Ok(preds);
+        }
         if self.modes == Modes::All {
             return self.decode(inp, ctx, None)?.predictions(inp, parts);
         }
@@ -262,7 +305,7 @@ impl Policy for Csp {
             return Ok(Vec::new());
         }
         let parts = [Part { scene, targets }];
-        let inp = Inputs::new(&parts, &self.device)?;
+        let inp = Inputs::in_frame(&parts, self.cfg.neighbour_frame, &self.device)?;
         self.predict_context(&inp, &parts, &self.context(&inp)?)
     }
 }

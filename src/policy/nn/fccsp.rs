@@ -89,7 +89,7 @@ impl Policy for FcCsp {
             return Ok(Vec::new());
         }
         let parts = [Part { scene, targets }];
-        let inp = Inputs::new(&parts, self.base.device())?.with_predictions(&parts, &[others])?;
+        let inp = Inputs::in_frame(&parts, self.config().neighbour_frame, self.base.device())?.with_predictions(&parts, &[others])?;
         self.base.predict_context(&inp, &parts, &self.context(&inp)?)
     }
 }

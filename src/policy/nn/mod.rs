@@ -7,7 +7,8 @@
 //! - [`batch`]: scenes -> input tensors, each agent encoded once;
 //! - [`csp`], [`fccsp`]: the two networks (one file each, a config, a plain `forward`);
 //! - [`decode`]: network output -> predictions (the most likely mode, one-hot encodings);
-//! - [`weights`]: storage of tensors (f32, f16, q8); [`weight_set`]: a trained set of them.
+//! - [`weights`]: storage of tensors (f32, f16, q8); [`weight_set`]: a trained set of them;
+//! - [`torch_import`]: the reference's PyTorch checkpoints as CSP weights.
 
 pub mod batch;
 pub mod csp;
@@ -15,9 +16,11 @@ pub mod decode;
 pub mod fccsp;
 pub mod lstm;
 pub mod social;
+pub mod torch_import;
 pub mod weight_set;
 pub mod weights;
 
+pub use batch::NeighbourFrame;
 pub use csp::{Csp, CspConfig, Modes};
 pub use fccsp::FcCsp;
 pub use weight_set::{Experiment, WeightSet};
