@@ -1,7 +1,8 @@
 //! `mfrbp bench`: benchmarks that print figures. `train`: training samples/s, fused LSTM
 //! against plain candle ops; `prepare`: sample preparation on input the size of the full
 //! NGSIM data; `predict`: the latency of one prediction of a dense scene, native, on the
-//! scene the Node benchmark (tests/bench/predict.sh) times in WebAssembly.
+//! scene the Node benchmark (tests/bench/predict.sh) times in WebAssembly; `convention`: CSP
+//! in our input convention against the reference's (imported weights).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -57,6 +58,18 @@ pub enum Bench {
         #[arg(long, value_name = "FILE")]
         scene_out: Option<PathBuf>,
     },
+    /// CSP's prediction of every agent of a dense scene in our input convention (each agent
+    /// encoded once) against the reference's (one encoding per target-neighbour pair), same weights
+    Convention {
+        /// Agents in the scene (each target of CSP)
+        #[arg(long, default_value_t = 40)]
+        agents: usize,
+        #[arg(long, default_value_t = 50)]
+        runs: usize,
+        /// Weight set whose CSP is timed (its sizes; the convention is switched)
+        #[arg(long, default_value = "weights/imported-cslstm/csp")]
+        weights: PathBuf,
+    },
 }
 
 /// Where `bench prepare`'s input comes from.
@@ -82,6 +95,7 @@ pub fn run(bench: Bench) -> Result<()> {
         Bench::Train { batch, steps, threads } => train(batch, steps, threads),
         Bench::Prepare { rows, files, dir, source } => prepare(rows, files, &dir, source),
         Bench::Predict { agents, runs, range_m, scene_out } => predict(agents, runs, range_m, scene_out.as_deref()),
+        Bench::Convention { agents, runs, weights } => convention(agents, runs, &weights),
     }
 }
 
@@ -228,6 +242,48 @@ pub fn dense_scene(n: usize) -> SceneInput {
         })
         .collect();
     SceneInput { agents, frame: 0 }
+}
+
+/// Sorted wall times (ms) of `runs` calls of `f` after one warm-up.
+fn timed(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<Vec<f64>> {
+    f()?;
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t = Instant::now();
+        f()?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times)
+}
+
+fn convention(agents: usize, runs: usize, weights: &Path) -> Result<()> {
+    use mfrbp::policy::nn::batch::{Inputs, Part};
+    use mfrbp::policy::nn::{Csp, NeighbourFrame, WeightSet};
+    use mfrbp::policy::Policy;
+    let set = WeightSet::load(weights).with_context(|| format!("reading the weights in {}", weights.display()))?;
+    let (tensors, _) = set.tensors()?;
+    let dev = candle_core::Device::Cpu;
+    let scene = api::scene_of(&dense_scene(agents))?;
+    let targets: Vec<usize> = (0..scene.len()).collect();
+    let parts = [Part { scene: &scene, targets: &targets }];
+    println!(
+        "CSP on every agent of a dense scene ({agents} agents), {runs} runs, threads: RAYON_NUM_THREADS={}; weights {}",
+        std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into()),
+        weights.display()
+    );
+    println!("{:<44} {:>14} {:>10} {:>10}", "input convention", "encoded rows", "median ms", "p90 ms");
+    let mut medians = Vec::new();
+    for (name, frame) in [("ours (each agent once)", NeighbourFrame::Own), ("reference (each target-neighbour pair)", NeighbourFrame::Target)] {
+        let cfg = mfrbp::policy::nn::CspConfig { neighbour_frame: frame, ..set.model.clone() };
+        let csp = Csp::new(&cfg, candle_nn::VarBuilder::from_tensors(tensors.clone(), candle_core::DType::F32, &dev))?;
+        let rows = Inputs::in_frame(&parts, frame, &dev)?.rows.len();
+        let times = timed(runs, || Ok(csp.predict(&scene, &targets, &[]).map(|_| ())?))?;
+        println!("{name:<44} {rows:>14} {:>10.2} {:>10.2}", percentile(&times, 0.5), percentile(&times, 0.9));
+        medians.push(percentile(&times, 0.5));
+    }
+    println!("reference / ours (median): {:.2}x", medians[1] / medians[0]);
+    Ok(())
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {

@@ -124,12 +124,32 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             print!("{}", ratios_text(&format!("RMSE of {} / RMSE of {}", other.display(), args.weights.display()), &against, args.bootstrap));
         }
     }
+    for dir in std::iter::once(&args.weights).chain(&args.against) {
+        for (exp, note) in weight_notes(dir) {
+            println!("(note on the {} weights in {}: {note})", exp.name(), dir.display());
+        }
+    }
     for (exp, column) in COLUMNS.iter().filter(|(e, _)| table.missing.contains(e)) {
         println!("({column} left out: no trained weights in {}/{}; run mfrbp train --experiment {})", args.weights.display(), exp.name(), exp.name());
     }
     if let Some(path) = &args.json {
-        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "against_weights": args.against, "against": against});
+        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "against_weights": args.against, "against": against, "notes": std::iter::once(&args.weights).chain(&args.against).flat_map(|d| weight_notes(d).into_iter().map(move |(e, n)| serde_json::json!({"weights": d.join(e.name()), "note": n}))).collect::<Vec<_>>()});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())
+}
+
+/// The caveats weight sets record in their config.json (`note`, as imported weights do).
+fn weight_notes(dir: &std::path::Path) -> Vec<(mfrbp::policy::nn::Experiment, String)> {
+    #[derive(serde::Deserialize)]
+    struct Note {
+        note: Option<String>,
+    }
+    COLUMNS
+        .iter()
+        .filter_map(|&(exp, _)| {
+            let set = mfrbp::policy::nn::WeightSet::load(&dir.join(exp.name())).ok()?;
+            Some((exp, set.config::<Note>().ok()?.note?))
+        })
+        .collect()
 }

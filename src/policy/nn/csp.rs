@@ -139,20 +139,20 @@ impl Decoder {
             }
         };
         let k = onehot.dim(0)? / b;
+        // Without maneuver input one decoding serves every mode asked for.
+        let decoded = if self.heads.is_some() { k } else { 1 };
         let hs = if self.heads.is_some() {
             let ctx = ctx.unsqueeze(0)?.broadcast_as((k, b, ctx.dim(1)?))?.reshape((k * b, ()))?;
             self.lstm.repeat_input(&Tensor::cat(&[&ctx, onehot], 1)?, FUT_LEN)? // (K B, 25, H)
         } else {
-            // No maneuver input: one decoding, the same for every mode asked for.
-            let hs = self.lstm.repeat_input(ctx, FUT_LEN)?;
-            let (_, t, h) = hs.dims3()?;
-            hs.unsqueeze(0)?.broadcast_as((k, b, t, h))?.reshape((k * b, t, h))?
+            self.lstm.repeat_input(ctx, FUT_LEN)?
         };
         let raw = self.op.forward(&hs)?;
         let mu = raw.narrow(D::Minus1, 0, 2)?;
         let inv_sigma = raw.narrow(D::Minus1, 2, 2)?.exp()?;
         let rho = raw.narrow(D::Minus1, 4, 1)?.tanh()?;
-        let traj = Tensor::cat(&[mu, inv_sigma, rho], D::Minus1)?.reshape((k, b, FUT_LEN, 5))?;
+        let traj = Tensor::cat(&[mu, inv_sigma, rho], D::Minus1)?.reshape((decoded, b, FUT_LEN, 5))?;
+        let traj = if decoded == k { traj } else { traj.broadcast_as((k, b, FUT_LEN, 5))?.contiguous()? };
         Ok((lat_logits, lon_logits, traj))
     }
 }
