@@ -272,3 +272,34 @@ fn import_torch_writes_a_weight_set_the_library_loads() {
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success() && stderr.contains("_use_new_zipfile_serialization=True"), "{stderr}");
 }
+
+/// The FC-CSP built over an imported CSP predicts as the CSP does until trained (its future
+/// branch's weights in the decoder are zero), whatever the neighbours' futures.
+#[test]
+fn fccsp_over_an_imported_csp_starts_equal_to_it() {
+    let (set, config) = torch_import::import_highway_net_rbp(&read(&fixtures().join("tiny-zip.pt")), "tiny-zip.pt", None, None).unwrap();
+    assert_eq!(config.experiment, mfrbp::policy::nn::Experiment::Rbp);
+    let dev = Device::Cpu;
+    let (csp, fccsp) = (set.csp(&dev).unwrap(), set.fccsp(&dev).unwrap().expect("an FC-CSP"));
+    let scene = common::traffic(15);
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let level0 = csp.predict(&scene, &all, &[]).unwrap();
+    // Futures far from level 0's: they must not matter.
+    let mut moved = level0.clone();
+    moved.iter_mut().for_each(|p| p.steps.iter_mut().for_each(|g| g.mean[0] += 7.0));
+    let others: Vec<Option<&mfrbp::policy::Prediction>> = moved.iter().map(Some).collect();
+    let level1 = fccsp.predict(&scene, &all, &others).unwrap();
+    for (a, b) in level0.iter().zip(&level1) {
+        for (x, y) in a.steps.iter().zip(&b.steps) {
+            assert!((x.mean[0] - y.mean[0]).abs() < 1e-4 && (x.mean[1] - y.mean[1]).abs() < 1e-4 && (x.sigma_x - y.sigma_x).abs() < 1e-4);
+        }
+    }
+    // And the future branch is wired: with non-zero decoder weights for it, it matters.
+    let (_, fc_t) = set.tensors().unwrap();
+    let mut fc_t = fc_t.unwrap();
+    let w = fc_t["dec.lstm.weight_ih_l0"].clone();
+    fc_t.insert("dec.lstm.weight_ih_l0".into(), (w + 0.05).unwrap());
+    let changed = mfrbp::policy::nn::FcCsp::new(&config.model, candle_nn::VarBuilder::from_tensors(fc_t, DType::F32, &dev)).unwrap();
+    let other = changed.predict(&scene, &all, &others).unwrap();
+    assert!(other.iter().zip(&level0).any(|(a, b)| (a.steps[24].mean[1] - b.steps[24].mean[1]).abs() > 1e-3));
+}

@@ -91,6 +91,10 @@ impl TrainConfig {
         if !(self.model.pos_scale.is_finite() && self.model.pos_scale > 0.0) {
             return bad(format!("position scale {} must be a positive number", self.model.pos_scale));
         }
+        if self.experiment.has_fccsp() && self.model.neighbour_frame != crate::policy::nn::NeighbourFrame::Own {
+            // FC-CSP's level-0 futures are built relative to each agent's own position.
+            return bad(format!("experiment {} trains FC-CSP, which needs our input convention (neighbour_frame own)", self.experiment.name()));
+        }
         Ok(())
     }
 }

@@ -123,7 +123,7 @@ impl Trainer {
     /// `dropout`: the generator of the dropout masks while training (None: no dropout).
     fn loss(&self, parts: &[PartData], phase: Phase, mut dropout: Option<&mut Rng>) -> Result<(Tensor, usize)> {
         let ps: Vec<Part> = parts.iter().map(|p| Part { scene: &p.scene, targets: &p.level1 }).collect();
-        let mut inp = Inputs::new(&ps, &self.device)?;
+        let mut inp = Inputs::in_frame(&ps, self.cfg.model.neighbour_frame, &self.device)?;
         let truth = Truth::new(parts, &inp, &self.device)?;
         let p = self.cfg.dropout;
         let mut drop = |ctx: Tensor| -> Result<Tensor> {

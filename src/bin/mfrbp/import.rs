@@ -22,6 +22,10 @@ pub struct ImportArgs {
     /// A caveat recorded in config.json and printed with every evaluation of these weights
     #[arg(long)]
     note: Option<String>,
+    /// Also write DIR/rbp/: the CSP with an FC-CSP over it whose future branch contributes
+    /// nothing until trained (level 1 = level 0), for the configurations that need an FC-CSP
+    #[arg(long)]
+    with_fccsp: bool,
 }
 
 pub fn import_torch(args: &ImportArgs) -> Result<()> {
@@ -31,11 +35,12 @@ pub fn import_torch(args: &ImportArgs) -> Result<()> {
     let (set, config) =
         torch_import::import_highway_net(&bytes, &name, args.note.clone(), license).with_context(|| format!("importing {}", args.file.display()))?;
     let dir = args.out.join("csp");
-    set.save(&dir)?;
-    if !args.license.is_empty() {
-        write_license(&args.license, &dir.join("LICENSE"))?;
+    save(&set, &dir, &args.license)?;
+    if args.with_fccsp {
+        let (rbp, _) = torch_import::import_highway_net_rbp(&bytes, &name, args.note.clone(), Some("LICENSE".into()).filter(|_| !args.license.is_empty()))?;
+        save(&rbp, &args.out.join("rbp"), &args.license)?;
+        println!("  wrote {} (CSP + an FC-CSP equal to it until trained)", args.out.join("rbp").display());
     }
-    WeightSet::load(&dir)?.csp(&candle_core::Device::Cpu).context("loading the imported weights back")?;
     let src = &config.imported_from;
     let m = &config.model;
     println!(
@@ -66,6 +71,18 @@ pub fn import_torch(args: &ImportArgs) -> Result<()> {
     if args.license.is_empty() {
         println!("  no --license given: keep the licence of the checkpoint's source with these weights");
     }
+    Ok(())
+}
+
+/// Writes a weight set with its licence and checks that it loads back.
+fn save(set: &WeightSet, dir: &Path, license: &[PathBuf]) -> Result<()> {
+    set.save(dir)?;
+    if !license.is_empty() {
+        write_license(license, &dir.join("LICENSE"))?;
+    }
+    let back = WeightSet::load(dir)?;
+    back.csp(&candle_core::Device::Cpu).context("loading the imported weights back")?;
+    back.fccsp(&candle_core::Device::Cpu)?;
     Ok(())
 }
 

@@ -108,6 +108,11 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         };
         cfg.model.pos_scale = args.pos_scale;
         cfg.model.cv_residual = args.cv_residual;
+        if let Some(dir) = &args.init_from {
+            // What no flag sets comes with the weights (imported ones: the reference's convention).
+            let init = mfrbp::policy::nn::WeightSet::load(dir).with_context(|| format!("--init-from {}", dir.display()))?.model;
+            (cfg.model.neighbour_frame, cfg.model.maneuvers) = (init.neighbour_frame, init.maneuvers);
+        }
         cfg.validate().context("the training options")?;
         let mut t = Trainer::new(cfg)?;
         if let Some(dir) = &args.init_from {

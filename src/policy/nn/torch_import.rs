@@ -547,6 +547,25 @@ pub struct ImportedConfig {
 
 /// A CSP weight set (experiment csp, f32) of a reference highwayNet checkpoint's bytes.
 pub fn import_highway_net(bytes: &[u8], file: &str, note: Option<String>, license: Option<String>) -> Result<(super::WeightSet, ImportedConfig)> {
+    let (config, tensors) = imported(bytes, file, note, license)?;
+    Ok((super::WeightSet::from_tensors(&config, &tensors, None)?, config))
+}
+
+/// The same as an L1-RBP weight set: the imported CSP and an FC-CSP over it that predicts as
+/// it does until trained ([`fccsp_from_csp`]), for the configurations that need an FC-CSP.
+pub fn import_highway_net_rbp(bytes: &[u8], file: &str, note: Option<String>, license: Option<String>) -> Result<(super::WeightSet, ImportedConfig)> {
+    let (mut config, tensors) = imported(bytes, file, note, license)?;
+    if !config.model.maneuvers {
+        return Err(Error::invalid("an FC-CSP over a CSP without maneuvers is not built (FC-CSP decodes maneuver modes)"));
+    }
+    config.experiment = super::Experiment::Rbp;
+    let untrained = "its FC-CSP is untrained (built by fccsp_from_csp): level 1 predicts as level 0";
+    config.note = Some(config.note.map_or(untrained.to_string(), |n| format!("{n}; {untrained}")));
+    let fccsp = fccsp_from_csp(&config.model, &tensors)?;
+    Ok((super::WeightSet::from_tensors(&config, &tensors, Some(&fccsp))?, config))
+}
+
+fn imported(bytes: &[u8], file: &str, note: Option<String>, license: Option<String>) -> Result<(ImportedConfig, Tensors)> {
     let ckpt = read_checkpoint(bytes)?;
     let (model, tensors, notes) = highway_net(&ckpt.tensors)?;
     let config = ImportedConfig {
@@ -565,5 +584,33 @@ pub fn import_highway_net(bytes: &[u8], file: &str, note: Option<String>, licens
         note,
         license,
     };
-    Ok((super::WeightSet::from_tensors(&config, &tensors, None)?, config))
+    Ok((config, tensors))
+}
+
+/// An FC-CSP whose predictions equal `csp`'s (level 1 over the imported level 0, before any
+/// training): the future branch's encoder and pooling start as copies of the history
+/// branch's, and the decoder and maneuver heads get zero weights for its features, so it
+/// contributes nothing until trained.
+pub fn fccsp_from_csp(cfg: &CspConfig, csp: &Tensors) -> Result<Tensors> {
+    let social = cfg.social_dim();
+    let context = social + cfg.dyn_embedding; // FC-CSP's decoder input: [social, dyn, future social, maneuvers]
+    let mut out = Tensors::new();
+    for (name, t) in csp {
+        let widened = match name.as_str() {
+            "dec.lstm.weight_ih_l0" | "dec.op_lat.weight" | "dec.op_lon.weight" => {
+                let rows = t.dim(0)?;
+                let zeros = Tensor::zeros((rows, social), t.dtype(), t.device())?;
+                let rest = t.dim(1)? - context;
+                Tensor::cat(&[&t.narrow(1, 0, context)?, &zeros, &t.narrow(1, context, rest)?], 1)?
+            }
+            _ => t.clone(),
+        };
+        out.insert(name.clone(), widened);
+        for (from, to) in [("enc.", "fut_enc."), ("soc.", "fut_soc.")] {
+            if let Some(rest) = name.strip_prefix(from) {
+                out.insert(format!("{to}{rest}"), t.clone());
+            }
+        }
+    }
+    Ok(out)
 }
