@@ -303,3 +303,32 @@ fn fccsp_over_an_imported_csp_starts_equal_to_it() {
     let other = changed.predict(&scene, &all, &others).unwrap();
     assert!(other.iter().zip(&level0).any(|(a, b)| (a.steps[24].mean[1] - b.steps[24].mean[1]).abs() > 1e-3));
 }
+
+/// The shipped imported set (weights/imported-cslstm/rbp) runs through the JS-facing API in
+/// every configuration, as the npm package's `Predictor.fromSafetensors` would run it.
+#[test]
+fn the_imported_set_predicts_through_the_api() {
+    use mfrbp::api::{AgentInput, Options, Predictor, SceneInput};
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/imported-cslstm/rbp");
+    let set = WeightSet::load(&dir).unwrap();
+    let config: torch_import::ImportedConfig = set.config().unwrap();
+    assert!(config.note.as_deref().unwrap_or_default().contains("NOT held out"));
+    assert_eq!(config.model.neighbour_frame, NeighbourFrame::Target);
+    let predictor = Predictor::with_weights(&set).unwrap();
+    let agents = (0..12u32)
+        .map(|i| {
+            let (x, y0, v) = (1.8 + 3.66 * (i % 3) as f32, 12.0 * (i / 3) as f32, 25.0 + i as f32 * 0.3);
+            AgentInput { id: i + 1, history: (0..16).map(|k| [x, y0 - v * 0.2 * (15 - k) as f32]).collect(), lane: None, length: Some(4.5), width: None }
+        })
+        .collect();
+    let scene = SceneInput { agents, frame: 0 };
+    for options in [r#"{"configuration":"rbp"}"#, r#"{"configuration":"mfrbp","ego":5,"rangeM":60}"#, r#"{"configuration":"rbp","maxLevel":0}"#] {
+        let out = predictor.predict(&scene, &serde_json::from_str::<Options>(options).unwrap()).unwrap();
+        assert!(!out.is_empty(), "{options}");
+        // About 25 m/s for 5 s: the last mean roughly 125 m ahead of the last point.
+        for a in &out {
+            let last = a.mean.last().unwrap()[1];
+            assert!((80.0..170.0).contains(&last), "{options}: agent {} ends at y {last}", a.id);
+        }
+    }
+}
