@@ -332,3 +332,19 @@ fn the_imported_set_predicts_through_the_api() {
         }
     }
 }
+
+/// Training keeps the reference convention for CSP (fine-tuning imported weights) and refuses
+/// it for FC-CSP, whose level-0 futures are built relative to each agent.
+#[test]
+fn training_in_the_target_frame_is_for_csp_only() {
+    use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
+    let model = mfrbp::policy::nn::CspConfig { neighbour_frame: NeighbourFrame::Target, ..Default::default() };
+    let csp = TrainConfig { experiment: Experiment::Csp, model: model.clone(), batch_size: 64, ..Default::default() };
+    assert!(csp.validate().is_ok());
+    let p = common::synthetic();
+    let scenes: Vec<Scene> = (0..p.scenes.len()).map(|k| p.scene(k)).filter(|s| s.len() > 3).take(30).collect();
+    let (loss, n) = Trainer::new(csp).unwrap().step(&scenes, Phase::Nll).unwrap();
+    assert!(loss.is_finite() && n > 0, "a training step in the target frame: loss {loss}, {n} targets");
+    let e = TrainConfig { experiment: Experiment::Rbp, model, ..Default::default() }.validate().map(|_| ()).expect_err("refused").to_string();
+    assert!(e.contains("neighbour_frame own"), "{e}");
+}
