@@ -1,3 +1,4 @@
+#![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! Imported PyTorch highwayNet checkpoints against the reference PyTorch code: the fixtures in
 //! tests/fixtures/torch/ were made once by make_fixtures.py with torch (its version in
 //! TORCH_VERSION) from the reference's model.py; these tests need no torch.
@@ -239,6 +240,7 @@ fn target_frame_inputs_are_the_references() {
     assert!(preds.iter().all(|p| p.steps.len() == FUT_LEN && p.lat_probs.is_some()));
 }
 
+#[cfg(feature = "cli")] // the mfrbp binary
 #[test]
 fn import_torch_writes_a_weight_set_the_library_loads() {
     let out = tempfile::tempdir().unwrap();
@@ -335,6 +337,7 @@ fn the_imported_set_predicts_through_the_api() {
 
 /// Training keeps the reference convention for CSP (fine-tuning imported weights) and refuses
 /// it for FC-CSP, whose level-0 futures are built relative to each agent.
+#[cfg(feature = "cli")] // training is behind the cli feature
 #[test]
 fn training_in_the_target_frame_is_for_csp_only() {
     use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
