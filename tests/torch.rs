@@ -351,3 +351,19 @@ fn training_in_the_target_frame_is_for_csp_only() {
     let e = TrainConfig { experiment: Experiment::Rbp, model, ..Default::default() }.validate().map(|_| ()).expect_err("refused").to_string();
     assert!(e.contains("neighbour_frame own"), "{e}");
 }
+
+/// A model without maneuvers predicts one trajectory, with no maneuver probabilities or modes
+/// (as CV), in either decoding mode.
+#[test]
+fn a_model_without_maneuvers_predicts_one_trajectory() {
+    let (set, config) = torch_import::import_highway_net(&read(&fixtures().join("tiny-nomaneuver-legacy.pt")), "tiny", None, None).unwrap();
+    assert!(!config.model.maneuvers);
+    let scene = common::traffic(10);
+    for modes in [mfrbp::policy::nn::Modes::MostLikely, mfrbp::policy::nn::Modes::All] {
+        let csp = set.csp(&Device::Cpu).unwrap().with_modes(modes);
+        let preds = csp.predict(&scene, &[0, 4, 7], &[]).unwrap();
+        assert_eq!(preds.len(), 3);
+        assert!(preds.iter().all(|p| p.steps.len() == FUT_LEN && p.lat_probs.is_none() && p.lon_probs.is_none() && p.modes.is_empty()));
+        assert!(preds[0].steps.iter().all(|g| g.mean[1].is_finite() && g.sigma_x > 0.0));
+    }
+}
