@@ -6,6 +6,7 @@
 use crate::error::{Error, Result};
 use crate::ngsim::Scene;
 use crate::policy::{Plan, Policy, Prediction};
+use crate::ngsim::samples::EMPTY;
 use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
 
 /// An agent's reasoning level k_i and its policies pi_{i,0..=k_i}.
@@ -40,43 +41,8 @@ impl AgentPrediction {
 /// level min(k_j, k - 1). Agents sharing a policy at a level are predicted in one call.
 pub fn run<'p>(scene: &Scene, mut assign: impl FnMut(&Scene, usize) -> Assignment<'p>) -> Result<Vec<AgentPrediction>> {
     let assignments: Vec<Assignment<'p>> = (0..scene.len()).map(|i| assign(scene, i)).collect();
-    for (i, a) in assignments.iter().enumerate() {
-        if a.policies.len() != a.level + 1 {
-            return Err(Error::invalid(format!(
-                "agent {}: level {} needs {} policies, {} were assigned",
-                scene.agents[i].id,
-                a.level,
-                a.level + 1,
-                a.policies.len()
-            )));
-        }
-    }
-    let max_level = assignments.iter().map(|a| a.level).max().unwrap_or(0);
     let mut predictions: Vec<Vec<Prediction>> = vec![Vec::new(); scene.len()];
-    for k in 0..=max_level {
-        // Group the agents of this level by policy (identity), in order of first appearance.
-        let mut groups: Vec<(&dyn Policy, Vec<usize>)> = Vec::new();
-        for (i, a) in assignments.iter().enumerate().filter(|(_, a)| a.level >= k) {
-            let p = a.policies[k];
-            match groups.iter_mut().find(|(q, _)| std::ptr::addr_eq(*q as *const dyn Policy, p as *const dyn Policy)) {
-                Some((_, members)) => members.push(i),
-                None => groups.push((p, vec![i])),
-            }
-        }
-        // Every agent's highest prediction below level k: level min(k_j, k - 1).
-        let others: Vec<Option<&Prediction>> = predictions.iter().map(|p| p.last()).collect();
-        let mut new = Vec::new();
-        for (policy, targets) in &groups {
-            let out = policy.predict(scene, targets, &others)?;
-            if out.len() != targets.len() {
-                return Err(Error::invalid(format!("policy {} returned {} predictions for {} agents", policy.name(), out.len(), targets.len())));
-            }
-            new.extend(targets.iter().copied().zip(out));
-        }
-        for (i, p) in new {
-            predictions[i].push(p);
-        }
-    }
+    levels(scene, &assignments, &mut predictions, None)?;
     Ok(assignments
         .into_iter()
         .zip(predictions)
@@ -88,6 +54,84 @@ pub fn run<'p>(scene: &Scene, mut assign: impl FnMut(&Scene, usize) -> Assignmen
             predictions,
         })
         .collect())
+}
+
+/// Algorithm 1 over `predictions` (per agent, levels 0..=k_i). With `changed` None every
+/// prediction is computed (`predictions` empty). With `changed` Some, `predictions` holds a
+/// previous run's and only the level-0 predictions of the agents `changed` are stale: it is
+/// Algorithm 1 with memoisation. At level k an agent is recomputed when a neighbour in its
+/// grid changed its highest prediction below k (the only other agents a policy sees), so a
+/// change reaches the k-hop neighbourhood by level k and nothing else is touched.
+/// Returns the indices recomputed at each level.
+pub fn levels(scene: &Scene, assignments: &[Assignment], predictions: &mut [Vec<Prediction>], changed: Option<&[usize]>) -> Result<Vec<Vec<usize>>> {
+    for (i, a) in assignments.iter().enumerate() {
+        if a.policies.len() != a.level + 1 {
+            return Err(Error::invalid(format!(
+                "agent {}: level {} needs {} policies, {} were assigned",
+                scene.agents[i].id,
+                a.level,
+                a.level + 1,
+                a.policies.len()
+            )));
+        }
+        let expected = if changed.is_some() { a.level + 1 } else { 0 };
+        if predictions[i].len() != expected {
+            return Err(Error::invalid(format!("agent {}: {} stored predictions, {expected} expected", scene.agents[i].id, predictions[i].len())));
+        }
+    }
+    if let Some(&i) = changed.into_iter().flatten().find(|&&i| i >= scene.len()) {
+        return Err(Error::invalid(format!("changed agent index {i} is outside the scene ({} agents)", scene.len())));
+    }
+    let max_level = assignments.iter().map(|a| a.level).max().unwrap_or(0);
+    // The agents whose highest prediction so far differs from the previous run's.
+    let mut moved: Vec<bool> = vec![false; scene.len()];
+    let mut recomputed = Vec::with_capacity(max_level + 1);
+    for k in 0..=max_level {
+        let targets: Vec<usize> = match changed {
+            None => (0..scene.len()).filter(|&i| assignments[i].level >= k).collect(),
+            Some(c) if k == 0 => c.to_vec(),
+            Some(_) => (0..scene.len())
+                .filter(|&i| assignments[i].level >= k && scene.grid(i).iter().any(|&n| n != EMPTY && moved[n as usize]))
+                .collect(),
+        };
+        // Group the targets by policy (identity), in order of first appearance.
+        let mut groups: Vec<(&dyn Policy, Vec<usize>)> = Vec::new();
+        for &i in &targets {
+            let p = assignments[i].policies[k];
+            match groups.iter_mut().find(|(q, _)| std::ptr::addr_eq(*q as *const dyn Policy, p as *const dyn Policy)) {
+                Some((_, members)) => members.push(i),
+                None => groups.push((p, vec![i])),
+            }
+        }
+        let mut new = Vec::with_capacity(targets.len());
+        {
+            // Every agent's highest prediction below level k: level min(k_j, k - 1).
+            let others: Vec<Option<&Prediction>> = predictions.iter().map(|p| if k == 0 { None } else { p.get(k - 1).or(p.last()) }).collect();
+            for (policy, members) in &groups {
+                let out = policy.predict(scene, members, &others)?;
+                if out.len() != members.len() {
+                    return Err(Error::invalid(format!("policy {} returned {} predictions for {} agents", policy.name(), out.len(), members.len())));
+                }
+                new.extend(members.iter().copied().zip(out));
+            }
+        }
+        // An agent above this level now shows its level-k prediction: moved only if recomputed.
+        for (i, a) in assignments.iter().enumerate() {
+            if a.level >= k {
+                moved[i] = false;
+            }
+        }
+        for (i, p) in new {
+            if changed.is_some() {
+                predictions[i][k] = p;
+            } else {
+                predictions[i].push(p);
+            }
+            moved[i] = true;
+        }
+        recomputed.push(targets);
+    }
+    Ok(recomputed)
 }
 
 /// The three policies of the paper's experiments.
@@ -151,14 +195,9 @@ impl Configuration {
         if self.max_level() > MAX_LEVEL {
             return Err(Error::invalid(format!("maximum level {} is too high: at most {MAX_LEVEL}", self.max_level())));
         }
-        let rbp = |level: usize| {
-            let mut p = vec![policies.csp];
-            p.extend(std::iter::repeat_n(policies.fccsp, level));
-            Assignment { level, policies: p }
-        };
         match self {
             Configuration::Rbp { max_level } => {
-                let agents = run(scene, |_, _| rbp(*max_level))?;
+                let agents = run(scene, |_, _| rbp_assignment(*max_level, policies))?;
                 Ok(ScenePrediction { scene: scene.clone(), roles: vec![EgoRole::Full; agents.len()], agents })
             }
             Configuration::Mfrbp { ego, range_ft, max_level } | Configuration::Planning { ego, range_ft, max_level, .. } => {
@@ -168,14 +207,51 @@ impl Configuration {
                     plan.insert(*ego, points.clone())?;
                 }
                 let roles = ego_roles(&sub, ego_at, *range_ft, matches!(self, Configuration::Planning { .. }));
-                let agents = run(&sub, |_, i| match roles[i] {
-                    EgoRole::Plan => Assignment { level: 0, policies: vec![&plan] },
-                    EgoRole::Periphery => Assignment { level: 0, policies: vec![policies.cv] },
-                    EgoRole::Full => rbp(*max_level),
-                })?;
+                let agents = run(&sub, |_, i| role_assignment(roles[i], *max_level, policies, &plan))?;
                 Ok(ScenePrediction { scene: sub, agents, roles })
             }
         }
+    }
+}
+
+/// RBP's assignment: CSP at level 0, FC-CSP above.
+fn rbp_assignment(level: usize, policies: Policies) -> Assignment {
+    let mut p = vec![policies.csp];
+    p.extend(std::iter::repeat_n(policies.fccsp, level));
+    Assignment { level, policies: p }
+}
+
+/// The assignment of an agent of an ego-centric scene by its role.
+fn role_assignment<'p>(role: EgoRole, max_level: usize, policies: Policies<'p>, plan: &'p Plan) -> Assignment<'p> {
+    match role {
+        EgoRole::Plan => Assignment { level: 0, policies: vec![plan] },
+        EgoRole::Periphery => Assignment { level: 0, policies: vec![policies.cv] },
+        EgoRole::Full => rbp_assignment(max_level, policies),
+    }
+}
+
+impl ScenePrediction {
+    /// The index of the planning ego, if this is a planning-aware prediction.
+    pub fn ego_at(&self) -> Option<usize> {
+        self.roles.iter().position(|&r| r == EgoRole::Plan)
+    }
+
+    /// Replaces the planning ego's plan and recomputes only what it reaches (see [`levels`]):
+    /// the same predictions as [`Configuration::predict`] with the new plan, `policies`
+    /// being those of the first prediction. Returns the indices recomputed per level (level
+    /// 0: the ego). On an error (a bad plan, a failing policy) nothing is changed.
+    pub fn replan(&mut self, points: Vec<[f32; 2]>, policies: Policies) -> Result<Vec<Vec<usize>>> {
+        let ego_at = self.ego_at().ok_or_else(|| Error::invalid("only a planning-aware prediction has a plan to change"))?;
+        let max_level = self.agents.iter().map(|a| a.level).max().unwrap_or(0);
+        let mut plan = Plan::new();
+        plan.insert(self.agents[ego_at].id, points)?;
+        let assignments: Vec<Assignment> = self.roles.iter().map(|&r| role_assignment(r, max_level, policies, &plan)).collect();
+        let mut predictions: Vec<Vec<Prediction>> = self.agents.iter().map(|a| a.predictions.clone()).collect();
+        let recomputed = levels(&self.scene, &assignments, &mut predictions, Some(&[ego_at]))?;
+        for (a, p) in self.agents.iter_mut().zip(predictions) {
+            a.predictions = p;
+        }
+        Ok(recomputed)
     }
 }
 

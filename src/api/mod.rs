@@ -8,18 +8,23 @@
 
 use serde::{Deserialize, Serialize};
 
+mod plan;
 mod predictor;
+mod session;
 
+pub use plan::{Direction, LaneInput, PlanInput};
 pub use predictor::{Models, Predictor};
+pub use session::{PlanSession, PlanUpdate};
 
 use crate::error::{Error, Result};
 use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene};
 use crate::policy::nn::Experiment;
-use crate::policy::Gaussian;
-use crate::scheduler::{Configuration, EgoRole, ScenePrediction};
-use crate::units::{FRAME_S, HIST_FRAMES, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP};
+use crate::policy::maneuver::Road;
+use crate::policy::{Gaussian, Prediction};
+use crate::scheduler::{AgentPrediction, Configuration, EgoRole, ScenePrediction};
+use crate::units::{FRAME_S, FUT_LEN, HIST_FRAMES, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct AgentInput {
     pub id: u32,
@@ -30,14 +35,22 @@ pub struct AgentInput {
     /// Metres.
     pub length: Option<f32>,
     pub width: Option<f32>,
+    /// The recorded future where known: [x, y] metres at 5 Hz from t + 0.2 s, up to 25
+    /// points (the planning ego's plan `{"kind": "recorded"}`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub future: Option<Vec<[f32; 2]>>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct SceneInput {
     pub agents: Vec<AgentInput>,
     #[serde(default)]
     pub frame: u32,
+    /// The road's lanes (as a replay's `lanes`), for plans: lane changes and the road's
+    /// extent. Absent: 12 ft lanes from x = 0 for the agents' lanes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lanes: Option<Vec<LaneInput>>,
 }
 
 /// A configuration of the JS API by name: "rbp", "mfrbp" or "planning", each run with the
@@ -84,13 +97,18 @@ pub struct Options {
     pub ego: Option<u32>,
     /// Sensor range (metres) of mfrbp and planning.
     pub range_m: Option<f32>,
-    /// The ego's plan (planning): [x, y] metres at 5 Hz from t + 0.2 s, 1 to 25 points.
-    pub plan: Option<Vec<[f32; 2]>>,
+    /// The ego's plan (planning): points ([x, y] metres at 5 Hz from t + 0.2 s, 1 to 25) or
+    /// a maneuver; see [`PlanInput`].
+    #[serde(default, deserialize_with = "plan::deserialize_plan")]
+    pub plan: Option<PlanInput>,
     /// Default 1.
     pub max_level: Option<usize>,
     /// Include all 6 maneuver modes of the multimodal policies.
     #[serde(default)]
     pub all_modes: bool,
+    /// Include every level's prediction of each agent (`levels`), not only the last.
+    #[serde(default)]
+    pub all_levels: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -120,6 +138,26 @@ pub struct AgentOutput {
     pub lat_probs: Option<[f32; 3]>,
     pub lon_probs: Option<[f32; 2]>,
     pub modes: Option<Vec<ModeOutput>>,
+    /// How far (metres) the 5 s mean moved from the agent's level below (level k against
+    /// k - 1); None at level 0.
+    pub shift_m: Option<f64>,
+    /// The planning ego only: per point, whether it extends a plan that ended earlier (at the
+    /// velocity of its last step) rather than being planned.
+    pub extrapolated: Option<Vec<bool>>,
+    /// With `allLevels`: the prediction at each level 0..=level.
+    pub levels: Option<Vec<LevelOutput>>,
+}
+
+/// One level's prediction of an agent (`allLevels`).
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct LevelOutput {
+    pub level: usize,
+    pub policy: String,
+    pub mean: Vec<[f64; 2]>,
+    pub sigma: Vec<[f32; 3]>,
+    /// As [`AgentOutput::shift_m`], for this level.
+    pub shift_m: Option<f64>,
 }
 
 // The models are invariant to a shift along the road, so `predict` works with y measured
@@ -181,19 +219,38 @@ fn scene_from(input: &SceneInput, y0: f64) -> Result<Scene> {
                 Some(x) => Ok(x / M_PER_FT),
                 None => Ok(0.0),
             };
-            Ok(Agent { id: a.id, lane, length: size(a.length, "length")?, width: size(a.width, "width")?, hist, fut: Vec::new(), maneuver: None, split: None })
+            let fut = match &a.future {
+                Some(f) if f.len() > FUT_LEN => return Err(bad(format!("future has {} points; at most {FUT_LEN} (5 Hz, 5 s)", f.len()))),
+                Some(f) => match f.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
+                    Some(i) => return Err(bad(format!("future point {i} is not finite"))),
+                    None => f.iter().map(|&p| ft(p, y0)).collect(),
+                },
+                None => Vec::new(),
+            };
+            Ok(Agent { id: a.id, lane, length: size(a.length, "length")?, width: size(a.width, "width")?, hist, fut, maneuver: None, split: None })
         })
         .collect::<Result<Vec<_>>>()?;
     Scene::new(input.frame, agents)
 }
 
-/// The library's configuration of JS options.
-pub fn configuration_of(o: &Options) -> Result<Configuration> {
-    configuration_from(o, 0.0)
+/// The library's configuration of JS options for a JS scene (a plan's maneuver starts from
+/// the ego's state in it).
+pub fn configuration_of(o: &Options, scene: &SceneInput) -> Result<Configuration> {
+    Ok(configured(scene, o, 0.0)?.config)
 }
 
-/// `configuration_of` with the plan's y measured from `y0` metres.
-fn configuration_from(o: &Options, y0: f64) -> Result<Configuration> {
+/// A JS scene and options in the library's terms, y measured from `y0` metres.
+struct Configured {
+    scene: Scene,
+    config: Configuration,
+    road: Road,
+    /// The planning ego's points that were planned (the rest extends them).
+    planned: Option<usize>,
+}
+
+fn configured(input: &SceneInput, o: &Options, y0: f64) -> Result<Configured> {
+    let scene = scene_from(input, y0)?;
+    let road = plan::road_of(input, &scene)?;
     let max_level = o.max_level.unwrap_or(1);
     let name = o.configuration.name();
     let ego = || o.ego.ok_or_else(|| Error::invalid(format!("configuration {name:?} needs an ego id")));
@@ -201,14 +258,18 @@ fn configuration_from(o: &Options, y0: f64) -> Result<Configuration> {
         Some(r) => Ok(r / M_PER_FT),
         None => Err(Error::invalid(format!("configuration {name:?} needs rangeM (the sensor range in metres)"))),
     };
-    match o.configuration {
-        ConfigurationKind::Rbp => Ok(Configuration::Rbp { max_level }),
-        ConfigurationKind::Mfrbp => Ok(Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }),
+    let (config, planned) = match o.configuration {
+        ConfigurationKind::Rbp => (Configuration::Rbp { max_level }, None),
+        ConfigurationKind::Mfrbp => (Configuration::Mfrbp { ego: ego()?, range_ft: range_ft()?, max_level }, None),
         ConfigurationKind::Planning => {
-            let plan = o.plan.as_ref().ok_or_else(|| Error::invalid("configuration \"planning\" needs the ego's plan"))?;
-            Ok(Configuration::Planning { ego: ego()?, range_ft: range_ft()?, max_level, plan: plan.iter().map(|&p| ft(p, y0)).collect() })
+            let input = o.plan.as_ref().ok_or_else(|| Error::invalid("configuration \"planning\" needs the ego's plan"))?;
+            let (ego, range_ft) = (ego()?, range_ft()?);
+            let plan = plan::points_of(input, &scene, ego, &road, y0)?;
+            let planned = plan.len();
+            (Configuration::Planning { ego, range_ft, max_level, plan }, Some(planned))
         }
-    }
+    };
+    Ok(Configured { scene, config, road, planned })
 }
 
 fn steps_m(steps: &[Gaussian], y0: f64) -> (Vec<[f64; 2]>, Vec<[f32; 3]>) {
@@ -217,26 +278,74 @@ fn steps_m(steps: &[Gaussian], y0: f64) -> (Vec<[f64; 2]>, Vec<[f32; 3]>) {
     (mean, sigma)
 }
 
+/// The 5 s mean's distance (metres) between two predictions.
+fn shift_m(a: &Prediction, b: &Prediction) -> Option<f64> {
+    let (p, q) = (a.steps.last()?.mean, b.steps.last()?.mean);
+    let (dx, dy) = (f64::from(p[0] - q[0]), f64::from(p[1] - q[1]));
+    Some((dx * dx + dy * dy).sqrt() * f64::from(M_PER_FT))
+}
+
+/// What the outputs include.
+#[derive(Debug, Clone, Copy)]
+struct Include {
+    all_modes: bool,
+    all_levels: bool,
+    /// The planning ego's planned points (the rest are flagged extrapolated).
+    planned: Option<usize>,
+}
+
+impl Include {
+    fn of(o: &Options, planned: Option<usize>) -> Include {
+        Include { all_modes: o.all_modes, all_levels: o.all_levels, planned }
+    }
+}
+
 /// The JS outputs of a configured prediction whose scene had y measured from `y0` metres.
-fn outputs(out: &ScenePrediction, y0: f64, all_modes: bool) -> Vec<AgentOutput> {
-    out.agents
-        .iter()
-        .zip(&out.roles)
-        .map(|(a, &role)| {
-            let p = a.prediction();
-            let (mean, sigma) = steps_m(&p.steps, y0);
-            let modes = all_modes.then(|| {
-                p.modes
-                    .iter()
-                    .map(|md| {
-                        let (mean, sigma) = steps_m(&md.steps, y0);
-                        ModeOutput { lat: md.lat, lon: md.lon, probability: md.probability, mean, sigma }
-                    })
-                    .collect()
-            });
-            AgentOutput { id: a.id, level: a.level, policy: a.policy().to_string(), role, mean, sigma, lat_probs: p.lat_probs, lon_probs: p.lon_probs, modes }
-        })
-        .collect()
+fn outputs(out: &ScenePrediction, y0: f64, include: Include) -> Vec<AgentOutput> {
+    out.agents.iter().zip(&out.roles).map(|(a, &role)| output(a, role, y0, include)).collect()
+}
+
+fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> AgentOutput {
+    let p = a.prediction();
+    let (mean, sigma) = steps_m(&p.steps, y0);
+    let modes = include.all_modes.then(|| {
+        p.modes
+            .iter()
+            .map(|md| {
+                let (mean, sigma) = steps_m(&md.steps, y0);
+                ModeOutput { lat: md.lat, lon: md.lon, probability: md.probability, mean, sigma }
+            })
+            .collect()
+    });
+    let shift = |k: usize| if k == 0 { None } else { shift_m(&a.predictions[k], &a.predictions[k - 1]) };
+    let levels = include.all_levels.then(|| {
+        a.predictions
+            .iter()
+            .enumerate()
+            .map(|(k, pk)| {
+                let (mean, sigma) = steps_m(&pk.steps, y0);
+                LevelOutput { level: k, policy: a.policies[k].clone(), mean, sigma, shift_m: shift(k) }
+            })
+            .collect()
+    });
+    let extrapolated = match (role, include.planned) {
+        (EgoRole::Plan, Some(n)) => Some((0..p.steps.len()).map(|k| k >= n).collect()),
+        _ => None,
+    };
+    AgentOutput {
+        id: a.id,
+        level: a.level,
+        policy: a.policy().to_string(),
+        role,
+        mean,
+        sigma,
+        lat_probs: p.lat_probs,
+        lon_probs: p.lon_probs,
+        modes,
+        shift_m: shift(a.predictions.len() - 1),
+        extrapolated,
+        levels,
+    }
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -1,7 +1,7 @@
 //! The Predictor: the weights of each configuration and the one way to predict a JS scene
 //! with them. wasm's `Predictor`, the CLI's `predict` and the benchmarks wrap it.
 
-use super::{configuration_from, outputs, scene_from, y_origin, AgentOutput, ConfigurationKind, Options, SceneInput};
+use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Include, Options, PlanSession, SceneInput};
 use crate::error::{Error, Result};
 use crate::policy::nn::{Experiment, WeightSet};
 use crate::policy::{Csp, Cv, FcCsp, Modes};
@@ -56,17 +56,27 @@ impl Predictor {
         }
     }
 
+    /// The CV policy and the networks of `options`' configuration, decoding the modes it asks for.
+    pub(super) fn policies(&self, options: &Options) -> (Cv, Csp, FcCsp) {
+        let ms = self.models(options.configuration);
+        // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
+        let modes = if options.all_modes { Modes::All } else { Modes::MostLikely };
+        (self.cv.clone(), ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes))
+    }
+
     /// Predicts a JS scene under `options` with the weights of its configuration: one output
     /// per predicted agent (for MFRBP and planning, those within the sensor range).
     pub fn predict(&self, scene: &SceneInput, options: &Options) -> Result<Vec<AgentOutput>> {
-        let ms = self.models(options.configuration);
         let y0 = y_origin(scene);
-        let lib_scene = scene_from(scene, y0)?;
-        let config = configuration_from(options, y0)?;
-        // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
-        let modes = if options.all_modes { Modes::All } else { Modes::MostLikely };
-        let (csp, fccsp) = (ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes));
-        let out = config.predict(&lib_scene, Policies { cv: &self.cv, csp: &csp, fccsp: &fccsp })?;
-        Ok(outputs(&out, y0, options.all_modes))
+        let c = configured(scene, options, y0)?;
+        let (cv, csp, fccsp) = self.policies(options);
+        let out = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp: &fccsp })?;
+        Ok(outputs(&out, y0, Include::of(options, c.planned)))
+    }
+
+    /// A planning-aware prediction kept for plan changes: [`PlanSession::update_plan`]
+    /// recomputes only the agents a new plan reaches. `options` must be "planning".
+    pub fn prepare(&self, scene: &SceneInput, options: &Options) -> Result<PlanSession> {
+        PlanSession::new(self, scene, options)
     }
 }

@@ -5,6 +5,8 @@
 //! module and [`cv`] and [`plan`] need no candle; the networks live in [`nn`].
 
 pub mod cv;
+pub mod maneuver;
+pub mod memo;
 pub mod nn;
 pub mod plan;
 

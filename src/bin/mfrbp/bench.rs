@@ -57,6 +57,21 @@ pub enum Bench {
         #[arg(long, value_name = "FILE")]
         scene_out: Option<PathBuf>,
     },
+    /// Latency of a full planning-aware prediction and of a plan update (median, p90) of the
+    /// dense scene at 60 m and 200 m, and the agents each recomputed; tests/bench/plan.sh runs
+    /// the same in WebAssembly (Node)
+    Plan {
+        #[arg(long, default_value_t = 40)]
+        agents: usize,
+        #[arg(long, default_value_t = 50)]
+        runs: usize,
+        /// Maximum level
+        #[arg(long, default_value_t = 1)]
+        max_level: usize,
+        /// Sensor ranges, metres
+        #[arg(long, value_delimiter = ',', default_value = "60,200")]
+        range_m: Vec<f32>,
+    },
 }
 
 /// Where `bench prepare`'s input comes from.
@@ -82,6 +97,7 @@ pub fn run(bench: Bench) -> Result<()> {
         Bench::Train { batch, steps, threads } => train(batch, steps, threads),
         Bench::Prepare { rows, files, dir, source } => prepare(rows, files, &dir, source),
         Bench::Predict { agents, runs, range_m, scene_out } => predict(agents, runs, range_m, scene_out.as_deref()),
+        Bench::Plan { agents, runs, max_level, range_m } => plan(agents, runs, max_level, &range_m),
     }
 }
 
@@ -224,10 +240,10 @@ pub fn dense_scene(n: usize) -> SceneInput {
                 let back = (15 - t) as f32 * DT_S;
                 [x0 - drift * back, y0 - v * back]
             });
-            AgentInput { id: i as u32 + 1, history: history.collect(), lane: Some(lane as u8 + 1), length: Some(4.5), width: Some(1.8) }
+            AgentInput { id: i as u32 + 1, history: history.collect(), lane: Some(lane as u8 + 1), length: Some(4.5), width: Some(1.8), future: None }
         })
         .collect();
-    SceneInput { agents, frame: 0 }
+    SceneInput { agents, frame: 0, lanes: None }
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -264,5 +280,53 @@ fn predict(agents: usize, runs: usize, range_m: f32, scene_out: Option<&Path>) -
         let label = if name == "rbp" { "L1-RBP".to_string() } else { format!("L1-MFRBP {range_m} m") };
         println!("{label:<28} {:>10.1} {:>10.1} {:>8}", percentile(&times, 0.5), percentile(&times, 0.9), out.len());
     }
+    Ok(())
+}
+
+/// Median and p90 (ms) of `runs` calls of `f`.
+fn timed(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64)> {
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t = Instant::now();
+        f()?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok((percentile(&times, 0.5), percentile(&times, 0.9)))
+}
+
+/// The plans a plan benchmark alternates between (the JS API's JSON): each update changes the plan.
+pub const BENCH_PLANS: [&str; 2] = [r#"{"kind":"laneChange","direction":"left","durationS":4}"#, r#"{"kind":"brake","accelMps2":3}"#];
+
+fn plan(agents: usize, runs: usize, max_level: usize, ranges: &[f32]) -> Result<()> {
+    let scene = dense_scene(agents);
+    let predictor = Predictor::embedded()?;
+    let ego = agents as u32 / 2;
+    let plans: Vec<api::PlanInput> = BENCH_PLANS.iter().map(|p| Ok(api::PlanInput::from_json(serde_json::from_str(p)?)?)).collect::<Result<_>>()?;
+    println!(
+        "native (threads: RAYON_NUM_THREADS={}), planning-aware L{max_level}-MFRBP, {agents} agents, ego {ego}, {runs} runs; updates alternate {}",
+        std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into()),
+        BENCH_PLANS.join(" / ")
+    );
+    println!("{:<10} {:>8} {:>14} {:>11} {:>16} {:>13} {:>22}", "range", "agents", "full median ms", "full p90 ms", "update median ms", "update p90 ms", "recomputed per level");
+    for &range_m in ranges {
+        let options: Options = serde_json::from_str(&format!(r#"{{"configuration":"planning","ego":{ego},"rangeM":{range_m},"maxLevel":{max_level},"plan":{}}}"#, BENCH_PLANS[0]))?;
+        let mut n = 0;
+        let (full, full_p90) = timed(runs, || {
+            n = predictor.predict(&scene, &options)?.len();
+            Ok(())
+        })?;
+        let mut session = predictor.prepare(&scene, &options)?;
+        let mut recomputed = Vec::new();
+        let mut k = 0;
+        let (update, update_p90) = timed(runs, || {
+            k += 1;
+            recomputed = session.update_plan(&plans[k % 2])?.recomputed;
+            Ok(())
+        })?;
+        let per_level: Vec<String> = recomputed.iter().map(|l| l.len().to_string()).collect();
+        println!("{:<10} {n:>8} {full:>14.2} {full_p90:>11.2} {update:>16.2} {update_p90:>13.2} {:>22}", format!("{range_m} m"), per_level.join(" + "));
+    }
+    println!("(full: every agent in range at every level up to its own; recomputed per level: level 0 is the ego's plan)");
     Ok(())
 }

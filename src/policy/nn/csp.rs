@@ -195,8 +195,17 @@ impl Csp {
 
     /// The history context of each target: (B, social 80 + dynamics 32).
     pub fn context(&self, inp: &Inputs) -> Result<Tensor> {
-        let hist = scale(&inp.hist, self.cfg.pos_scale)?;
-        let enc = self.enc.forward(&hist)?;
+        self.context_of(inp, &self.encode_histories(&inp.hist)?)
+    }
+
+    /// Encodings (N, encoder) of own-relative histories (N, 16, 2); each row depends on its
+    /// history alone, so a row can be reused wherever that history is encoded again.
+    pub fn encode_histories(&self, hist: &Tensor) -> Result<Tensor> {
+        Ok(self.enc.forward(&scale(hist, self.cfg.pos_scale)?)?)
+    }
+
+    /// [`Csp::context`] from the encodings of `inp.hist`'s rows.
+    pub fn context_of(&self, inp: &Inputs, enc: &Tensor) -> Result<Tensor> {
         let dynamics = leaky(&self.dyn_emb.forward(&enc.index_select(&inp.targets, 0)?)?, self.cfg.leaky_slope)?;
         let social = self.soc.forward(&enc, &inp.grid)?;
         Ok(Tensor::cat(&[social, dynamics], 1)?)

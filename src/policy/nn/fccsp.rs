@@ -44,6 +44,10 @@ impl FcCsp {
         self.base.config()
     }
 
+    pub fn device(&self) -> &Device {
+        self.base.device()
+    }
+
     /// The same model decoding `modes` in [`Policy::predict`].
     pub fn with_modes(mut self, modes: Modes) -> Self {
         self.base = self.base.with_modes(modes);
@@ -61,9 +65,28 @@ impl FcCsp {
     /// the encoded agents' predicted futures.
     pub fn context(&self, inp: &Inputs) -> Result<Tensor> {
         let fut = inp.fut.as_ref().ok_or_else(|| Error::invalid("FC-CSP needs the neighbours' predicted futures"))?;
-        let fut = (fut / self.config().pos_scale as f64)?;
-        let fut_social = self.fut_soc.forward(&self.fut_enc.forward(&fut)?, &inp.grid)?;
-        Ok(Tensor::cat(&[self.base.context(inp)?, fut_social], 1)?)
+        self.context_of(inp, &self.encode_histories(&inp.hist)?, &self.encode_futures(fut)?)
+    }
+
+    /// As [`Csp::encode_histories`], with FC-CSP's history encoder.
+    pub fn encode_histories(&self, hist: &Tensor) -> Result<Tensor> {
+        self.base.encode_histories(hist)
+    }
+
+    /// Encodings (N, encoder) of own-relative predicted futures (N, 25, 2), row by row.
+    pub fn encode_futures(&self, fut: &Tensor) -> Result<Tensor> {
+        Ok(self.fut_enc.forward(&(fut / self.config().pos_scale as f64)?)?)
+    }
+
+    /// [`FcCsp::context`] from the encodings of `inp.hist`'s and `inp.fut`'s rows.
+    pub fn context_of(&self, inp: &Inputs, hist_enc: &Tensor, fut_enc: &Tensor) -> Result<Tensor> {
+        let fut_social = self.fut_soc.forward(fut_enc, &inp.grid)?;
+        Ok(Tensor::cat(&[self.base.context_of(inp, hist_enc)?, fut_social], 1)?)
+    }
+
+    /// The targets' predictions from their context, decoding the modes this model is set to.
+    pub(crate) fn predict_context(&self, inp: &Inputs, parts: &[Part], ctx: &Tensor) -> Result<Vec<Prediction>> {
+        self.base.predict_context(inp, parts, ctx)
     }
 
     pub fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
@@ -90,6 +113,6 @@ impl Policy for FcCsp {
         }
         let parts = [Part { scene, targets }];
         let inp = Inputs::new(&parts, self.base.device())?.with_predictions(&parts, &[others])?;
-        self.base.predict_context(&inp, &parts, &self.context(&inp)?)
+        self.predict_context(&inp, &parts, &self.context(&inp)?)
     }
 }

@@ -1,0 +1,107 @@
+//! The planning ego's plan in the JS API: its JSON (points or a maneuver, in metres; the
+//! page keeps it in its URL) and its conversion to the library's points.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use super::ft;
+use crate::error::{Error, Result};
+use crate::ngsim::Scene;
+use crate::policy::maneuver::{LaneSpan, PlanSpec, Road, Side};
+use crate::units::M_PER_FT;
+
+/// Default duration of a lane change, seconds.
+pub const LANE_CHANGE_S: f32 = 4.0;
+/// Default deceleration of "brake" and acceleration of "speed up", m/s^2.
+pub const BRAKE_DEFAULT_MPS2: f32 = 3.0;
+pub const SPEED_UP_DEFAULT_MPS2: f32 = 1.5;
+
+/// The ego's plan, metres. JSON: an array of points (as `points`), or an object with `kind`:
+/// `{"kind": "points", "points": [[x, y], ...]}` (1 to 25 points at 5 Hz from t + 0.2 s; a
+/// shorter list is extended at the velocity of its last step, and the extension is flagged),
+/// `{"kind": "recorded"}` (the ego's `future` in the scene, extended likewise),
+/// `{"kind": "keepLane", "durationS"?: 3}`, `{"kind": "laneChange", "direction": "left" |
+/// "right", "durationS"?: 4}`, `{"kind": "brake", "accelMps2"?: 3}` (0.5 to 8),
+/// `{"kind": "speedUp", "accelMps2"?: 1.5}` (0.5 to 3), `{"kind": "drag", "end": [x, y],
+/// "mid"?: [x, y]}` (the 5 s point and the 2.5 s point of a smooth path).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "camelCase", rename_all_fields = "camelCase", deny_unknown_fields)]
+pub enum PlanInput {
+    Points { points: Vec<[f32; 2]> },
+    Recorded,
+    KeepLane { duration_s: Option<f32> },
+    LaneChange { direction: Direction, duration_s: Option<f32> },
+    Brake { accel_mps2: Option<f32> },
+    SpeedUp { accel_mps2: Option<f32> },
+    Drag { end: [f32; 2], mid: Option<[f32; 2]> },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    Left,
+    Right,
+}
+
+/// One lane of the road (a replay's `lanes` entry): NGSIM Lane_ID (1 = leftmost) and its
+/// lateral extent, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaneInput {
+    pub id: u8,
+    pub left: f32,
+    pub center: f32,
+    pub right: f32,
+}
+
+impl PlanInput {
+    /// A plan from its JSON: an array of points or an object with `kind`.
+    pub fn from_json(value: serde_json::Value) -> Result<PlanInput> {
+        let what = if value.is_array() { "an array of [x, y] points" } else { "a plan object" };
+        let parsed = if value.is_array() { serde_json::from_value(value).map(|points| PlanInput::Points { points }) } else { serde_json::from_value(value) };
+        parsed.map_err(|e| Error::invalid(format!("plan ({what}): {e}")))
+    }
+}
+
+/// `Options::plan`'s deserializer: [`PlanInput::from_json`].
+pub(super) fn deserialize_plan<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<PlanInput>, D::Error> {
+    match Option::<serde_json::Value>::deserialize(d)? {
+        None | Some(serde_json::Value::Null) => Ok(None),
+        Some(v) => PlanInput::from_json(v).map(Some).map_err(serde::de::Error::custom),
+    }
+}
+
+/// The road of a JS scene: its lanes, else 12 ft lanes for the agents' lanes.
+pub(super) fn road_of(input: &super::SceneInput, scene: &Scene) -> Result<Road> {
+    match &input.lanes {
+        Some(lanes) => {
+            let f = 1.0 / M_PER_FT;
+            Road::new(lanes.iter().map(|l| LaneSpan { id: l.id, left: l.left * f, center: l.center * f, right: l.right * f }).collect())
+                .map_err(|e| Error::invalid(format!("scene lanes: {e}")))
+        }
+        None => {
+            let lanes = scene.agents.iter().map(|a| a.lane);
+            Ok(Road::of_lane_ids(lanes.clone().min().unwrap_or(1), lanes.max().unwrap_or(1)))
+        }
+    }
+}
+
+/// The plan's points (feet, y from `y0` metres) for the agent `ego` of `scene`.
+pub(super) fn points_of(input: &PlanInput, scene: &Scene, ego: u32, road: &Road, y0: f64) -> Result<Vec<[f32; 2]>> {
+    let agent = scene.index_of(ego).map(|i| &scene.agents[i]).ok_or_else(|| Error::invalid(format!("the plan's ego {ego} is not in the scene")))?;
+    let spec = match *input {
+        PlanInput::Points { ref points } => PlanSpec::Points(points.iter().map(|&p| ft(p, y0)).collect()),
+        PlanInput::Recorded if agent.fut.is_empty() => {
+            return Err(Error::invalid(format!("plan \"recorded\": agent {ego} has no recorded future in the scene (its `future`)")))
+        }
+        PlanInput::Recorded => PlanSpec::Points(agent.fut.clone()),
+        PlanInput::KeepLane { duration_s } => PlanSpec::KeepLane { duration_s: duration_s.unwrap_or(crate::policy::maneuver::KEEP_LANE_S) },
+        PlanInput::LaneChange { direction, duration_s } => {
+            let side = if direction == Direction::Left { Side::Left } else { Side::Right };
+            PlanSpec::LaneChange { side, duration_s: duration_s.unwrap_or(LANE_CHANGE_S) }
+        }
+        PlanInput::Brake { accel_mps2 } => PlanSpec::Brake { mps2: accel_mps2.unwrap_or(BRAKE_DEFAULT_MPS2) },
+        PlanInput::SpeedUp { accel_mps2 } => PlanSpec::SpeedUp { mps2: accel_mps2.unwrap_or(SPEED_UP_DEFAULT_MPS2) },
+        PlanInput::Drag { end, mid } => PlanSpec::Drag { end: ft(end, y0), mid: mid.map(|m| ft(m, y0)) },
+    };
+    spec.points(agent, road)
+}
