@@ -4,9 +4,9 @@
 //! The scheduler sees models only through [`Policy`]; it knows nothing of candle.
 
 use crate::error::{Error, Result};
+use crate::ngsim::samples::EMPTY;
 use crate::ngsim::Scene;
 use crate::policy::{Plan, Policy, Prediction};
-use crate::ngsim::samples::EMPTY;
 use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
 
 /// An agent's reasoning level k_i and its policies pi_{i,0..=k_i}.
@@ -90,9 +90,7 @@ pub fn levels(scene: &Scene, assignments: &[Assignment], predictions: &mut [Vec<
         let targets: Vec<usize> = match changed {
             None => (0..scene.len()).filter(|&i| assignments[i].level >= k).collect(),
             Some(c) if k == 0 => c.to_vec(),
-            Some(_) => (0..scene.len())
-                .filter(|&i| assignments[i].level >= k && scene.grid(i).iter().any(|&n| n != EMPTY && moved[n as usize]))
-                .collect(),
+            Some(_) => (0..scene.len()).filter(|&i| assignments[i].level >= k && scene.grid(i).iter().any(|&n| n != EMPTY && moved[n as usize])).collect(),
         };
         // Group the targets by policy (identity), in order of first appearance.
         let mut groups: Vec<(&dyn Policy, Vec<usize>)> = Vec::new();

@@ -3,7 +3,7 @@
 
 use wasm_bindgen::prelude::*;
 
-use crate::api::{self, Options, ReadNgsimOptions, SceneInput};
+use crate::api::{self, Options, PlanInput, ReadNgsimOptions, SceneInput};
 use crate::policy::nn::WeightSet;
 
 #[wasm_bindgen(typescript_custom_section)]
@@ -19,23 +19,51 @@ export interface AgentInput {
   /** Metres. */
   length?: number;
   width?: number;
+  /** The recorded future where known: up to 25 points at 5 Hz from t + 0.2 s (plan "recorded"). */
+  future?: Point[];
 }
+/** A lane as a replay's `lanes` entry: NGSIM Lane_ID (1 = leftmost), lateral extent in metres. */
+export interface LaneInput { id: number; left: number; center: number; right: number }
 export interface SceneInput {
   agents: AgentInput[];
   frame?: number;
+  /** The road's lanes, for plans (lane changes, the road's extent); absent: 12 ft lanes from
+   * x = 0 for the agents' lanes. */
+  lanes?: LaneInput[];
 }
+/** The planning ego's plan: points (metres, 5 Hz from t + 0.2 s, 1 to 25; a shorter list is
+ * extended at its last step's velocity, flagged in `extrapolated`) or a maneuver from the ego's
+ * current state (position, velocity of its last second). Errors name what is wrong (a lane that
+ * does not exist, a point off the road, a bound). */
+export type Plan =
+  | Point[]
+  | { kind: "points"; points: Point[] }
+  /** The ego's `future` in the scene. */
+  | { kind: "recorded" }
+  /** Hold the speed, settle on the lane centre (quintic) over durationS (1 to 10, default 3). */
+  | { kind: "keepLane"; durationS?: number }
+  /** Quintic lateral move to the adjacent lane's centre over durationS (1 to 10, default 4), speed held. */
+  | { kind: "laneChange"; direction: "left" | "right"; durationS?: number }
+  /** Constant deceleration accelMps2 (0.5 to 8 m/s^2, default 3) down to a stop. */
+  | { kind: "brake"; accelMps2?: number }
+  /** Constant acceleration accelMps2 (0.5 to 3 m/s^2, default 1.5) up to 40 m/s. */
+  | { kind: "speedUp"; accelMps2?: number }
+  /** A smooth path to `end` at t + 5 s, through `mid` at t + 2.6 s (point 12 of 0..24); inside the road, never backwards. */
+  | { kind: "drag"; end: Point; mid?: Point };
 export interface PredictOptions {
   configuration: "rbp" | "mfrbp" | "planning";
   /** Vehicle id of the ego (mfrbp, planning). */
   ego?: number;
   /** Sensor range in metres (mfrbp, planning). */
   rangeM?: number;
-  /** The ego's plan (planning): 1 to 25 points at 5 Hz from t + 0.2 s. */
-  plan?: Point[];
+  /** The ego's plan (planning). */
+  plan?: Plan;
   /** Default 1, at most 8. */
   maxLevel?: number;
   /** Include the 6 maneuver modes of CSP and FC-CSP. */
   allModes?: boolean;
+  /** Include every level's prediction of each agent (`levels`). */
+  allLevels?: boolean;
 }
 export interface ModePrediction {
   /** 0 keep lane, 1 left, 2 right. */
@@ -60,6 +88,26 @@ export interface AgentPrediction {
   latProbs: [number, number, number] | null;
   lonProbs: [number, number] | null;
   modes: ModePrediction[] | null;
+  /** Metres between the 5 s mean and the agent's level-below 5 s mean (level k against k - 1); null at level 0. */
+  shiftM: number | null;
+  /** The planning ego only: per point, true where it extends a plan that ended earlier (draw dashed). */
+  extrapolated: boolean[] | null;
+  /** With `allLevels`: the prediction at each level 0..=level. */
+  levels: LevelPrediction[] | null;
+}
+export interface LevelPrediction {
+  level: number;
+  policy: "CV" | "CSP" | "FC-CSP" | "plan";
+  mean: Point[];
+  sigma: [number, number, number][];
+  /** As AgentPrediction.shiftM, for this level. */
+  shiftM: number | null;
+}
+export interface PlanUpdate {
+  /** Every predicted agent, as `predict` returns them for the new plan. */
+  agents: AgentPrediction[];
+  /** Per level 0..=maxLevel, the ids of the agents recomputed there (level 0: the ego). */
+  recomputed: number[][];
 }
 
 /** A recording as the page replays it (see `readNgsim`). Metres, NGSIM's 10 Hz frames. */
@@ -130,12 +178,54 @@ impl Predictor {
         #[wasm_bindgen(unchecked_param_type = "SceneInput")] scene: JsValue,
         #[wasm_bindgen(unchecked_param_type = "PredictOptions")] options: JsValue,
     ) -> Result<JsValue, JsError> {
-        let scene: SceneInput = serde_wasm_bindgen::from_value(scene).map_err(|e| js_error(format!("scene: {e}")))?;
-        let options: Options = serde_wasm_bindgen::from_value(options).map_err(|e| js_error(format!("options: {e}")))?;
-        let out = self.inner.predict(&scene, &options).map_err(js_error)?;
-        let ser = serde_wasm_bindgen::Serializer::json_compatible();
-        serde::Serialize::serialize(&out, &ser).map_err(js_error)
+        let (scene, options) = inputs(scene, options)?;
+        to_js(&self.inner.predict(&scene, &options).map_err(js_error)?)
     }
+
+    /// A plan session: `scene` predicted under `options` (configuration "planning"), kept so
+    /// that `updatePlan` recomputes only the agents a new plan reaches.
+    pub fn prepare(
+        &self,
+        #[wasm_bindgen(unchecked_param_type = "SceneInput")] scene: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "PredictOptions")] options: JsValue,
+    ) -> Result<PlanSession, JsError> {
+        let (scene, options) = inputs(scene, options)?;
+        Ok(PlanSession { inner: self.inner.prepare(&scene, &options).map_err(js_error)? })
+    }
+}
+
+/// A scene's planning-aware prediction whose plan can change (from `Predictor.prepare`).
+#[wasm_bindgen]
+pub struct PlanSession {
+    inner: api::PlanSession,
+}
+
+#[wasm_bindgen]
+impl PlanSession {
+    /// The current predictions, as `Predictor.predict` returns them.
+    #[wasm_bindgen(unchecked_return_type = "AgentPrediction[]")]
+    pub fn predictions(&self) -> Result<JsValue, JsError> {
+        to_js(&self.inner.predictions())
+    }
+
+    /// Replaces the ego's plan: the predictions `predict` would give for it, and the agents
+    /// recomputed per level. A bad plan is an error and leaves the session as it was.
+    #[wasm_bindgen(js_name = updatePlan, unchecked_return_type = "PlanUpdate")]
+    pub fn update_plan(&mut self, #[wasm_bindgen(unchecked_param_type = "Plan")] plan: JsValue) -> Result<JsValue, JsError> {
+        let value: serde_json::Value = serde_wasm_bindgen::from_value(plan).map_err(|e| js_error(format!("plan: {e}")))?;
+        let plan = PlanInput::from_json(value).map_err(js_error)?;
+        to_js(&self.inner.update_plan(&plan).map_err(js_error)?)
+    }
+}
+
+fn inputs(scene: JsValue, options: JsValue) -> Result<(SceneInput, Options), JsError> {
+    let scene: SceneInput = serde_wasm_bindgen::from_value(scene).map_err(|e| js_error(format!("scene: {e}")))?;
+    let options: Options = serde_wasm_bindgen::from_value(options).map_err(|e| js_error(format!("options: {e}")))?;
+    Ok((scene, options))
+}
+
+fn to_js(value: &impl serde::Serialize) -> Result<JsValue, JsError> {
+    value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(js_error)
 }
 
 #[wasm_bindgen]
@@ -153,7 +243,5 @@ pub fn read_ngsim(bytes: &[u8], name: &str, options: Option<ReadNgsimOptionsJs>)
         Some(o) if !o.is_null() && !o.is_undefined() => serde_wasm_bindgen::from_value(o).map_err(|e| js_error(format!("options: {e}")))?,
         _ => ReadNgsimOptions::default(),
     };
-    let replays = api::read_ngsim(bytes, name, &options).map_err(js_error)?;
-    let ser = serde_wasm_bindgen::Serializer::json_compatible();
-    serde::Serialize::serialize(&replays, &ser).map_err(js_error)
+    to_js(&api::read_ngsim(bytes, name, &options).map_err(js_error)?)
 }

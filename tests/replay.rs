@@ -92,10 +92,11 @@ fn page_scene(r: &Replay, f: u32) -> SceneInput {
                 lane: Some(v.lane[i]),
                 length: Some(v.length),
                 width: Some(v.width),
+                ..Default::default()
             }
         })
         .collect();
-    SceneInput { agents, frame: r.first_frame + f }
+    SceneInput { agents, frame: r.first_frame + f, ..Default::default() }
 }
 
 #[test]

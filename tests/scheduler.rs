@@ -6,9 +6,11 @@ mod common;
 use std::cell::RefCell;
 
 use common::{cv_agent, traffic};
+use mfrbp::ngsim::samples::EMPTY;
 use mfrbp::ngsim::Scene;
-use mfrbp::policy::{Gaussian, Policy, Prediction};
-use mfrbp::scheduler::{is_peripheral, run, Assignment, Configuration, Policies};
+use mfrbp::policy::cv::extrapolate;
+use mfrbp::policy::{Cv, Gaussian, Policy, Prediction};
+use mfrbp::scheduler::{is_peripheral, run, Assignment, Configuration, EgoRole, Policies};
 use mfrbp::units::FUT_LEN;
 use mfrbp::Result;
 
@@ -200,4 +202,169 @@ fn bad_egos_and_ranges_are_clear_errors() {
     assert!(e.contains("maximum level 9 is too high: at most 8"), "{e}");
     let e = err(Configuration::Planning { ego: 1, range_ft: 200.0, max_level: 1, plan: vec![] });
     assert!(e.contains("plan of agent 1 has 0 points"), "{e}");
+}
+
+/// A social test policy: each target's prediction is its CV extrapolation moved by a tenth of
+/// its grid neighbours' mean predicted 5 s positions (relative to them), so it depends on
+/// exactly what FC-CSP sees.
+struct Social;
+
+impl Policy for Social {
+    fn name(&self) -> &str {
+        "FC-CSP"
+    }
+    fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        Ok(targets
+            .iter()
+            .map(|&i| {
+                let mut shift = [0.0f32; 2];
+                for &n in scene.grid(i).iter().filter(|&&n| n != EMPTY) {
+                    let (p, o) = (others[n as usize].expect("a lower-level prediction").steps[FUT_LEN - 1].mean, scene.agents[n as usize].position());
+                    shift = [shift[0] + 0.1 * (p[0] - o[0]), shift[1] + 0.1 * (p[1] - o[1])];
+                }
+                let steps = extrapolate(&scene.agents[i])
+                    .iter()
+                    .map(|m| Gaussian { mean: [m[0] + shift[0], m[1] + shift[1]], sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 })
+                    .collect();
+                Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new() }
+            })
+            .collect())
+    }
+}
+
+/// The agents a change of `ego`'s level-0 prediction reaches at each level 1..=max (the
+/// k-hop neighbourhood through the grids, among the full agents).
+fn reached(scene: &Scene, roles: &[EgoRole], ego: usize, max_level: usize) -> Vec<Vec<usize>> {
+    let mut changed = vec![ego];
+    let mut out = vec![vec![ego]];
+    for _ in 1..=max_level {
+        let level: Vec<usize> =
+            (0..scene.len()).filter(|&i| roles[i] == EgoRole::Full && scene.grid(i).iter().any(|&n| n != EMPTY && changed.contains(&(n as usize)))).collect();
+        changed = level.clone();
+        changed.push(ego);
+        out.push(level);
+    }
+    out
+}
+
+#[test]
+fn a_new_plan_recomputes_the_k_hop_neighbourhood_and_equals_a_full_run() {
+    let scene = traffic(40);
+    let (cv, csp) = (Recorder::new("CV", 0.0), Cv::default());
+    let p = Policies { cv: &cv, csp: &csp, fccsp: &Social };
+    let ego = scene.agents[17].id;
+    let plan = |s: f32| -> Vec<[f32; 2]> {
+        (1..=FUT_LEN).map(|k| [scene.agents[17].position()[0] + s * k as f32, scene.agents[17].position()[1] + 9.0 * k as f32]).collect()
+    };
+    for max_level in 1..=3 {
+        let cfg = |s: f32| Configuration::Planning { ego, range_ft: 300.0, max_level, plan: plan(s) };
+        let mut session = cfg(0.0).predict(&scene, p).unwrap();
+        for s in [0.4, -0.3, 0.1] {
+            let recomputed = session.replan(plan(s), p).unwrap();
+            let full = cfg(s).predict(&scene, p).unwrap();
+            let ego_at = session.ego_at().unwrap();
+            assert_eq!(recomputed, reached(&session.scene, &session.roles, ego_at, max_level), "max level {max_level}");
+            assert!(recomputed[max_level].len() > 3 && recomputed[max_level].len() < session.scene.len(), "{recomputed:?}");
+            for (a, b) in session.agents.iter().zip(&full.agents) {
+                assert_eq!(a.predictions, b.predictions, "agent {} at max level {max_level}", a.id);
+            }
+        }
+        // The plan reached its neighbours: their predictions differ from those of the first plan.
+        let first = cfg(0.0).predict(&scene, p).unwrap();
+        let moved = session.agents.iter().zip(&first.agents).filter(|(a, b)| a.prediction() != b.prediction()).count();
+        assert!(moved > 3, "{moved} agents moved");
+    }
+}
+
+#[test]
+fn replanning_refuses_bad_plans_and_keeps_its_predictions() {
+    let scene = traffic(20);
+    let (cv, csp) = (Cv::default(), Cv::default());
+    let p = Policies { cv: &cv, csp: &csp, fccsp: &Social };
+    let ego = scene.agents[7].id;
+    let plan: Vec<[f32; 2]> = (1..=FUT_LEN).map(|k| [30.0, scene.agents[7].position()[1] + 9.0 * k as f32]).collect();
+    let mut session = Configuration::Planning { ego, range_ft: 300.0, max_level: 2, plan: plan.clone() }.predict(&scene, p).unwrap();
+    let before = session.agents.clone();
+    let mut nan = plan.clone();
+    nan[3][1] = f32::NAN;
+    assert!(session.replan(nan, p).unwrap_err().to_string().contains("point 3 is not finite"));
+    assert!(session.replan(vec![[0.0, 0.0]; 26], p).unwrap_err().to_string().contains("has 26 points"));
+    assert_eq!(session.agents.iter().map(|a| &a.predictions).collect::<Vec<_>>(), before.iter().map(|a| &a.predictions).collect::<Vec<_>>());
+    let mut mfrbp = Configuration::Mfrbp { ego, range_ft: 300.0, max_level: 1 }.predict(&scene, p).unwrap();
+    assert!(mfrbp.replan(plan, p).unwrap_err().to_string().contains("only a planning-aware prediction"));
+}
+
+/// The dense NGSIM file of `NGSIM_DIR` (else ../shared/ngsim), if it is there.
+fn dense_ngsim() -> Option<mfrbp::ngsim::Prepared> {
+    let dir = std::env::var_os("NGSIM_DIR").map(std::path::PathBuf::from).unwrap_or_else(|| "../shared/ngsim".into());
+    let path = dir.join("us101-0750-0805-commonroad.csv.gz");
+    let Ok(bytes) = std::fs::read(&path) else {
+        eprintln!("skipped: {} is not there (set NGSIM_DIR to the NGSIM files)", path.display());
+        return None;
+    };
+    let (recs, _) = mfrbp::ngsim::read_recordings(&bytes[..], "us101-0750-0805-commonroad.csv.gz", &Default::default()).unwrap();
+    Some(mfrbp::ngsim::prepare(recs.into_iter().next().unwrap()))
+}
+
+#[test]
+fn on_real_scenes_a_plan_update_equals_a_full_prediction_at_levels_1_to_3() {
+    use mfrbp::api::Models;
+    use mfrbp::policy::memo::{Encodings, Memoised};
+    use mfrbp::policy::nn::{Experiment, WeightSet};
+    let Some(data) = dense_ngsim() else { return };
+    let models = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
+    let cv = Cv::default();
+    let full_policies = Policies { cv: &cv, csp: &models.csp, fccsp: &models.fccsp };
+    let mut rng = mfrbp::rng::Rng::new(13);
+    // Busy scenes spread over the recording.
+    let mut order: Vec<usize> = (0..data.scenes.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(data.scenes[k].len));
+    let (mut compared, mut worst, mut moved) = (0usize, 0f32, 0usize);
+    for &k in order.iter().step_by(97).take(4) {
+        // y from the scene's middle, as the JS API measures it: f32 resolves 0.1 mm at 2000 ft.
+        let mut scene = data.scene(k);
+        let y0 = scene.agents[scene.len() / 2].position()[1].round();
+        for a in &mut scene.agents {
+            a.hist.iter_mut().chain(a.fut.iter_mut()).for_each(|p| p[1] -= y0);
+        }
+        let scene = Scene::new(scene.frame, scene.agents).unwrap();
+        let e = rng.below(scene.len());
+        let (ego, p0, v) = (scene.agents[e].id, scene.agents[e].position(), mfrbp::policy::cv::velocity_per_step(&scene.agents[e].hist));
+        // A random plan: the ego's CV path bent sideways (up to a lane) and sped up or slowed.
+        let mut random_plan = || -> Vec<[f32; 2]> {
+            let (lat, lon) = (24.0 * (rng.uniform() - 0.5), 0.4 * (rng.uniform() - 0.5));
+            (1..=FUT_LEN)
+                .map(|s| s as f32 / FUT_LEN as f32)
+                .map(|s| [p0[0] + v[0] * 25.0 * s + lat * s * s, p0[1] + v[1] * 25.0 * s * (1.0 + lon * s)])
+                .collect()
+        };
+        for max_level in 1..=3 {
+            let cfg = |plan: Vec<[f32; 2]>| Configuration::Planning { ego, range_ft: 60.0 / mfrbp::units::M_PER_FT, max_level, plan };
+            let memo = std::cell::RefCell::new(Encodings::default());
+            let fc = Memoised { net: &models.fccsp, memo: &memo };
+            let session_policies = Policies { cv: &cv, csp: &models.csp, fccsp: &fc };
+            let mut session = cfg(random_plan()).predict(&scene, session_policies).unwrap();
+            for _ in 0..3 {
+                let plan = random_plan();
+                let before: Vec<Prediction> = session.agents.iter().map(|a| a.prediction().clone()).collect();
+                let recomputed = session.replan(plan.clone(), session_policies).unwrap();
+                let full = cfg(plan).predict(&scene, full_policies).unwrap();
+                assert_eq!(recomputed, reached(&session.scene, &session.roles, session.ego_at().unwrap(), max_level));
+                for (a, b) in session.agents.iter().zip(&full.agents) {
+                    assert_eq!(a.predictions.len(), b.predictions.len());
+                    for (pa, pb) in a.predictions.iter().zip(&b.predictions) {
+                        for (ga, gb) in pa.steps.iter().zip(&pb.steps) {
+                            let d = (ga.mean[0] - gb.mean[0]).hypot(ga.mean[1] - gb.mean[1]) * mfrbp::units::M_PER_FT;
+                            worst = worst.max(d);
+                            assert!(d < 1e-5, "frame {}, ego {ego}, max level {max_level}, agent {}: {d} m apart", scene.frame, a.id);
+                        }
+                    }
+                }
+                moved += session.agents.iter().zip(&before).filter(|(a, b)| a.prediction() != *b).count();
+                compared += 1;
+            }
+        }
+    }
+    eprintln!("{compared} plan updates compared with full predictions; largest difference {worst:e} m; {moved} agent predictions moved");
+    assert!(compared >= 12 && moved > compared, "{compared} compared, {moved} moved");
 }

@@ -18,8 +18,8 @@ pub use session::{PlanSession, PlanUpdate};
 
 use crate::error::{Error, Result};
 use crate::ngsim::{read_replays, Agent, ReadOptions, Replay, Scene};
-use crate::policy::nn::Experiment;
 use crate::policy::maneuver::Road;
+use crate::policy::nn::Experiment;
 use crate::policy::{Gaussian, Prediction};
 use crate::scheduler::{AgentPrediction, Configuration, EgoRole, ScenePrediction};
 use crate::units::{FRAME_S, FUT_LEN, HIST_FRAMES, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP};

@@ -22,7 +22,7 @@ pub const SPEED_UP_DEFAULT_MPS2: f32 = 1.5;
 /// `{"kind": "keepLane", "durationS"?: 3}`, `{"kind": "laneChange", "direction": "left" |
 /// "right", "durationS"?: 4}`, `{"kind": "brake", "accelMps2"?: 3}` (0.5 to 8),
 /// `{"kind": "speedUp", "accelMps2"?: 1.5}` (0.5 to 3), `{"kind": "drag", "end": [x, y],
-/// "mid"?: [x, y]}` (the 5 s point and the 2.5 s point of a smooth path).
+/// "mid"?: [x, y]}` (the 5 s point and the 2.6 s point, the 13th, of a smooth path).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "camelCase", rename_all_fields = "camelCase", deny_unknown_fields)]
 pub enum PlanInput {

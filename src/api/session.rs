@@ -10,8 +10,8 @@ use crate::error::{Error, Result};
 use crate::policy::maneuver::Road;
 use crate::policy::memo::{Encodings, Memoised};
 use crate::policy::{Csp, Cv, FcCsp};
-use std::cell::RefCell;
 use crate::scheduler::{Policies, ScenePrediction};
+use std::cell::RefCell;
 
 /// What a plan change gives back.
 #[derive(Debug, Clone, Serialize)]

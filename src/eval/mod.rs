@@ -13,7 +13,7 @@ use crate::error::Result;
 use crate::ngsim::{Agent, Scene, Split};
 use crate::policy::{Policy, Prediction};
 use crate::rng::Rng;
-use crate::scheduler::{is_peripheral, Configuration, Policies};
+use crate::scheduler::{is_peripheral, AgentPrediction, Configuration, Policies};
 use crate::units::{FUT_LEN, M_PER_FT};
 
 /// 0-based future steps of 1, 2, 3, 4 and 5 s.
@@ -32,6 +32,10 @@ pub struct Errors {
     /// intervals (Table 1 is evaluated on one recording).
     #[serde(skip)]
     pub by_vehicle: BTreeMap<u32, VehicleErrors>,
+    /// Sum (metres) and count of the 5 s mean's displacement from the level below (columns
+    /// of level k >= 1).
+    pub shift_m: f64,
+    pub shifts: u64,
 }
 
 /// One vehicle's sums of squared errors (feet^2) and counts per future step.
@@ -43,7 +47,7 @@ pub struct VehicleErrors {
 
 impl Default for Errors {
     fn default() -> Self {
-        Errors { sq: vec![0.0; FUT_LEN], nll: vec![0.0; FUT_LEN], count: vec![0; FUT_LEN], by_vehicle: BTreeMap::new() }
+        Errors { sq: vec![0.0; FUT_LEN], nll: vec![0.0; FUT_LEN], count: vec![0; FUT_LEN], by_vehicle: BTreeMap::new(), shift_m: 0.0, shifts: 0 }
     }
 }
 
@@ -66,7 +70,22 @@ impl Errors {
         }
     }
 
+    /// Adds how far `pred`'s 5 s mean lies from `below`'s (the same agent one level down).
+    pub fn add_shift(&mut self, pred: &Prediction, below: &Prediction) {
+        if let (Some(a), Some(b)) = (pred.steps.last(), below.steps.last()) {
+            self.shift_m += f64::from((a.mean[0] - b.mean[0]).hypot(a.mean[1] - b.mean[1]) * M_PER_FT);
+            self.shifts += 1;
+        }
+    }
+
+    /// Mean displacement (metres) of the 5 s mean from the level below; None where not measured.
+    pub fn mean_shift_m(&self) -> Option<f64> {
+        (self.shifts > 0).then(|| self.shift_m / self.shifts as f64)
+    }
+
     pub fn merge(&mut self, o: &Errors) {
+        self.shift_m += o.shift_m;
+        self.shifts += o.shifts;
         for k in 0..FUT_LEN {
             self.sq[k] += o.sq[k];
             self.nll[k] += o.nll[k];
@@ -117,26 +136,37 @@ pub fn eval_policy(scenes: &[Scene], split: Option<Split>, policy: &dyn Policy, 
     Ok(e)
 }
 
-/// L-k RBP on whole scenes.
-pub fn eval_rbp(scenes: &[Scene], split: Option<Split>, policies: Policies, max_level: usize, progress: &dyn Fn()) -> Result<Errors> {
-    let mut e = Errors::default();
+/// Adds an agent's predictions at levels 1..=its level to `levels` (index level - 1), each
+/// with its shift from the level below.
+fn add_levels(levels: &mut [Errors], agent: &Agent, p: &AgentPrediction) {
+    for (k, e) in levels.iter_mut().enumerate().take(p.level) {
+        e.add(agent, &p.predictions[k + 1]);
+        e.add_shift(&p.predictions[k + 1], &p.predictions[k]);
+    }
+}
+
+/// L-k RBP on whole scenes, k = 1..=max_level at once (level k's predictions are those of
+/// L-k RBP: Algorithm 1 computes level by level): the errors of each level.
+pub fn eval_rbp(scenes: &[Scene], split: Option<Split>, policies: Policies, max_level: usize, progress: &dyn Fn()) -> Result<Vec<Errors>> {
+    let mut levels = vec![Errors::default(); max_level];
     for s in scenes {
         let t = targets(s, split);
         if !t.is_empty() {
             let out = Configuration::Rbp { max_level }.predict(s, policies)?;
             for &i in &t {
-                e.add(&s.agents[i], out.agents[i].prediction());
+                add_levels(&mut levels, &s.agents[i], &out.agents[i]);
             }
         }
         progress();
     }
-    Ok(e)
+    Ok(levels)
 }
 
 /// What one pass of the ego-centric protocol covered.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Pass {
-    pub errors: Errors,
+    /// Per level 1..=max level.
+    pub errors: Vec<Errors>,
     pub egos: usize,
     /// Targets no ego can give a level-1 prediction (planning: a vehicle alone in range).
     pub uncoverable: usize,
@@ -147,16 +177,19 @@ pub struct Pass {
 /// prediction counts. An ego is drawn among the agents that would give a still uncovered
 /// target (drawn at random) a level-1 prediction: within range of it, with the target not
 /// at the periphery (planning: not the ego itself, and an ego with a known future as its plan).
+/// Levels 1..=max_level are evaluated at once, on the same egos: the draws do not depend on it.
+#[allow(clippy::too_many_arguments)]
 pub fn eval_ego_pass(
     scenes: &[Scene],
     split: Option<Split>,
     policies: Policies,
     range_ft: f32,
     planning: bool,
+    max_level: usize,
     rng: &mut Rng,
     progress: &dyn Fn(),
 ) -> Result<Pass> {
-    let mut pass = Pass::default();
+    let mut pass = Pass { errors: vec![Errors::default(); max_level], ..Default::default() };
     for s in scenes {
         let mut open = targets(s, split);
         while !open.is_empty() {
@@ -177,16 +210,16 @@ pub fn eval_ego_pass(
             }
             let ego = &s.agents[egos[rng.below(egos.len())]];
             let cfg = if planning {
-                Configuration::Planning { ego: ego.id, range_ft, max_level: 1, plan: ego.fut.clone() }
+                Configuration::Planning { ego: ego.id, range_ft, max_level, plan: ego.fut.clone() }
             } else {
-                Configuration::Mfrbp { ego: ego.id, range_ft, max_level: 1 }
+                Configuration::Mfrbp { ego: ego.id, range_ft, max_level }
             };
             let out = cfg.predict(s, policies)?;
             pass.egos += 1;
             for (a, p) in out.scene.agents.iter().zip(&out.agents) {
                 if p.level >= 1 {
                     if let Some(k) = open.iter().position(|&i| s.agents[i].id == a.id) {
-                        pass.errors.add(a, p.prediction());
+                        add_levels(&mut pass.errors, a, p);
                         open.swap_remove(k);
                     }
                 }

@@ -35,6 +35,14 @@ pub struct TableOptions {
     pub seed: u64,
     /// Bootstrap resamples of each ratio's interval (0: none).
     pub bootstrap: usize,
+    /// The highest level of the RBP and MFRBP columns: each of levels 1..=it gets a column
+    /// (L1-RBP, L2-RBP, ...), evaluated in one run on the same egos.
+    pub max_level: usize,
+}
+
+/// The column of `name` (an L1 column of [`COLUMNS`]) at `level`: "L1-RBP" -> "L2-RBP".
+pub fn level_column(name: &str, level: usize) -> String {
+    name.replacen("L1-", &format!("L{level}-"), 1)
 }
 
 /// What evaluating a table reports as it goes.
@@ -85,18 +93,22 @@ impl Table {
         let dev = candle_core::Device::Cpu;
         let mut table = Table::default();
         let tick = || progress.scene();
-        let run = |table: &mut Table, name: &str, passes: usize, f: &mut dyn FnMut(usize) -> Result<Errors>| -> Result<()> {
-            let mut v = Vec::new();
+        // Evaluates `passes` passes of one or more columns (one per level) at once.
+        let run = |table: &mut Table, names: Vec<String>, passes: usize, f: &mut dyn FnMut(usize) -> Result<Vec<Errors>>| -> Result<()> {
+            let mut columns: Vec<Column> = names.into_iter().map(|name| Column { name, passes: Vec::new() }).collect();
             for p in 0..passes {
-                progress.pass(name, p, passes, scenes.len());
-                v.push(f(p)?);
+                progress.pass(&columns[0].name, p, passes, scenes.len());
+                for (c, e) in columns.iter_mut().zip(f(p)?) {
+                    c.passes.push(e);
+                }
             }
-            table.columns.push(Column { name: name.to_string(), passes: v });
+            table.columns.extend(columns);
             Ok(())
         };
         if with_cv {
-            run(&mut table, "CV", 1, &mut |_| eval_policy(scenes, split, &cv, &tick))?;
+            run(&mut table, vec!["CV".into()], 1, &mut |_| Ok(vec![eval_policy(scenes, split, &cv, &tick)?]))?;
         }
+        let max_level = opts.max_level.max(1);
         for (experiment, name) in COLUMNS {
             let dir = weights.join(experiment.name());
             if !WeightSet::exists(&dir) {
@@ -107,19 +119,20 @@ impl Table {
             table.hashes.insert(experiment.name().into(), set.hash());
             let csp = set.csp(&dev)?;
             let Some(fc) = set.fccsp(&dev)? else {
-                run(&mut table, name, 1, &mut |_| eval_policy(scenes, split, &csp, &tick))?;
+                run(&mut table, vec![name.into()], 1, &mut |_| Ok(vec![eval_policy(scenes, split, &csp, &tick)?]))?;
                 continue;
             };
             let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+            let names: Vec<String> = (1..=max_level).map(|k| level_column(name, k)).collect();
             match experiment {
                 Experiment::Mfrbp | Experiment::Planning => {
                     let planning = experiment == Experiment::Planning;
-                    run(&mut table, name, opts.passes, &mut |pass| {
+                    run(&mut table, names, opts.passes, &mut |pass| {
                         let mut rng = Rng::new(opts.seed + pass as u64);
-                        Ok(eval_ego_pass(scenes, split, p, opts.range_ft, planning, &mut rng, &tick)?.errors)
+                        Ok(eval_ego_pass(scenes, split, p, opts.range_ft, planning, max_level, &mut rng, &tick)?.errors)
                     })?;
                 }
-                _ => run(&mut table, name, 1, &mut |_| eval_rbp(scenes, split, p, 1, &tick))?,
+                _ => run(&mut table, names, 1, &mut |_| eval_rbp(scenes, split, p, max_level, &tick))?,
             }
         }
         Ok(table)
@@ -151,6 +164,17 @@ impl Table {
             let _ = write!(s, " {m:>20.3}");
         }
         s.push('\n');
+        if self.columns.iter().any(|c| c.pooled().shifts > 0) {
+            // How far each level moved the predictions from the level below, at 5 s.
+            let _ = write!(s, "{:>8}", "shift 5s");
+            for c in &self.columns {
+                let _ = match c.pooled().mean_shift_m() {
+                    Some(v) => write!(s, " {v:>20.3}"),
+                    None => write!(s, " {:>20}", "-"),
+                };
+            }
+            s.push('\n');
+        }
         s
     }
 
@@ -166,7 +190,8 @@ impl Table {
                     .map(|c| {
                         let (m, sd) = mean_std(&c.passes.iter().map(|e| e.rmse_m(k)).collect::<Vec<_>>());
                         let nll = mean_std(&c.passes.iter().map(|e| e.mean_nll(k)).collect::<Vec<_>>()).0;
-                        (c.name.clone(), serde_json::json!({"rmse_m": m, "rmse_std": sd, "nll": nll, "count": c.passes[0].count[k]}))
+                        let shift = c.pooled().mean_shift_m();
+                        (c.name.clone(), serde_json::json!({"rmse_m": m, "rmse_std": sd, "nll": nll, "count": c.passes[0].count[k], "shift_5s_m": shift}))
                     })
                     .collect();
                 serde_json::json!({"horizon_s": h + 1, "columns": row})
@@ -178,6 +203,19 @@ impl Table {
     pub fn goal_ratios(&self, resamples: usize, seed: u64) -> Vec<Ratio> {
         let pairs: Vec<_> =
             GOALS.iter().filter_map(|&(a, b)| Some((a.to_string(), b.to_string(), self.column(a)?.pooled(), self.column(b)?.pooled()))).collect();
+        ratios(&pairs, resamples, seed)
+    }
+
+    /// Each level's column over the same experiment's column one level below (L2-RBP /
+    /// L1-RBP, ...), on the same vehicles and egos.
+    pub fn level_ratios(&self, resamples: usize, seed: u64) -> Vec<Ratio> {
+        let mut pairs = Vec::new();
+        for (_, name) in COLUMNS.iter().filter(|(_, name)| name.starts_with("L1-")) {
+            for k in 2.. {
+                let (Some(a), Some(b)) = (self.column(&level_column(name, k)), self.column(&level_column(name, k - 1))) else { break };
+                pairs.push((a.name.clone(), b.name.clone(), a.pooled(), b.pooled()));
+            }
+        }
         ratios(&pairs, resamples, seed)
     }
 

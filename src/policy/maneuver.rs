@@ -23,6 +23,8 @@ pub const MAX_SPEED_MPS: f32 = 40.0;
 pub const ROAD_MARGIN_FT: f32 = 3.0;
 /// Over how long the in-lane maneuvers (brake, speed up) settle on the lane centre, seconds.
 pub const KEEP_LANE_S: f32 = 3.0;
+/// The point a dragged midpoint is: t + 2.6 s, the middle one of 25.
+pub const MID_POINT: usize = FUT_LEN / 2;
 /// The horizon of a plan, seconds.
 pub const HORIZON_S: f32 = FUT_LEN as f32 * DT_S;
 
@@ -45,7 +47,8 @@ pub enum PlanSpec {
     Brake { mps2: f32 },
     /// Constant acceleration (m/s^2, within [`SPEED_UP_MPS2`]) up to [`MAX_SPEED_MPS`], as `Brake`.
     SpeedUp { mps2: f32 },
-    /// A smooth path from the current state to `end` at t + 5 s, through `mid` at t + 2.5 s.
+    /// A smooth path from the current state to `end` at t + 5 s (the last point), through `mid`
+    /// at t + 2.6 s (point [`MID_POINT`]).
     Drag { end: [f32; 2], mid: Option<[f32; 2]> },
 }
 
@@ -110,16 +113,24 @@ impl Road {
         self.lanes.iter().find(|l| l.id == id)
     }
 
+    /// Whether a lateral position (feet) lies on the road, give or take [`ROAD_MARGIN_FT`].
+    pub fn holds(&self, x: f32) -> bool {
+        (self.lanes[0].left - ROAD_MARGIN_FT..=self.lanes[self.lanes.len() - 1].right + ROAD_MARGIN_FT).contains(&x)
+    }
+
+    /// "the road spans a to b m".
+    fn extent(&self) -> String {
+        format!("the road spans {:.2} to {:.2} m", self.lanes[0].left * M_PER_FT, self.lanes[self.lanes.len() - 1].right * M_PER_FT)
+    }
+
     /// An error naming the first point (of a plan of agent `id`) off the road.
     pub fn check(&self, id: u32, points: &[[f32; 2]]) -> Result<()> {
-        let (lo, hi) = (self.lanes[0].left - ROAD_MARGIN_FT, self.lanes[self.lanes.len() - 1].right + ROAD_MARGIN_FT);
-        match points.iter().position(|p| !(lo..=hi).contains(&p[0])) {
+        match points.iter().position(|p| !self.holds(p[0])) {
             Some(k) => Err(Error::invalid(format!(
-                "plan of agent {id}: point {k} (t + {:.1} s) is off the road: x = {:.2} m, the road spans {:.2} to {:.2} m",
+                "plan of agent {id}: point {k} (t + {:.1} s) is off the road: x = {:.2} m, {}",
                 (k + 1) as f32 * DT_S,
                 points[k][0] * M_PER_FT,
-                self.lanes[0].left * M_PER_FT,
-                self.lanes[self.lanes.len() - 1].right * M_PER_FT
+                self.extent()
             ))),
             None => Ok(()),
         }
@@ -164,12 +175,11 @@ fn polynomial(conditions: &[(f64, u32, f64)]) -> Vec<f64> {
     for col in 0..n {
         let p = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap_or(col);
         a.swap(col, p);
-        for r in 0..n {
+        let pivot = a[col].clone();
+        for (r, row) in a.iter_mut().enumerate() {
             if r != col {
-                let f = a[r][col] / a[col][col];
-                for c in col..=n {
-                    a[r][c] -= f * a[col][c];
-                }
+                let f = row[col] / pivot[col];
+                row.iter_mut().zip(&pivot).skip(col).for_each(|(x, &q)| *x -= f * q);
             }
         }
     }
@@ -245,13 +255,16 @@ impl PlanSpec {
                         if !q[0].is_finite() || !q[1].is_finite() {
                             return Err(bad(format!("the dragged {name} is not finite")));
                         }
+                        if !road.holds(q[0]) {
+                            return Err(bad(format!("the dragged {name} is off the road: x = {:.2} m, {}", q[0] * M_PER_FT, road.extent())));
+                        }
                     }
                 }
                 let axis = |c: usize| {
                     let mut cond = vec![(0.0, 0, f64::from(p[c])), (0.0, 1, f64::from(v[c])), (0.0, 2, 0.0), (f64::from(HORIZON_S), 0, f64::from(end[c]))];
                     cond.push((f64::from(HORIZON_S), 2, 0.0));
                     if let Some(m) = mid {
-                        cond.push((f64::from(HORIZON_S) / 2.0, 0, f64::from(m[c])));
+                        cond.push((f64::from(time(MID_POINT)), 0, f64::from(m[c])));
                     }
                     polynomial(&cond)
                 };

@@ -10,6 +10,7 @@ use std::collections::HashMap;
 use candle_core::Tensor;
 
 use super::nn::batch::{Inputs, Part};
+use super::nn::fccsp::padded;
 use super::nn::FcCsp;
 use super::{Policy, Prediction};
 use crate::error::{Error, Result};
@@ -26,8 +27,8 @@ pub struct Encodings {
     fut: HashMap<Vec<u32>, Vec<f32>>,
 }
 
-/// FC-CSP reusing (and filling) `memo`'s encodings; predicts exactly as FC-CSP up to the
-/// rounding of batches of other sizes.
+/// FC-CSP reusing (and filling) `memo`'s encodings; predicts exactly as FC-CSP (its batches
+/// padded alike, see [`super::nn::fccsp::MIN_BATCH`]).
 pub struct Memoised<'a> {
     pub net: &'a FcCsp,
     pub memo: &'a RefCell<Encodings>,
@@ -63,7 +64,8 @@ impl Policy for Memoised<'_> {
         if targets.is_empty() {
             return Ok(Vec::new());
         }
-        let parts = [Part { scene, targets }];
+        let batch = padded(targets);
+        let parts = [Part { scene, targets: &batch }];
         let inp = Inputs::new(&parts, self.net.device())?.with_predictions(&parts, &[others])?;
         let fut = inp.fut.as_ref().ok_or_else(|| Error::invalid("FC-CSP needs the neighbours' predicted futures"))?;
         let mut memo = self.memo.borrow_mut();
@@ -73,6 +75,8 @@ impl Policy for Memoised<'_> {
         let hist_enc = encodings(&inp.hist, HIST_LEN, &mut memo.hist, |h| self.net.encode_histories(h))?;
         let fut_enc = encodings(fut, FUT_LEN, &mut memo.fut, |f| self.net.encode_futures(f))?;
         drop(memo);
-        self.net.predict_context(&inp, &parts, &self.net.context_of(&inp, &hist_enc, &fut_enc)?)
+        let mut out = self.net.predict_context(&inp, &parts, &self.net.context_of(&inp, &hist_enc, &fut_enc)?)?;
+        out.truncate(targets.len());
+        Ok(out)
     }
 }

@@ -308,9 +308,15 @@ fn plan(agents: usize, runs: usize, max_level: usize, ranges: &[f32]) -> Result<
         std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into()),
         BENCH_PLANS.join(" / ")
     );
-    println!("{:<10} {:>8} {:>14} {:>11} {:>16} {:>13} {:>22}", "range", "agents", "full median ms", "full p90 ms", "update median ms", "update p90 ms", "recomputed per level");
+    println!(
+        "{:<10} {:>8} {:>14} {:>11} {:>16} {:>13} {:>22}",
+        "range", "agents", "full median ms", "full p90 ms", "update median ms", "update p90 ms", "recomputed per level"
+    );
     for &range_m in ranges {
-        let options: Options = serde_json::from_str(&format!(r#"{{"configuration":"planning","ego":{ego},"rangeM":{range_m},"maxLevel":{max_level},"plan":{}}}"#, BENCH_PLANS[0]))?;
+        let options: Options = serde_json::from_str(&format!(
+            r#"{{"configuration":"planning","ego":{ego},"rangeM":{range_m},"maxLevel":{max_level},"plan":{}}}"#,
+            BENCH_PLANS[0]
+        ))?;
         let mut n = 0;
         let (full, full_p90) = timed(runs, || {
             n = predictor.predict(&scene, &options)?.len();

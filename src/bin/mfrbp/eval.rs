@@ -61,6 +61,9 @@ pub struct EvalArgs {
     /// Also evaluate the weights in this directory (same layout) and print each of its columns' RMSE over this one's, with intervals
     #[arg(long, value_name = "DIR")]
     against: Option<PathBuf>,
+    /// Highest level of the RBP and MFRBP columns (the weights as trained, FC-CSP at every level above 0): every level 1..=K gets a column, with each level's RMSE over the level below's
+    #[arg(long, default_value_t = 1)]
+    max_level: usize,
     /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -90,7 +93,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         .flat_map(|p| (0..p.scenes.len()).map(move |k| p.scene(k)))
         .filter(|s| !mfrbp::eval::targets(s, split).is_empty())
         .collect();
-    let opts = TableOptions { passes: args.passes, range_ft: args.range_m / M_PER_FT, seed: args.seed, bootstrap: args.bootstrap };
+    if args.max_level == 0 || args.max_level > mfrbp::scheduler::MAX_LEVEL {
+        anyhow::bail!("--max-level {} must be 1 to {}", args.max_level, mfrbp::scheduler::MAX_LEVEL);
+    }
+    let opts = TableOptions { passes: args.passes, range_ft: args.range_m / M_PER_FT, seed: args.seed, bootstrap: args.bootstrap, max_level: args.max_level };
     let evaluate = |weights: &std::path::Path, with_cv: bool| -> Result<Table> {
         let bar = Bar(count_bar(0, "{msg} [{bar:30}] {pos}/{len} scenes eta {eta}"));
         let table = Table::evaluate(weights, &scenes, split, &opts, with_cv, &bar)?;
@@ -109,10 +115,12 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     );
     print!("{}", table.text());
     // The goals' ratios with intervals: is a difference more than which vehicles the split drew?
-    let (mut ratios, mut against) = (Vec::new(), Vec::new());
+    let (mut ratios, mut levels, mut against) = (Vec::new(), Vec::new(), Vec::new());
     if args.bootstrap > 0 {
         ratios = table.goal_ratios(args.bootstrap, args.seed);
         print!("{}", ratios_text("RMSE ratios", &ratios, args.bootstrap));
+        levels = table.level_ratios(args.bootstrap, args.seed);
+        print!("{}", ratios_text("RMSE of each level over the level below", &levels, args.bootstrap));
     }
     if let Some(other) = &args.against {
         // Each column of the other weights against the same column here, on the same vehicles.
@@ -128,7 +136,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         println!("({column} left out: no trained weights in {}/{}; run mfrbp train --experiment {})", args.weights.display(), exp.name(), exp.name());
     }
     if let Some(path) = &args.json {
-        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "against_weights": args.against, "against": against});
+        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "max_level": args.max_level, "level_ratios": levels, "against_weights": args.against, "against": against});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())

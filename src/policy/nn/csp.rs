@@ -207,7 +207,7 @@ impl Csp {
     /// [`Csp::context`] from the encodings of `inp.hist`'s rows.
     pub fn context_of(&self, inp: &Inputs, enc: &Tensor) -> Result<Tensor> {
         let dynamics = leaky(&self.dyn_emb.forward(&enc.index_select(&inp.targets, 0)?)?, self.cfg.leaky_slope)?;
-        let social = self.soc.forward(&enc, &inp.grid)?;
+        let social = self.soc.forward(enc, &inp.grid)?;
         Ok(Tensor::cat(&[social, dynamics], 1)?)
     }
 

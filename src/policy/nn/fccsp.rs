@@ -17,6 +17,21 @@ use crate::error::{Error, Result};
 use crate::ngsim::Scene;
 use crate::policy::{Policy, Prediction};
 
+/// Batches of fewer targets (or a single encoded track) run other gemm kernels, which round
+/// differently: FC-CSP's inference pads them with repeats, so that a target's prediction does
+/// not depend on the batch it was in (a plan update's few targets equal a full prediction's).
+pub const MIN_BATCH: usize = 16;
+
+/// `targets` repeated to at least [`MIN_BATCH`] (the first `targets.len()` are the targets).
+pub(crate) fn padded(targets: &[usize]) -> Vec<usize> {
+    targets.iter().copied().cycle().take(targets.len().max(MIN_BATCH)).collect()
+}
+
+/// A single track twice (see [`MIN_BATCH`]); the caller keeps the first row.
+fn two_rows(tracks: &Tensor) -> Result<Tensor> {
+    Ok(if tracks.dim(0)? == 1 { Tensor::cat(&[tracks, tracks], 0)? } else { tracks.clone() })
+}
+
 #[derive(Debug, Clone)]
 pub struct FcCsp {
     base: Csp,
@@ -70,12 +85,12 @@ impl FcCsp {
 
     /// As [`Csp::encode_histories`], with FC-CSP's history encoder.
     pub fn encode_histories(&self, hist: &Tensor) -> Result<Tensor> {
-        self.base.encode_histories(hist)
+        Ok(self.base.encode_histories(&two_rows(hist)?)?.narrow(0, 0, hist.dim(0)?)?)
     }
 
     /// Encodings (N, encoder) of own-relative predicted futures (N, 25, 2), row by row.
     pub fn encode_futures(&self, fut: &Tensor) -> Result<Tensor> {
-        Ok(self.fut_enc.forward(&(fut / self.config().pos_scale as f64)?)?)
+        Ok(self.fut_enc.forward(&(two_rows(fut)? / self.config().pos_scale as f64)?)?.narrow(0, 0, fut.dim(0)?)?)
     }
 
     /// [`FcCsp::context`] from the encodings of `inp.hist`'s and `inp.fut`'s rows.
@@ -111,8 +126,11 @@ impl Policy for FcCsp {
         if targets.is_empty() {
             return Ok(Vec::new());
         }
-        let parts = [Part { scene, targets }];
+        let batch = padded(targets);
+        let parts = [Part { scene, targets: &batch }];
         let inp = Inputs::new(&parts, self.base.device())?.with_predictions(&parts, &[others])?;
-        self.predict_context(&inp, &parts, &self.context(&inp)?)
+        let mut out = self.predict_context(&inp, &parts, &self.context(&inp)?)?;
+        out.truncate(targets.len());
+        Ok(out)
     }
 }
