@@ -3,7 +3,7 @@
 
 use wasm_bindgen::prelude::*;
 
-use crate::api::{self, Options, PlanInput, ReadNgsimOptions, SceneInput};
+use crate::api::{self, Options, PlanJson, ReadNgsimOptions, SceneInput};
 use crate::policy::nn::WeightSet;
 
 #[wasm_bindgen(typescript_custom_section)]
@@ -212,9 +212,8 @@ impl PlanSession {
     /// recomputed per level. A bad plan is an error and leaves the session as it was.
     #[wasm_bindgen(js_name = updatePlan, unchecked_return_type = "PlanUpdate")]
     pub fn update_plan(&mut self, #[wasm_bindgen(unchecked_param_type = "Plan")] plan: JsValue) -> Result<JsValue, JsError> {
-        let value: serde_json::Value = serde_wasm_bindgen::from_value(plan).map_err(|e| js_error(format!("plan: {e}")))?;
-        let plan = PlanInput::from_json(value).map_err(js_error)?;
-        to_js(&self.inner.update_plan(&plan).map_err(js_error)?)
+        let plan: PlanJson = serde_wasm_bindgen::from_value(plan).map_err(js_error)?;
+        to_js(&self.inner.update_plan(&plan.0).map_err(js_error)?)
     }
 }
 

@@ -136,3 +136,95 @@ fn the_default_scene_loads_in_the_wasm_library() {
     assert_eq!(prop(&r, "simulated").as_bool(), Some(true));
     assert!(js_sys::Array::from(&prop(&r, "vehicles")).length() > 100);
 }
+
+/// The mean paths (per agent id) and every level's of a prediction.
+fn paths(agents: &JsValue) -> Vec<(u32, Vec<f64>)> {
+    let flat = |v: &JsValue| -> Vec<f64> {
+        js_sys::Array::from(v).iter().flat_map(|p| js_sys::Array::from(&p).iter().map(|c| c.as_f64().unwrap()).collect::<Vec<_>>()).collect()
+    };
+    js_sys::Array::from(agents)
+        .iter()
+        .map(|a| {
+            let mut all = flat(&prop(&a, "mean"));
+            for l in js_sys::Array::from(&prop(&a, "levels")).iter() {
+                all.extend(flat(&prop(&l, "mean")));
+            }
+            (prop(&a, "id").as_f64().unwrap() as u32, all)
+        })
+        .collect()
+}
+
+#[wasm_bindgen_test]
+fn a_plan_update_equals_a_full_prediction_at_levels_1_to_3() {
+    let p = Predictor::new().unwrap();
+    let scene = scene_json(30);
+    // Agent 14: lane 2, x = 5.49 m, y = 60 m, 20 m/s.
+    let mut seed = 7u32;
+    let mut uniform = move || {
+        seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (seed >> 8) as f64 / (1u32 << 24) as f64
+    };
+    let mut compared = 0;
+    for max_level in 1..=3 {
+        let options = |plan: &str| format!(r#"{{"configuration":"planning","ego":14,"rangeM":60,"maxLevel":{max_level},"allLevels":true,"plan":{plan}}}"#);
+        let mut session = p.prepare(js(&scene), js(&options(r#"{"kind":"keepLane"}"#))).unwrap_or_else(|e| panic!("{}", message(e)));
+        let mut plans = vec![r#"{"kind":"laneChange","direction":"left","durationS":3}"#.to_string(), r#"{"kind":"brake","accelMps2":4}"#.to_string()];
+        for _ in 0..3 {
+            plans.push(format!(
+                r#"{{"kind":"drag","end":[{:.3},{:.3}],"mid":[{:.3},{:.3}]}}"#,
+                1.0 + 9.0 * uniform(),
+                130.0 + 40.0 * uniform(),
+                2.0 + 6.0 * uniform(),
+                105.0 + 10.0 * uniform()
+            ));
+        }
+        for plan in &plans {
+            let update = session.update_plan(js(plan)).unwrap_or_else(|e| panic!("{plan}: {}", message(e)));
+            let full = p.predict(js(&scene), js(&options(plan))).unwrap();
+            let (a, b) = (paths(&prop(&update, "agents")), paths(&full));
+            assert_eq!(a.len(), b.len());
+            for ((id, pa), (_, pb)) in a.iter().zip(&b) {
+                assert_eq!(pa.len(), pb.len());
+                let worst = pa.iter().zip(pb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+                assert!(worst < 1e-5, "{plan} at max level {max_level}: agent {id} differs by {worst} m");
+            }
+            let recomputed = js_sys::Array::from(&prop(&update, "recomputed"));
+            assert_eq!(recomputed.length() as usize, max_level + 1);
+            assert_eq!(js_sys::Array::from(&recomputed.get(0)).get(0).as_f64(), Some(14.0));
+            let level1 = js_sys::Array::from(&recomputed.get(1)).length();
+            assert!(level1 > 0 && (level1 as usize) < a.len() - 1, "{level1} of {} recomputed at level 1", a.len());
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 15);
+}
+
+#[wasm_bindgen_test]
+fn bad_plans_are_js_errors_and_the_session_goes_on() {
+    let p = Predictor::new().unwrap();
+    let scene = scene_json(12);
+    let mut session = p.prepare(js(&scene), js(r#"{"configuration":"planning","ego":4,"rangeM":60,"plan":{"kind":"keepLane"}}"#)).unwrap();
+    let before = js_sys::JSON::stringify(&session.predictions().unwrap()).unwrap();
+    let nan = js_sys::Array::new();
+    for k in 0..25 {
+        let y = if k == 3 { f64::NAN } else { 4.0 * (k + 1) as f64 };
+        nan.push(&js_sys::Array::of2(&5.49.into(), &y.into()));
+    }
+    let long = format!("[{}]", vec!["[5.49,4]"; 26].join(","));
+    for (plan, want) in [
+        (nan.into(), "point 3 is not finite"),
+        (js(&long), "26 points; expected 1 to 25"),
+        (js("[[40,20]]"), "point 0 (t + 0.2 s) is off the road"),
+        (js(r#"{"kind":"laneChange","direction":"left"}"#), "no lane to the left of lane 1"),
+        (js(r#"{"kind":"fly"}"#), "unknown variant `fly`"),
+        (js("7"), "plan"),
+    ] {
+        let e = message(session.update_plan(plan).expect_err(want));
+        assert!(e.contains(want), "{want}: {e}");
+    }
+    assert_eq!(js_sys::JSON::stringify(&session.predictions().unwrap()).unwrap(), before, "the session is as it was");
+    assert!(session.update_plan(js(r#"{"kind":"brake"}"#)).is_ok());
+    let e = message(p.prepare(js(&scene), js(r#"{"configuration":"planning","ego":99,"rangeM":60,"plan":{"kind":"keepLane"}}"#)).err().unwrap());
+    assert!(e.contains("ego 99"), "{e}");
+    assert!(message(p.prepare(js(&scene), js(r#"{"configuration":"rbp"}"#)).err().unwrap()).contains("needs configuration \"planning\""));
+}

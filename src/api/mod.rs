@@ -12,7 +12,7 @@ mod plan;
 mod predictor;
 mod session;
 
-pub use plan::{Direction, LaneInput, PlanInput};
+pub use plan::{Direction, LaneInput, PlanInput, PlanJson};
 pub use predictor::{Models, Predictor};
 pub use session::{PlanSession, PlanUpdate};
 

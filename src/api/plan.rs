@@ -1,6 +1,8 @@
 //! The planning ego's plan in the JS API: its JSON (points or a maneuver, in metres; the
 //! page keeps it in its URL) and its conversion to the library's points.
 
+use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
+use serde::de::{Error as _, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 
 use super::ft;
@@ -56,18 +58,39 @@ pub struct LaneInput {
 impl PlanInput {
     /// A plan from its JSON: an array of points or an object with `kind`.
     pub fn from_json(value: serde_json::Value) -> Result<PlanInput> {
-        let what = if value.is_array() { "an array of [x, y] points" } else { "a plan object" };
-        let parsed = if value.is_array() { serde_json::from_value(value).map(|points| PlanInput::Points { points }) } else { serde_json::from_value(value) };
-        parsed.map_err(|e| Error::invalid(format!("plan ({what}): {e}")))
+        PlanJson::deserialize(value).map(|p| p.0).map_err(|e| Error::invalid(e.to_string()))
     }
 }
 
-/// `Options::plan`'s deserializer: [`PlanInput::from_json`].
-pub(super) fn deserialize_plan<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<PlanInput>, D::Error> {
-    match Option::<serde_json::Value>::deserialize(d)? {
-        None | Some(serde_json::Value::Null) => Ok(None),
-        Some(v) => PlanInput::from_json(v).map(Some).map_err(serde::de::Error::custom),
+/// A plan as the JS API takes it: an array of points or an object with `kind`. Read straight
+/// from the input (not through JSON values, which have no NaN), so that a JS NaN reaches the
+/// check that names its point.
+pub struct PlanJson(pub PlanInput);
+
+impl<'de> Deserialize<'de> for PlanJson {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Either;
+        impl<'de> Visitor<'de> for Either {
+            type Value = PlanInput;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a plan: an array of [x, y] points or an object with `kind`")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<PlanInput, A::Error> {
+                let points = Vec::<[f32; 2]>::deserialize(SeqAccessDeserializer::new(seq))
+                    .map_err(|e| A::Error::custom(format!("plan (an array of [x, y] points): {e}")))?;
+                Ok(PlanInput::Points { points })
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<PlanInput, A::Error> {
+                PlanInput::deserialize(MapAccessDeserializer::new(map)).map_err(|e| A::Error::custom(format!("plan (a plan object): {e}")))
+            }
+        }
+        d.deserialize_any(Either).map(PlanJson)
     }
+}
+
+/// `Options::plan`'s deserializer: [`PlanJson`].
+pub(super) fn deserialize_plan<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<PlanInput>, D::Error> {
+    Ok(Option::<PlanJson>::deserialize(d)?.map(|p| p.0))
 }
 
 /// The road of a JS scene: its lanes, else 12 ft lanes for the agents' lanes.

@@ -346,6 +346,24 @@ mod tests {
     }
 
     #[test]
+    fn each_level_is_compared_with_the_level_below_and_its_shift_printed() {
+        let mut t = table();
+        for (k, sq) in [(1, 1.0), (2, 4.0), (3, 4.0)] {
+            let mut e = errors(10, sq);
+            e.shift_m = 3.0 * k as f64;
+            e.shifts = 3;
+            t.columns.push(Column { name: level_column("L1-RBP", k), passes: vec![e] });
+        }
+        let r = t.level_ratios(100, 1);
+        let names: Vec<_> = r.iter().map(|r| (r.numerator.as_str(), r.denominator.as_str())).collect();
+        assert_eq!(names, [("L2-RBP", "L1-RBP"), ("L3-RBP", "L2-RBP")], "CSP and CV have no levels");
+        assert!((r[0].by_horizon[0].unwrap().value - 2.0).abs() < 1e-12 && (r[1].by_horizon[0].unwrap().value - 1.0).abs() < 1e-12);
+        let text = t.text();
+        let shift = text.lines().last().unwrap().split_whitespace().collect::<Vec<_>>();
+        assert_eq!(shift, ["shift", "5s", "-", "-", "-", "1.000", "2.000", "3.000"], "{text}");
+    }
+
+    #[test]
     fn rows_json_holds_every_column_per_horizon() {
         let rows = table().rows_json();
         assert_eq!(rows.len(), 5);

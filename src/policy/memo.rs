@@ -9,8 +9,6 @@ use std::collections::HashMap;
 
 use candle_core::Tensor;
 
-use super::nn::batch::{Inputs, Part};
-use super::nn::fccsp::padded;
 use super::nn::FcCsp;
 use super::{Policy, Prediction};
 use crate::error::{Error, Result};
@@ -61,22 +59,15 @@ impl Policy for Memoised<'_> {
         self.net.name()
     }
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
-        if targets.is_empty() {
-            return Ok(Vec::new());
-        }
-        let batch = padded(targets);
-        let parts = [Part { scene, targets: &batch }];
-        let inp = Inputs::new(&parts, self.net.device())?.with_predictions(&parts, &[others])?;
-        let fut = inp.fut.as_ref().ok_or_else(|| Error::invalid("FC-CSP needs the neighbours' predicted futures"))?;
-        let mut memo = self.memo.borrow_mut();
-        if memo.fut.len() > MAX_FUTURES {
-            memo.fut.clear();
-        }
-        let hist_enc = encodings(&inp.hist, HIST_LEN, &mut memo.hist, |h| self.net.encode_histories(h))?;
-        let fut_enc = encodings(fut, FUT_LEN, &mut memo.fut, |f| self.net.encode_futures(f))?;
-        drop(memo);
-        let mut out = self.net.predict_context(&inp, &parts, &self.net.context_of(&inp, &hist_enc, &fut_enc)?)?;
-        out.truncate(targets.len());
-        Ok(out)
+        self.net.predict_with(scene, targets, others, |inp| {
+            let fut = inp.fut.as_ref().ok_or_else(|| Error::invalid("FC-CSP needs the neighbours' predicted futures"))?;
+            let mut memo = self.memo.borrow_mut();
+            if memo.fut.len() > MAX_FUTURES {
+                memo.fut.clear();
+            }
+            let hist_enc = encodings(&inp.hist, HIST_LEN, &mut memo.hist, |h| self.net.encode_histories(h))?;
+            let fut_enc = encodings(fut, FUT_LEN, &mut memo.fut, |f| self.net.encode_futures(f))?;
+            self.net.context_of(inp, &hist_enc, &fut_enc)
+        })
     }
 }

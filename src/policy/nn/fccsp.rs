@@ -23,7 +23,7 @@ use crate::policy::{Policy, Prediction};
 pub const MIN_BATCH: usize = 16;
 
 /// `targets` repeated to at least [`MIN_BATCH`] (the first `targets.len()` are the targets).
-pub(crate) fn padded(targets: &[usize]) -> Vec<usize> {
+fn padded(targets: &[usize]) -> Vec<usize> {
     targets.iter().copied().cycle().take(targets.len().max(MIN_BATCH)).collect()
 }
 
@@ -99,6 +99,26 @@ impl FcCsp {
         Ok(Tensor::cat(&[self.base.context_of(inp, hist_enc)?, fut_social], 1)?)
     }
 
+    /// [`Policy::predict`] with the targets' context from `context` (e.g. of memoised
+    /// encodings), the batch padded (see [`MIN_BATCH`]).
+    pub(crate) fn predict_with(
+        &self,
+        scene: &Scene,
+        targets: &[usize],
+        others: &[Option<&Prediction>],
+        context: impl FnOnce(&Inputs) -> Result<Tensor>,
+    ) -> Result<Vec<Prediction>> {
+        if targets.is_empty() {
+            return Ok(Vec::new());
+        }
+        let batch = padded(targets);
+        let parts = [Part { scene, targets: &batch }];
+        let inp = Inputs::new(&parts, self.base.device())?.with_predictions(&parts, &[others])?;
+        let mut out = self.predict_context(&inp, &parts, &context(&inp)?)?;
+        out.truncate(targets.len());
+        Ok(out)
+    }
+
     /// The targets' predictions from their context, decoding the modes this model is set to.
     pub(crate) fn predict_context(&self, inp: &Inputs, parts: &[Part], ctx: &Tensor) -> Result<Vec<Prediction>> {
         self.base.predict_context(inp, parts, ctx)
@@ -123,14 +143,6 @@ impl Policy for FcCsp {
         "FC-CSP"
     }
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
-        if targets.is_empty() {
-            return Ok(Vec::new());
-        }
-        let batch = padded(targets);
-        let parts = [Part { scene, targets: &batch }];
-        let inp = Inputs::new(&parts, self.base.device())?.with_predictions(&parts, &[others])?;
-        let mut out = self.predict_context(&inp, &parts, &self.context(&inp)?)?;
-        out.truncate(targets.len());
-        Ok(out)
+        self.predict_with(scene, targets, others, |inp| self.context(inp))
     }
 }
