@@ -29,7 +29,7 @@ function timed(f) {
   const times = [];
   for (let i = 0; i < runs; i++) {
     const t = process.hrtime.bigint();
-    f(i);
+    f();
     times.push(Number(process.hrtime.bigint() - t) / 1e6);
   }
   times.sort((a, b) => a - b);
@@ -42,7 +42,8 @@ for (const rangeM of ranges) {
   const [full, fullP90] = timed(() => { n = predictor.predict(scene, options).length; });
   const session = predictor.prepare(scene, options);
   let recomputed = [];
-  const [update, updateP90] = timed((i) => { recomputed = session.updatePlan(plans[(i + 1) % 2]).recomputed; });
+  let k = 0;
+  const [update, updateP90] = timed(() => { k += 1; recomputed = session.updatePlan(plans[k % 2]).recomputed; });
   const row = [
     `${label}: ${rangeM} m`.padEnd(34),
     String(n).padStart(6),

@@ -20,7 +20,7 @@ use crate::policy::{Policy, Prediction};
 /// Batches of fewer targets (or a single encoded track) run other gemm kernels, which round
 /// differently: FC-CSP's inference pads them with repeats, so that a target's prediction does
 /// not depend on the batch it was in (a plan update's few targets equal a full prediction's).
-pub const MIN_BATCH: usize = 16;
+pub const MIN_BATCH: usize = 10;
 
 /// `targets` repeated to at least [`MIN_BATCH`] (the first `targets.len()` are the targets).
 fn padded(targets: &[usize]) -> Vec<usize> {
