@@ -107,3 +107,40 @@ test("wasm predictions equal native predictions within 1e-4", (t) => {
   }
   t.diagnostic(`largest wasm-native difference: ${largest[0].toExponential(2)} m (${largest[1]})`);
 });
+
+test("plan session updates equal native predictions of the same plan within 1e-4", (t) => {
+  const p = new Predictor();
+  const cases = [["made in code", scene(), 112]];
+  for (const [name, real] of realScenes()) cases.push([name, real, real.agents[Math.floor(real.agents.length / 2)].id]);
+  let worst = 0;
+  let updates = 0;
+  for (const [label, s, ego] of cases) {
+    const agent = s.agents.find((a) => a.id === ego);
+    const [x, y] = agent.history[agent.history.length - 1];
+    const options = { configuration: "planning", ego, rangeM: 60, maxLevel: 2, allLevels: true, plan: { kind: "keepLane" } };
+    const session = p.prepare(s, options);
+    for (const plan of [{ kind: "brake", accelMps2: 2 }, { kind: "drag", end: [x, y + 90], mid: [x, y + 45] }, planAhead(agent)]) {
+      let update;
+      try {
+        update = session.updatePlan(plan);
+      } catch (e) {
+        // A real scene's ego may sit where a maneuver leaves the road: the same error natively.
+        assert.match(String(e), /off the road|no lane|backwards/, `${label}: ${e}`);
+        continue;
+      }
+      const file = path.join(process.cwd(), "plan-scene.json");
+      fs.writeFileSync(file, JSON.stringify(s));
+      const native = JSON.parse(execFileSync(process.env.MFRBP_BIN, ["predict", "--scene", file, "--options", JSON.stringify({ ...options, plan })]).toString());
+      assert.strictEqual(update.agents.length, native.length);
+      update.agents.forEach((a, i) => {
+        assert.strictEqual(a.id, native[i].id);
+        a.levels.forEach((l, k) => l.mean.forEach((m, j) => { worst = Math.max(worst, Math.abs(m[0] - native[i].levels[k].mean[j][0]), Math.abs(m[1] - native[i].levels[k].mean[j][1])); }));
+      });
+      assert.deepStrictEqual(update.recomputed[0], [ego]);
+      updates += 1;
+    }
+  }
+  assert.ok(updates >= 3, `${updates} updates compared`);
+  assert.ok(worst < 1e-4, `wasm plan updates and native predictions differ by ${worst}`);
+  t.diagnostic(`${updates} plan updates compared with native predictions; largest difference ${worst.toExponential(2)} m`);
+});

@@ -1,5 +1,5 @@
 // Type-checked by tsc --noEmit against the package's own definitions.
-import { Predictor, SceneInput, PredictOptions, AgentPrediction, readNgsim, Replay } from "mfrbp";
+import { Predictor, SceneInput, PredictOptions, AgentPrediction, readNgsim, Replay, Plan, PlanSession, PlanUpdate, LevelPrediction } from "mfrbp";
 
 const scene: SceneInput = { agents: [{ id: 1, history: Array.from({ length: 16 }, (_, k) => [1.8, 4 * (k - 15)] as [number, number]) }] };
 const options: PredictOptions = { configuration: "rbp", maxLevel: 1 };
@@ -20,3 +20,17 @@ const firstX: number = replays[0].vehicles[0].x[0];
 console.log(lanes, firstX, readNgsim(new Uint8Array(0), "a.txt", { maxSeconds: 60, location: "us-101" }));
 // @ts-expect-error: maxSeconds is a number
 readNgsim(new Uint8Array(0), "a.csv", { maxSeconds: "60" });
+// Plans and plan sessions.
+const planScene: SceneInput = { ...scene, lanes: [{ id: 1, left: 0, center: 1.83, right: 3.66 }] };
+const session: PlanSession = new Predictor().prepare(planScene, { configuration: "planning", ego: 1, rangeM: 60, plan: { kind: "keepLane" }, allLevels: true });
+const plans: Plan[] = [{ kind: "laneChange", direction: "left", durationS: 4 }, { kind: "brake" }, { kind: "drag", end: [1.8, 120], mid: [1.8, 60] }, [[1.8, 4]], { kind: "recorded" }];
+const update: PlanUpdate = session.updatePlan(plans[1]);
+const recomputedAtLevel1: number[] = update.recomputed[1];
+const dashed: boolean[] | null = update.agents[0].extrapolated;
+const levels: LevelPrediction[] | null = session.predictions()[0].levels;
+const shift: number | null = update.agents[0].shiftM;
+console.log(recomputedAtLevel1, dashed, levels, shift);
+// @ts-expect-error: a lane change says which way
+session.updatePlan({ kind: "laneChange" });
+// @ts-expect-error: no such maneuver
+session.updatePlan({ kind: "teleport" });

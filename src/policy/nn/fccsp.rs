@@ -20,6 +20,8 @@ use crate::policy::{Policy, Prediction};
 /// Batches of fewer targets (or a single encoded track) run other gemm kernels, which round
 /// differently: FC-CSP's inference pads them with repeats, so that a target's prediction does
 /// not depend on the batch it was in (a plan update's few targets equal a full prediction's).
+/// Natively (AVX2) batches of 9 or more already agree bit for bit; tests/wasm.rs checks the
+/// wasm build.
 pub const MIN_BATCH: usize = 10;
 
 /// `targets` repeated to at least [`MIN_BATCH`] (the first `targets.len()` are the targets).
