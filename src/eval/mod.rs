@@ -281,3 +281,38 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
     let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
     (mean, var.sqrt())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::api::Models;
+    use crate::policy::nn::{Experiment, WeightSet};
+    use crate::policy::Cv;
+
+    fn scenes() -> Vec<Scene> {
+        let bytes = crate::synth::csv_bytes(&crate::synth::SynthConfig { lanes: 3, rows: 6_000, ..Default::default() });
+        let (recs, _) = crate::ngsim::read_recordings(&bytes[..], "synth.csv", &Default::default()).unwrap();
+        let p = crate::ngsim::prepare(recs.into_iter().next().unwrap());
+        (0..p.scenes.len()).step_by(40).map(|k| p.scene(k)).filter(|s| !targets(s, None).is_empty()).collect()
+    }
+
+    #[test]
+    fn a_higher_max_level_leaves_the_lower_levels_as_they_were() {
+        let scenes = scenes();
+        let m = Models::of(&WeightSet::embedded(Experiment::Mfrbp).unwrap()).unwrap();
+        let cv = Cv::default();
+        let p = Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp };
+        let one = eval_rbp(&scenes, None, p, 1, &|| {}).unwrap();
+        let three = eval_rbp(&scenes, None, p, 3, &|| {}).unwrap();
+        assert_eq!(three.len(), 3);
+        assert_eq!((one[0].sq.clone(), one[0].shift_m), (three[0].sq.clone(), three[0].shift_m));
+        assert!(three[1].shifts > 0 && three[1].mean_shift_m().unwrap() < three[0].mean_shift_m().unwrap(), "level 2 moves less than level 1");
+        let range = 200.0;
+        let (a, b) = (
+            eval_ego_pass(&scenes, None, p, range, false, 1, &mut Rng::new(3), &|| {}).unwrap(),
+            eval_ego_pass(&scenes, None, p, range, false, 2, &mut Rng::new(3), &|| {}).unwrap(),
+        );
+        assert_eq!((a.egos, a.errors[0].sq.clone()), (b.egos, b.errors[0].sq.clone()), "the same egos, the same level-1 errors");
+        assert!(b.errors[1].count[0] > 0);
+    }
+}
