@@ -228,13 +228,23 @@ impl CustomOp2 for LstmRecurrence {
         let mut cells = vec![0f32; b * t * h];
         let mut hs = vec![0f32; b * t * h];
         let mut pre = vec![0f32; b * g4];
+        // W_hh^T (H x 4H) row-major, once per call: in the layout gemm would otherwise repack
+        // at every step (the packing had cost as much as the multiplications in inference).
+        let mut w_t = vec![0f32; if t > 1 { g4 * h } else { 0 }];
+        if t > 1 {
+            for (n, row) in w.chunks_exact(h).enumerate() {
+                for (k, &v) in row.iter().enumerate() {
+                    w_t[k * g4 + n] = v;
+                }
+            }
+        }
         for s in 0..t {
             for i in 0..b {
                 pre[i * g4..(i + 1) * g4].copy_from_slice(&gx[gx_row(i, s)..][..g4]);
             }
             if s > 0 {
-                // pre += h_{s-1} W_hh^T: W_hh^T (H x 4H) has element (k, n) at n * H + k.
-                gemm_acc(b, g4, h, &mut pre, g4, &hs[(s - 1) * h..], t * h, 1, w, 1, h);
+                // pre += h_{s-1} W_hh^T.
+                gemm_acc(b, g4, h, &mut pre, g4, &hs[(s - 1) * h..], t * h, 1, &w_t, g4, 1);
             }
             for i in 0..b {
                 let p = &mut pre[i * g4..(i + 1) * g4];
