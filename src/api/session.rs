@@ -50,7 +50,7 @@ impl PlanSession {
         let encodings = RefCell::new(Encodings::default());
         let memo = Memoised { net: &fccsp, memo: &encodings };
         let prediction = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp: &memo })?;
-        let ego = options.ego.expect("a planning configuration has an ego");
+        let ego = options.ego.ok_or_else(|| Error::invalid("configuration \"planning\" needs an ego id"))?;
         Ok(PlanSession { cv, csp, fccsp, encodings, y0, road: c.road, ego, include: Include::of(options, c.planned), prediction })
     }
 

@@ -49,7 +49,7 @@ fn encodings(tracks: &Tensor, len: usize, memo: &mut HashMap<Vec<u32>, Vec<f32>>
             memo.insert(keys[i].clone(), e);
         }
     }
-    let width = memo.get(&keys[0]).map_or(0, Vec::len);
+    let width = keys.first().and_then(|k| memo.get(k)).map_or(0, Vec::len);
     let out: Vec<f32> = keys.iter().flat_map(|k| memo[k].iter().copied()).collect();
     Ok(Tensor::from_vec(out, (keys.len(), width), tracks.device())?)
 }
