@@ -25,7 +25,7 @@ use crate::policy::{Policy, Prediction};
 pub const MIN_BATCH: usize = 10;
 
 /// `targets` repeated to at least [`MIN_BATCH`] (the first `targets.len()` are the targets).
-fn padded(targets: &[usize]) -> Vec<usize> {
+pub(crate) fn padded(targets: &[usize]) -> Vec<usize> {
     targets.iter().copied().cycle().take(targets.len().max(MIN_BATCH)).collect()
 }
 
@@ -97,8 +97,17 @@ impl FcCsp {
 
     /// [`FcCsp::context`] from the encodings of `inp.hist`'s and `inp.fut`'s rows.
     pub fn context_of(&self, inp: &Inputs, hist_enc: &Tensor, fut_enc: &Tensor) -> Result<Tensor> {
-        let fut_social = self.fut_soc.forward(fut_enc, &inp.grid)?;
-        Ok(Tensor::cat(&[self.base.context_of(inp, hist_enc)?, fut_social], 1)?)
+        Ok(Tensor::cat(&[self.history_context(inp, hist_enc)?, self.future_context(inp, fut_enc)?], 1)?)
+    }
+
+    /// The part of the context that depends on histories only: (B, 80 + 32).
+    pub fn history_context(&self, inp: &Inputs, hist_enc: &Tensor) -> Result<Tensor> {
+        self.base.context_of(inp, hist_enc)
+    }
+
+    /// The part that depends on the neighbours' predicted futures: (B, 80).
+    pub fn future_context(&self, inp: &Inputs, fut_enc: &Tensor) -> Result<Tensor> {
+        Ok(self.fut_soc.forward(fut_enc, &inp.grid)?)
     }
 
     /// [`Policy::predict`] with the targets' context from `context` (e.g. of memoised
