@@ -64,6 +64,9 @@ pub fn run<'p>(scene: &Scene, mut assign: impl FnMut(&Scene, usize) -> Assignmen
 /// change reaches the k-hop neighbourhood by level k and nothing else is touched.
 /// Returns the indices recomputed at each level.
 pub fn levels(scene: &Scene, assignments: &[Assignment], predictions: &mut [Vec<Prediction>], changed: Option<&[usize]>) -> Result<Vec<Vec<usize>>> {
+    if assignments.len() != scene.len() || predictions.len() != scene.len() {
+        return Err(Error::invalid(format!("{} assignments and {} predictions for a scene of {} agents", assignments.len(), predictions.len(), scene.len())));
+    }
     for (i, a) in assignments.iter().enumerate() {
         if a.policies.len() != a.level + 1 {
             return Err(Error::invalid(format!(
