@@ -17,6 +17,23 @@ use crate::error::{Error, Result};
 use crate::ngsim::Scene;
 use crate::policy::{Policy, Prediction};
 
+/// Batches of fewer targets (or a single encoded track) run other gemm kernels, which round
+/// differently: FC-CSP's inference pads them with repeats, so that a target's prediction does
+/// not depend on the batch it was in (a plan update's few targets equal a full prediction's).
+/// Natively (AVX2) batches of 9 or more already agree bit for bit; tests/wasm.rs checks the
+/// wasm build.
+pub const MIN_BATCH: usize = 10;
+
+/// `targets` repeated to at least [`MIN_BATCH`] (the first `targets.len()` are the targets).
+pub(crate) fn padded(targets: &[usize]) -> Vec<usize> {
+    targets.iter().copied().cycle().take(targets.len().max(MIN_BATCH)).collect()
+}
+
+/// A single track twice (see [`MIN_BATCH`]); the caller keeps the first row.
+fn two_rows(tracks: &Tensor) -> Result<Tensor> {
+    Ok(if tracks.dim(0)? == 1 { Tensor::cat(&[tracks, tracks], 0)? } else { tracks.clone() })
+}
+
 #[derive(Debug, Clone)]
 pub struct FcCsp {
     base: Csp,
@@ -44,6 +61,10 @@ impl FcCsp {
         self.base.config()
     }
 
+    pub fn device(&self) -> &Device {
+        self.base.device()
+    }
+
     /// The same model decoding `modes` in [`Policy::predict`].
     pub fn with_modes(mut self, modes: Modes) -> Self {
         self.base = self.base.with_modes(modes);
@@ -61,9 +82,57 @@ impl FcCsp {
     /// the encoded agents' predicted futures.
     pub fn context(&self, inp: &Inputs) -> Result<Tensor> {
         let fut = inp.fut.as_ref().ok_or_else(|| Error::invalid("FC-CSP needs the neighbours' predicted futures"))?;
-        let fut = (fut / self.config().pos_scale as f64)?;
-        let fut_social = self.fut_soc.forward(&self.fut_enc.forward(&fut)?, &inp.grid)?;
-        Ok(Tensor::cat(&[self.base.context(inp)?, fut_social], 1)?)
+        self.context_of(inp, &self.encode_histories(&inp.hist)?, &self.encode_futures(fut)?)
+    }
+
+    /// As [`Csp::encode_histories`], with FC-CSP's history encoder.
+    pub fn encode_histories(&self, hist: &Tensor) -> Result<Tensor> {
+        Ok(self.base.encode_histories(&two_rows(hist)?)?.narrow(0, 0, hist.dim(0)?)?)
+    }
+
+    /// Encodings (N, encoder) of own-relative predicted futures (N, 25, 2), row by row.
+    pub fn encode_futures(&self, fut: &Tensor) -> Result<Tensor> {
+        Ok(self.fut_enc.forward(&(two_rows(fut)? / self.config().pos_scale as f64)?)?.narrow(0, 0, fut.dim(0)?)?)
+    }
+
+    /// [`FcCsp::context`] from the encodings of `inp.hist`'s and `inp.fut`'s rows.
+    pub fn context_of(&self, inp: &Inputs, hist_enc: &Tensor, fut_enc: &Tensor) -> Result<Tensor> {
+        Ok(Tensor::cat(&[self.history_context(inp, hist_enc)?, self.future_context(inp, fut_enc)?], 1)?)
+    }
+
+    /// The part of the context that depends on histories only: (B, 80 + 32).
+    pub fn history_context(&self, inp: &Inputs, hist_enc: &Tensor) -> Result<Tensor> {
+        self.base.context_of(inp, hist_enc)
+    }
+
+    /// The part that depends on the neighbours' predicted futures: (B, 80).
+    pub fn future_context(&self, inp: &Inputs, fut_enc: &Tensor) -> Result<Tensor> {
+        Ok(self.fut_soc.forward(fut_enc, &inp.grid)?)
+    }
+
+    /// [`Policy::predict`] with the targets' context from `context` (e.g. of memoised
+    /// encodings), the batch padded (see [`MIN_BATCH`]).
+    pub(crate) fn predict_with(
+        &self,
+        scene: &Scene,
+        targets: &[usize],
+        others: &[Option<&Prediction>],
+        context: impl FnOnce(&Inputs) -> Result<Tensor>,
+    ) -> Result<Vec<Prediction>> {
+        if targets.is_empty() {
+            return Ok(Vec::new());
+        }
+        let batch = padded(targets);
+        let parts = [Part { scene, targets: &batch }];
+        let inp = Inputs::in_frame(&parts, self.config().neighbour_frame, self.base.device())?.with_predictions(&parts, &[others])?;
+        let mut out = self.predict_context(&inp, &parts, &context(&inp)?)?;
+        out.truncate(targets.len());
+        Ok(out)
+    }
+
+    /// The targets' predictions from their context, decoding the modes this model is set to.
+    pub(crate) fn predict_context(&self, inp: &Inputs, parts: &[Part], ctx: &Tensor) -> Result<Vec<Prediction>> {
+        self.base.predict_context(inp, parts, ctx)
     }
 
     pub fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
@@ -85,11 +154,6 @@ impl Policy for FcCsp {
         "FC-CSP"
     }
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
-        if targets.is_empty() {
-            return Ok(Vec::new());
-        }
-        let parts = [Part { scene, targets }];
-        let inp = Inputs::in_frame(&parts, self.config().neighbour_frame, self.base.device())?.with_predictions(&parts, &[others])?;
-        self.base.predict_context(&inp, &parts, &self.context(&inp)?)
+        self.predict_with(scene, targets, others, |inp| self.context(inp))
     }
 }
