@@ -7,6 +7,9 @@ import { state, CONFIGS, SPEEDS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, cla
 import { requestPrediction } from './predict.js';
 import { updatePanels, updateNotice, toast } from './panels.js';
 import { render } from './road.js';
+import { captureBase } from './changes.js';
+import { syncPlanEditor } from './plan-editor.js';
+import { planToken } from './plan.js';
 
 /** After any change of scene, frame, ego or setting. */
 export function onStateChanged() {
@@ -73,7 +76,16 @@ export function setRange(r) {
 export function setMaxLevel(k) {
   k = clamp(Math.round(Number(k)), LEVEL_MIN, LEVEL_MAX);
   if (!Number.isFinite(k) || k === state.maxLevel) return;
+  captureBase();
   state.maxLevel = k;
+  onStateChanged();
+}
+
+/** A new plan for the planning ego (plan.js); the caller captures the base of the change. */
+export function setPlan(plan) {
+  if (planToken(plan) === planToken(state.plan)) return;
+  state.plan = plan;
+  state.refusal = null;
   onStateChanged();
 }
 
@@ -94,7 +106,8 @@ export function syncControls() {
     ? `Every vehicle with 3 s of history gets level ${k}: CSP at level 0, then FC-CSP conditioned on the others' level-${k - 1} predictions.`
     : state.configuration === 'mfrbp'
       ? `Ego-centric: only vehicles within the ego's sensor range are predicted. Those whose neighbour grid reaches beyond it (outside the dashed region) get level 0 and CV; the rest level ${k}.`
-      : `As L${k}-MFRBP, and the ego's plan (here its recorded future) is its level-0 prediction: the others are conditioned on it.`;
+      : `As L${k}-MFRBP, and the ego's plan (below: its recorded future, a maneuver, or dragged on the road) is its level-0 prediction: the others are conditioned on it.`;
+  syncPlanEditor();
   el.speed.value = String(state.speed);
   el.play.dataset.playing = String(state.playing);
   el.play.setAttribute('aria-label', state.playing ? 'Pause' : 'Play');

@@ -8,6 +8,11 @@
 //   cars.js      the vehicles at the shown frame, with the library's prediction and role
 //   road.js      the road view and overview on screen, hover, tooltip
 //   panels.js    the cards, the table, the legend, the notice, errors and engine status
+//   plan.js      the ego's plan (maneuvers, dragged), its URL token; plan-editor.js: its
+//                controls and its handles on the road; plan-draw.js: drawing them
+//   levels.js    each level's style, every level's path, the shift against the level below
+//   changes.js   what a change of plan or level moved: ghosts, arrows, the line under the road
+//   table.js     the table of agents, sortable
 //   timeline.js  the timeline's marks of the stretches with nothing to predict
 //   exports.js   the prediction card's exports and their file names
 //   dom.js       the page's elements; scene.js: replays indexed
@@ -24,6 +29,7 @@ import { shownCars } from './cars.js';
 import { buildLegend, renderTable, updatePanels, showError } from './panels.js';
 import { sizeCanvases, render, pointer } from './road.js';
 import { carCentre, corners } from './draw.js';
+import { currentChanges } from './changes.js';
 
 // ---------------------------------------------------------------- test hook
 
@@ -37,6 +43,30 @@ window.mfrbpState = Object.freeze({
   get rangeM() { return state.rangeM; },
   get configuration() { return state.configuration; },
   get maxLevel() { return state.maxLevel; },
+  /** The ego's plan as the page holds it (plan.js; a dragged plan in offsets from the ego). */
+  get plan() { return copy(state.plan); },
+  /** The library's refusal of the last plan asked for: { plan, message }, or null. */
+  get refusal() { return copy(state.refusal); },
+  /** How the shown prediction was made in the worker: 'predict', 'prepare' (a plan session) or 'update' (a plan change). */
+  get lastOp() { return state.last ? state.last.op || null : null; },
+  /** With op 'update': per level, the ids of the agents the library recomputed. */
+  get lastRecomputed() { return copy(state.last ? state.last.recomputed : null); },
+  /** The agents whose prediction moved with the last change of plan or level: { id: metres at 5 s }. */
+  movedIds() {
+    const ch = currentChanges();
+    return ch ? Object.fromEntries([...ch.moved].map(([id, m]) => [id, m.d5])) : {};
+  },
+  /** What the road view's last draw placed (viewport px): level tags and paths, ghosts, the plan's handles and extension label. */
+  drawn() {
+    const r = el.road.getBoundingClientRect();
+    const at = (b) => (b ? { ...b, x: b.x + r.left, y: b.y + r.top } : null);
+    const d = pointer.drawn;
+    return {
+      levelTags: d.levelTags.map(at), movedTags: (d.movedTags || []).map(at), levelPaths: copy(d.levelPaths), ghosts: d.ghosts.map((g) => ({ id: g.id })),
+      handles: d.handles ? { end: at(d.handles.end), mid: at(d.handles.mid) } : null,
+      extension: d.extension ? { from: d.extension.from, box: at(d.extension.box) } : null,
+    };
+  },
   get playing() { return state.playing; },
   get speed() { return state.speed; },
   get lastScene() { return copy(state.last ? state.last.scene : null); },

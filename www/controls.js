@@ -6,13 +6,15 @@ import { el } from './dom.js';
 import { state, view, CONFIGS, RANGE_MIN, RANGE_MAX, clamp, hashOf, parseHash } from './state.js';
 import { onStateChanged, setFrame, setEgo, setConfiguration, setRange, setMaxLevel, syncControls, pause, togglePlay, changeSpeed } from './actions.js';
 import { loadScene, openFile, applyHash } from './replays.js';
-import { toast } from './panels.js';
+import { toast, renderTable } from './panels.js';
 import { download } from './exports.js';
 import { pointer, render, resetView, defaultPpm, carAt, hoverAt, setHover, hideTooltip } from './road.js';
+import { wirePlanEditor, planHandleAt, startPlanDrag, movePlanDrag, endPlanDrag } from './plan-editor.js';
 
 export function wireControls() {
   wireSceneMenu();
   wireConfiguration();
+  wirePlanEditor();
   wireRange();
   wireViewOptions();
   wirePlayback();
@@ -65,6 +67,7 @@ function wireViewOptions() {
   el.showPaths.addEventListener('change', () => { state.opts.showPaths = el.showPaths.checked; render(); });
   el.uncertainty.addEventListener('change', () => { state.opts.uncertainty = el.uncertainty.value; render(); });
   el.showModes.addEventListener('change', () => { state.opts.showModes = el.showModes.checked; onStateChanged(); });
+  el.levels.addEventListener('change', () => { state.opts.levels = el.levels.value; render(); });
   el.latScale.addEventListener('change', () => {
     view.lat = Number(el.latScale.value);
     view.ppm = defaultPpm();
@@ -113,6 +116,14 @@ function wirePanels() {
     setHover(tr ? Number(tr.dataset.id) : null);
   });
   el.agentsBody.addEventListener('mouseleave', () => setHover(null));
+  el.agentsHead.addEventListener('click', (e) => {
+    const th = e.target.closest('th[data-sort]');
+    if (!th) return;
+    const key = th.dataset.sort;
+    // Numbers from the largest first, ids and lanes from the smallest.
+    state.sort = { key, dir: state.sort.key === key ? -state.sort.dir : key === 'shift' || key === 'moved' ? -1 : 1 };
+    renderTable();
+  });
 }
 
 function isTyping(t) {
@@ -150,11 +161,22 @@ function wireRoadView() {
   canvas.addEventListener('pointerdown', (e) => {
     if (e.button !== 0) return;
     const [x, y] = pos(e);
+    const handle = planHandleAt(x, y);
+    if (handle && startPlanDrag(handle)) {
+      drag = { plan: true, id: e.pointerId };
+      canvas.setPointerCapture(e.pointerId);
+      canvas.classList.add('panning');
+      return;
+    }
     drag = { x, y, cx: view.cx, cy: view.cy, moved: false, id: e.pointerId };
   });
   canvas.addEventListener('pointermove', (e) => {
     const [x, y] = pos(e);
     pointer.mouse = { x, y };
+    if (drag && drag.plan) {
+      movePlanDrag(x, y);
+      return;
+    }
     if (drag) {
       if (!drag.moved && Math.hypot(x - drag.x, y - drag.y) > 4) {
         drag.moved = true;
@@ -171,12 +193,19 @@ function wireRoadView() {
         return;
       }
     }
+    canvas.classList.toggle('grab', !!planHandleAt(x, y));
     hoverAt(x, y);
+  });
+  canvas.addEventListener('pointercancel', () => {
+    if (drag && drag.plan) endPlanDrag();
+    drag = null;
+    canvas.classList.remove('panning');
   });
   canvas.addEventListener('pointerup', (e) => {
     const d = drag;
     drag = null;
     canvas.classList.remove('panning');
+    if (d && d.plan) { endPlanDrag(); return; }
     if (!d || d.moved) return;
     const [x, y] = pos(e);
     const car = carAt(x, y);
@@ -188,7 +217,7 @@ function wireRoadView() {
     setEgo(car.id);
   });
   canvas.addEventListener('pointerleave', () => {
-    if (drag && drag.moved) return;
+    if (drag && (drag.moved || drag.plan)) return;
     pointer.mouse = null;
     setHover(null);
     hideTooltip();

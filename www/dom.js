@@ -14,7 +14,9 @@ export const el = {
   stepBack: $('step-back'), play: $('play'), stepForward: $('step-forward'), speed: $('speed'), timeline: $('timeline'), timelineGaps: $('timeline-gaps'),
   time: $('time'), share: $('share'),
   focusTitle: $('focus-title'), focusBody: $('focus-body'), accuracy: $('accuracy'), perf: $('perf'),
-  agentsBody: document.querySelector('#agents tbody'), agentsCount: $('agents-count'),
+  agentsBody: document.querySelector('#agents tbody'), agentsHead: document.querySelector('#agents thead'), agentsCount: $('agents-count'),
+  planEditor: $('plan-editor'), planKinds: $('plan-kinds'), planParam: $('plan-param'), planParamLabel: $('plan-param-label'),
+  planValue: $('plan-value'), planValueOut: $('plan-value-out'), planMsg: $('plan-msg'), changeLine: $('change-line'), levels: $('levels'),
 };
 
 /** A number with `d` decimals, '–' where there is none. */

@@ -5,7 +5,10 @@
 
 import { GRID_HALF_WIDTH_M, GRID_REACH_M } from './scene.js';
 import { COLORS, label, roundRect } from './paint.js';
-import { drawTruth, drawPrediction, drawModes, drawModeLabels } from './forecast.js';
+import { drawTruth, drawPrediction, drawModes, modeLabelItems, drawEndLabels } from './forecast.js';
+import { colorOf, inkOn, drawLevels } from './levels.js';
+import { drawChanges, markMoved } from './changes.js';
+import { drawPlanExtras } from './plan-draw.js';
 
 export const POLICY_LABELS = {
   CV: 'CV · level 0',
@@ -193,7 +196,7 @@ function drawCar(ctx, view, car, isEgo, isFocus, withId = true) {
   const pts = corners(car.x, car.y, car.heading, car.len, car.wid);
   polygon(ctx, view, pts);
   const st = car.status;
-  const fill = st === 'pred' ? COLORS[car.pred.policy] || COLORS.pending
+  const fill = st === 'pred' ? colorOf(car.pred)
     : st === 'none' ? COLORS.none
     : st === 'out' ? 'rgba(205, 212, 219, 0.16)'
     : COLORS.pending;
@@ -231,7 +234,7 @@ function drawCar(ctx, view, car, isEgo, isFocus, withId = true) {
       const c = carCentre(view, car);
       ctx.textAlign = 'center';
       ctx.textBaseline = 'middle';
-      ctx.fillStyle = st === 'out' ? 'rgba(235, 239, 243, 0.9)' : 'rgba(10, 12, 15, 0.85)';
+      ctx.fillStyle = st === 'out' ? 'rgba(235, 239, 243, 0.9)' : st === 'pred' ? inkOn(fill) : 'rgba(10, 12, 15, 0.85)';
       ctx.fillText(text, c.x, c.y + 0.5);
     }
   }
@@ -341,7 +344,9 @@ function drawScale(ctx, view) {
 /**
  * Draws the road view. `m` holds: index (ReplayIndex), cars (see cars.js: id, x, y, heading,
  * len, wid, status 'pred' | 'none' | 'out' | 'pending', pred, future, stale), egoCar,
- * rangeM, ranged (mfrbp or planning), focusId, opts { showTruth, showPaths, uncertainty, showModes }.
+ * rangeM, ranged (mfrbp or planning), planning, focusId, opts { showTruth, showPaths,
+ * uncertainty, showModes, levels }, changes (changes.js) and planDrag. Returns what it
+ * placed: { modeLabels, levelTags, levelPaths, ghosts, handles, extension }.
  */
 export function drawRoadView(ctx, view, m) {
   ctx.fillStyle = COLORS.offroad;
@@ -354,20 +359,32 @@ export function drawRoadView(ctx, view, m) {
   if (m.opts.showTruth) {
     for (const car of m.cars) if (car !== focus && car.status === 'pred') drawTruth(ctx, view, car, false);
   }
+  const levelPaths = []; // { id, level, policy } of each level path drawn below an agent's top level
+  const noteLevels = (car) => { for (const lv of car.pred.levels || []) if (lv.level < car.pred.level) levelPaths.push({ id: car.id, level: lv.level, policy: lv.policy }); };
   ctx.save();
   if (m.stale) ctx.globalAlpha = 0.55;
   for (const car of m.cars) {
-    if (car.pred && car !== focus) drawPrediction(ctx, view, car, car.pred, m.opts, false);
+    if (!car.pred || car === focus) continue;
+    if (m.opts.levels === 'all') { drawLevels(ctx, view, car, car.pred, false); noteLevels(car); }
+    drawPrediction(ctx, view, car, car.pred, m.opts, false);
   }
   ctx.restore();
+  const ghosts = m.changes && !m.stale ? drawChanges(ctx, view, m.cars, m.changes) : [];
   if (focus && m.opts.showTruth) drawTruth(ctx, view, focus, true);
-  let modeEnds = [];
+  let modeEnds = [], levelTags = [];
   if (focus && focus.pred) {
     ctx.save();
     if (m.stale) ctx.globalAlpha = 0.55;
     if (m.opts.showModes) modeEnds = drawModes(ctx, view, focus, focus.pred);
+    if (m.opts.levels !== 'off') { levelTags = drawLevels(ctx, view, focus, focus.pred, true); noteLevels(focus); }
     drawPrediction(ctx, view, focus, focus.pred, m.opts, true);
     ctx.restore();
+  }
+  let plan = { handles: null, extension: null };
+  const egoPlan = m.egoCar && m.egoCar.pred && m.egoCar.pred.policy === 'plan' ? m.egoCar.pred : null;
+  if (m.planning && egoPlan && !m.stale) {
+    if (m.egoCar !== focus) drawPrediction(ctx, view, m.egoCar, egoPlan, m.opts, true);
+    plan = drawPlanExtras(ctx, view, egoPlan, m.planDrag, m.coarse);
   }
   drawAxes(ctx, view, m.index);
   for (const car of m.cars) drawCar(ctx, view, car, car.id === m.egoId, car === focus);
@@ -381,10 +398,16 @@ export function drawRoadView(ctx, view, m) {
     label(ctx, c.x, top - 11, text, isEgo ? COLORS.ego : 'rgba(20, 25, 31, 0.85)', '#fff');
     if (car === focus && isEgo) break;
   }
-  const modeLabels = drawModeLabels(ctx, view, modeEnds, GUTTER);
+  const movedTags = m.changes && !m.stale ? markMoved(ctx, view, m.cars, m.changes, m.egoId) : [];
+  // A single level (the ego's plan, a peripheral CV) needs no tag.
+  const tags = levelTags.length > 1 ? levelTags : [];
+  const labels = drawEndLabels(ctx, view, [...modeLabelItems(modeEnds), ...tags, ...movedTags], GUTTER);
   drawGutter(ctx, view, m.index, m.cars, m.egoId, focus);
   drawScale(ctx, view);
-  return { modeLabels };
+  return {
+    modeLabels: labels.filter((b) => b.kind === 'mode'), levelTags: labels.filter((b) => b.kind === 'level'), movedTags: labels.filter((b) => b.kind === 'moved'),
+    levelPaths, ghosts, handles: plan.handles, extension: plan.extension,
+  };
 }
 
 /**
@@ -419,7 +442,7 @@ export function drawOverview(ctx, w, h, m, view) {
   }
   for (const car of m.cars) {
     const st = car.status;
-    ctx.fillStyle = st === 'pred' ? COLORS[car.pred.policy] : st === 'none' ? '#9aa1a9' : st === 'out' ? '#6e767f' : COLORS.pending;
+    ctx.fillStyle = st === 'pred' ? colorOf(car.pred) : st === 'none' ? '#9aa1a9' : st === 'out' ? '#6e767f' : COLORS.pending;
     const a = ox(car.y - car.len), b = ox(car.y);
     ctx.fillRect(a, oy(car.x) - 1.5, Math.max(2, b - a), 3);
   }

@@ -5,6 +5,7 @@
 
 import { SECOND_INDICES } from './scene.js';
 import { COLORS, withAlpha, ellipseOf, traceEllipse, drawPath, label, labelBox, placeBoxes } from './paint.js';
+import { colorOf } from './levels.js';
 
 /** The recorded future: yellow dashes with a dark casing, a dot at every whole second. */
 export function drawTruth(ctx, view, car, strong) {
@@ -56,14 +57,24 @@ function drawUncertainty(ctx, view, p, color, strong) {
   }
 }
 
-/** The mean path (and the ellipses, as `opts.uncertainty` says) of prediction `p` of `car`. */
+/**
+ * The mean path (and the ellipses, as `opts.uncertainty` says) of prediction `p` of `car`.
+ * The planning ego's points that extend a plan past its record (`extrapolated`) are dashed.
+ */
 export function drawPrediction(ctx, view, car, p, opts, strong) {
-  const color = COLORS[p.policy] || COLORS.pending;
+  const color = colorOf(p);
   if (opts.uncertainty === 'all' || (opts.uncertainty === 'focus' && strong)) drawUncertainty(ctx, view, p, color, strong);
   if (opts.showPaths || strong) {
     const start = car.predStart || [car.x, car.y];
-    drawPath(ctx, view, start, p.mean, 'rgba(15, 18, 22, 0.55)', strong ? 5 : 2.6);
-    drawPath(ctx, view, start, p.mean, strong ? withAlpha(color, 1, 0.2) : withAlpha(color, 0.8), strong ? 2.8 : 1.2);
+    const n = p.extrapolated ? p.extrapolated.indexOf(true) : -1;
+    const planned = n < 0 ? p.mean : p.mean.slice(0, n);
+    drawPath(ctx, view, start, planned, 'rgba(15, 18, 22, 0.55)', strong ? 5 : 2.6);
+    drawPath(ctx, view, start, planned, strong ? withAlpha(color, 1, 0.2) : withAlpha(color, 0.8), strong ? 2.8 : 1.2);
+    if (n >= 0) {
+      const from = n > 0 ? p.mean[n - 1] : start;
+      drawPath(ctx, view, from, p.mean.slice(n), 'rgba(15, 18, 22, 0.4)', strong ? 4 : 2.2, [7, 6]);
+      drawPath(ctx, view, from, p.mean.slice(n), withAlpha(color, strong ? 0.95 : 0.7, 0.45), strong ? 2 : 1, [7, 6]);
+    }
     ctx.fillStyle = color;
     for (const k of SECOND_INDICES) {
       const m = p.mean[k];
@@ -96,17 +107,23 @@ export function drawModes(ctx, view, car, p) {
   return ends.sort((a, b) => b.p - a.p);
 }
 
+/** drawModes' ends as labels for drawEndLabels: their probabilities. */
+export function modeLabelItems(ends) {
+  return ends.map(({ p, px, py }) => ({ kind: 'mode', px, py, text: `${(p * 100).toFixed(0)}%`, bg: 'rgba(20, 25, 31, 0.88)', fg: '#fff' }));
+}
+
 /**
- * The modes' probability labels (drawModes' ends), right of their paths' ends where they do
- * not collide, else moved up or down (with a leader line), all inside the view right of
- * `left`. Returns the labels drawn: { x, y, w, h, text }.
+ * Labels at paths' ends ({ kind, px, py, text, bg, fg }, the most important first: the modes'
+ * probabilities, the level tags), right of the end where they do not collide, else moved up
+ * or down (with a leader line), all inside the view right of `left`. Returns the labels
+ * drawn: { kind, x, y, w, h, text }.
  */
-export function drawModeLabels(ctx, view, ends, left) {
-  const texts = ends.map((e) => `${(e.p * 100).toFixed(0)}%`);
+export function drawEndLabels(ctx, view, ends, left) {
+  const texts = ends.map((e) => e.text);
   const boxes = ends.map(({ px, py }, k) => labelBox(ctx, px + 6, py, texts[k], 'left'));
   const placed = placeBoxes(boxes, { x: left + 2, y: 2, w: view.w - left - 4, h: view.h - 4 });
   return placed.map((b, k) => {
-    const { px, py } = ends[k];
+    const { px, py, bg, fg, kind } = ends[k];
     if (b.x !== boxes[k].x || b.y !== boxes[k].y) {
       ctx.beginPath();
       ctx.moveTo(px, py);
@@ -115,7 +132,7 @@ export function drawModeLabels(ctx, view, ends, left) {
       ctx.strokeStyle = 'rgba(255, 255, 255, 0.85)';
       ctx.stroke();
     }
-    label(ctx, b.x, b.y + b.h / 2, texts[k], 'rgba(20, 25, 31, 0.88)', '#fff', 'left');
-    return { ...b, text: texts[k] };
+    label(ctx, b.x, b.y + b.h / 2, texts[k], bg, fg, 'left');
+    return { ...b, kind, text: texts[k] };
   });
 }

@@ -9,8 +9,13 @@ import { shownCars, refreshCars } from './cars.js';
 import { COLORS } from './paint.js';
 import { speedOf } from './scene.js';
 import { exportName } from './exports.js';
+import { LAT_NAMES, policyBadge, highlightRows } from './table.js';
+import { levelLegend, colorOf } from './levels.js';
+import { planText } from './plan.js';
+import { renderChangeLine } from './changes.js';
 
-const LAT_NAMES = ['keep lane', 'left', 'right'];
+export { renderTable, highlightRows } from './table.js';
+
 const LON_NAMES = ['normal', 'braking'];
 
 /** What the library's role of an agent means (AgentPrediction.role). */
@@ -73,11 +78,6 @@ export function updateNotice() {
 
 // ---------------------------------------------------------------- the focused vehicle
 
-function policyBadge(p) {
-  const c = COLORS[p.policy] || COLORS.pending;
-  return `<span class="badge" style="background:${c}">L${p.level} ${esc(p.policy)}</span>`;
-}
-
 /** Why a vehicle (cars.js) has no prediction, or ''. */
 function statusText(car) {
   if (!car.predictable) return `No prediction: ${(car.i * state.index.frameS).toFixed(1)} s of history (3 s needed).`;
@@ -101,11 +101,14 @@ export function renderFocus() {
   if (car.pred) head.push(policyBadge(car.pred));
   const size = `${fmt(car.v.length || 0, 1)} × ${fmt(car.v.width || 0, 1)} m${car.v.length > 0 ? '' : ' (unknown; drawn 4.5 × 1.8)'}`;
   const role = car.role ? `<dt>Role</dt><dd data-role="${esc(car.role)}">${esc(ROLE_TEXT[car.role] || car.role)}</dd>` : '';
+  // How far each level's 5 s point moved from the level below (the library's shiftM).
+  const lv = car.pred && car.pred.levels && car.pred.levels.length > 1 ? car.pred.levels.filter((l) => l.level > 0) : null;
+  const shifts = lv ? `<dt title="How far each level's 5 s point moved from the level below">Level shift</dt><dd data-shifts>${lv.map((l) => `L${l.level} ${fmt(l.shiftM, 2)} m`).join(' · ')}</dd>` : '';
   let html = `<div class="focus-head">${head.join('')}</div>
     <dl class="facts"><dt>Lane</dt><dd>${car.lane ?? '–'}</dd>
     <dt>Speed</dt><dd>${fmt(speed, 1)} m/s (${fmt(speed * 3.6, 0)} km/h)</dd>
     <dt>Size</dt><dd>${size}</dd>
-    <dt>Position</dt><dd>x ${fmt(car.x, 1)} m, y ${fmt(car.y, 1)} m</dd>${role}</dl>`;
+    <dt>Position</dt><dd>x ${fmt(car.x, 1)} m, y ${fmt(car.y, 1)} m</dd>${role}${shifts}</dl>`;
   const p = car.pred;
   if (!p) {
     html += `<p class="note">${esc(statusText(car))}</p>`;
@@ -121,8 +124,9 @@ export function renderFocus() {
       html += `<table class="modes"><tr><th>mode</th><th>normal</th><th>braking</th></tr>${[0, 1, 2].map((lat) => `<tr><td>${LAT_NAMES[lat]}</td>${cell(lat, 0)}${cell(lat, 1)}</tr>`).join('')}</table>`;
     }
   } else {
-    html += `<p class="note">${p.policy === 'plan' ? "The ego's plan (its recorded future) is its prediction: no maneuver model." : 'Constant velocity (level 0) has no maneuver model: one Gaussian around the last second\'s velocity.'}</p>`;
+    html += `<p class="note">${p.policy === 'plan' ? `The ego's plan (${esc(planText(state.plan))}) is its prediction: no maneuver model.` : 'Constant velocity (level 0) has no maneuver model: one Gaussian around the last second\'s velocity.'}</p>`;
   }
+
   const errs = state.last && state.last.errors ? state.last.errors.perAgent.get(car.id) : null;
   if (errs && p && p.policy !== 'plan') {
     html += `<p class="note">Displacement error at 1–5 s: ${errs.map((e) => fmt(e, 2)).join(' · ')} m</p>`;
@@ -196,9 +200,12 @@ export function updatePerf() {
     for (const p of last.predictions) counts[`L${p.level} ${p.policy}`] = (counts[`L${p.level} ${p.policy}`] || 0) + 1;
     const summary = Object.entries(counts).sort().map(([k, n]) => `${n} ${k}`).join(', ');
     rows.push(['Predicted', `${last.predictions.length} agents${summary ? ` (${summary})` : ''}`]);
-    const times = state.times[last.options.configuration].filter((t) => t.scene === state.sceneKey).slice(-20).map((t) => t.ms);
-    rows.push(['Time', `<strong>${fmt(last.ms, 0)} ms</strong> in the worker`]);
-    rows.push(['Median', `${fmt(median(times), 0)} ms over the last ${times.length} prediction${times.length === 1 ? '' : 's'} of this configuration and scene`]);
+    // Plan updates and whole predictions apart: an update recomputes only what the plan reaches.
+    const times = state.times[last.options.configuration].filter((t) => t.scene === state.sceneKey && (t.op === 'update') === (last.op === 'update')).slice(-20).map((t) => t.ms);
+    const ms = last.ms < 10 ? fmt(last.ms, 1) : fmt(last.ms, 0);
+    rows.push(['Time', `<strong>${ms} ms</strong> in the worker${last.op === 'update' ? ' (a plan update)' : ''}`]);
+    if (last.recomputed) rows.push(['Recomputed', last.recomputed.map((ids, k) => `L${k}: ${ids.length}`).join(' · ') + ` of ${last.predictions.length} agents`]);
+    rows.push(['Median', `${fmt(median(times), times.length && median(times) < 10 ? 1 : 0)} ms over the last ${times.length} ${last.op === 'update' ? 'plan update' : 'prediction'}${times.length === 1 ? '' : 's'} of this configuration and scene`]);
   } else if (last && last.notice) {
     rows.push(['Predicted', esc(last.notice)]);
   }
@@ -212,49 +219,6 @@ export function updatePerf() {
   el.perf.innerHTML = rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join('');
 }
 
-// ---------------------------------------------------------------- the table of agents
-
-export function renderTable() {
-  const last = shownPrediction();
-  const preds = last ? [...last.predictions].sort((a, b) => a.id - b.id) : [];
-  el.agentsCount.textContent = last && !last.notice ? `· ${preds.length} at frame ${last.frame}` : '';
-  if (!preds.length) {
-    el.agentsBody.innerHTML = `<tr><td colspan="10" class="empty-row">${last && last.notice ? esc(last.notice) : 'No prediction yet.'}</td></tr>`;
-    return;
-  }
-  const scene = new Map((last.scene ? last.scene.agents : []).map((a) => [a.id, a]));
-  const frag = document.createDocumentFragment();
-  for (const p of preds) {
-    const tr = document.createElement('tr');
-    tr.dataset.id = String(p.id);
-    tr.dataset.level = String(p.level);
-    tr.dataset.policy = p.policy;
-    tr.dataset.role = p.role;
-    const errs = last.errors ? last.errors.perAgent.get(p.id) : null;
-    let lat = '–', brake = '–';
-    if (p.latProbs) {
-      const k = p.latProbs.indexOf(Math.max(...p.latProbs));
-      lat = `${LAT_NAMES[k]} ${(p.latProbs[k] * 100).toFixed(0)}%`;
-    }
-    if (p.lonProbs) brake = `${(p.lonProbs[1] * 100).toFixed(0)}%`;
-    const e = (h) => (errs && errs[h] !== null && p.policy !== 'plan' ? fmt(errs[h]) : '–');
-    const a = scene.get(p.id);
-    tr.innerHTML = `<td>${p.id}</td><td>${a && a.lane ? a.lane : '–'}</td><td>${p.level}</td><td>${policyBadge(p)}</td><td>${esc(p.role)}</td><td>${lat}</td><td>${brake}</td><td>${e(0)}</td><td>${e(2)}</td><td>${e(4)}</td>`;
-    frag.append(tr);
-  }
-  el.agentsBody.replaceChildren(frag);
-  highlightRows();
-}
-
-export function highlightRows() {
-  const focus = state.hover ?? state.ego;
-  for (const tr of el.agentsBody.children) {
-    const id = Number(tr.dataset.id);
-    tr.classList.toggle('focus', id === focus);
-    tr.classList.toggle('ego', id === state.ego);
-  }
-}
-
 /** The cards that follow the shown frame and settings (the table follows predictions only). */
 export function updatePanels() {
   refreshCars();
@@ -262,6 +226,7 @@ export function updatePanels() {
   renderAccuracy();
   updatePerf();
   highlightRows();
+  renderChangeLine();
 }
 
 // ---------------------------------------------------------------- legend
@@ -271,13 +236,18 @@ export function buildLegend() {
   el.legend.innerHTML = [
     sw(COLORS.CV, 'CV (level 0, periphery)'),
     sw(COLORS.CSP, 'CSP'),
-    sw(COLORS['FC-CSP'], 'FC-CSP (level ≥ 1)'),
+    sw(COLORS['FC-CSP'], 'FC-CSP level 1'),
+    sw(colorOf({ policy: 'FC-CSP', level: 2 }), 'level 2'),
+    sw(colorOf({ policy: 'FC-CSP', level: 3 }), 'level ≥ 3'),
     sw(COLORS.plan, "ego's plan"),
     sw('transparent', 'ego', `border:2.5px solid ${COLORS.ego}`),
     sw(COLORS.none, 'no prediction (history < 3 s)'),
     sw(COLORS.pending, 'awaiting its prediction'),
     sw('#5b636c', 'out of sensor range', 'border:1.5px dashed #ccd3da'),
     `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="25" y2="7" stroke="${COLORS.truth}" stroke-width="2" stroke-dasharray="4 3"/></svg>ground truth</span>`,
+    ...levelLegend(),
+    `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="13" y2="7" stroke="${COLORS.plan}" stroke-width="2.4"/><line x1="13" y1="7" x2="25" y2="7" stroke="${COLORS.plan}" stroke-width="2" stroke-dasharray="4 3"/></svg>plan past its record (extended)</span>`,
+    `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="10" x2="25" y2="10" stroke="#777" stroke-width="1.5" stroke-dasharray="3 3"/><path d="M4 5 L22 5 M17 2 L22 5 L17 8" fill="none" stroke="#40474f" stroke-width="1.5"/></svg>before the last change, and where it moved</span>`,
     `<span class="item"><svg viewBox="0 0 26 14"><ellipse cx="13" cy="7" rx="11" ry="5.5" fill="none" stroke="#56B4E9" stroke-dasharray="2 2"/><ellipse cx="13" cy="7" rx="6" ry="3" fill="rgba(86,180,233,.35)" stroke="#56B4E9"/></svg>1σ / 2σ at 1…5 s</span>`,
     `<span class="item"><svg viewBox="0 0 26 14"><circle cx="13" cy="7" r="6" fill="none" stroke="#40474f" stroke-width="1.3"/><circle cx="13" cy="7" r="3" fill="none" stroke="#40474f" stroke-dasharray="2 1.5"/></svg>sensor range / full-fidelity region</span>`,
   ].join('');

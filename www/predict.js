@@ -5,9 +5,11 @@
 // NGSIM files opened in the page. `window.mfrbpReady` resolves after the first prediction.
 
 import { errorsOf } from './scene.js';
-import { state, ranged, currentKey } from './state.js';
+import { state, ranged, currentKey, sceneSetting } from './state.js';
+import { libraryPlan } from './plan.js';
 import { showError, setEngine, engineIdle, renderTable, updatePanels, updateNotice, updatePerf } from './panels.js';
 import { render } from './road.js';
+import { syncPlanEditor } from './plan-editor.js';
 
 let reqSeq = 0;
 let resolveReady;
@@ -60,9 +62,11 @@ export function currentRequest() {
   if (!ix) return null;
   const f = state.frame;
   const key = currentKey();
-  const scene = ix.sceneAt(f);
+  let scene = ix.sceneAt(f);
   if (!scene.agents.length) return { key, notice: 'No vehicle has 3 s of history at this frame: nothing to predict.' };
-  const options = { configuration: state.configuration, maxLevel: state.maxLevel };
+  // Every level's prediction of each agent (the levels drawn, the shift against the level below).
+  const options = { configuration: state.configuration, maxLevel: state.maxLevel, allLevels: true };
+  let session = null;
   if (ranged()) {
     if (state.ego === null) return { key, notice: 'Click a vehicle to make it the ego.' };
     if (!ix.isPredictable(state.ego, f)) {
@@ -73,14 +77,18 @@ export function currentRequest() {
     options.ego = state.ego;
     options.rangeM = state.rangeM;
     if (state.configuration === 'planning') {
-      options.plan = ix.planOf(state.ego, f);
-      if (!options.plan.length) {
-        return { key, notice: `Ego ${state.ego} has no recorded future at this frame: planning-aware MFRBP needs its plan.` };
+      if (state.plan.kind === 'recorded' && !ix.recordedPlan(state.ego, f).length) {
+        return { key, notice: `Ego ${state.ego} has no recorded future at this frame: choose a maneuver for its plan, or another ego.` };
       }
+      const tr = ix.track(state.ego, f);
+      scene = ix.planningSceneAt(f, state.ego);
+      options.plan = libraryPlan(state.plan, [tr.v.x[tr.i], tr.v.y[tr.i]]);
+      // The worker keeps the scene's prediction: a new plan for it re-runs only what the plan reaches.
+      session = `${sceneSetting()}|${state.maxLevel}`;
     }
   }
   if (state.opts.showModes) options.allModes = true;
-  return { key, scene, options };
+  return { key, scene, options, session };
 }
 
 /** Asks for the prediction the state calls for, unless one is in flight or it is already shown. */
@@ -95,9 +103,12 @@ export function requestPrediction() {
     return;
   }
   const id = ++reqSeq;
-  state.inFlight = { id, key: want.key, frame: state.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options };
+  state.inFlight = {
+    id, key: want.key, frame: state.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options,
+    setting: sceneSetting(), maxLevel: state.maxLevel, plan: state.plan,
+  };
   setEngine('busy', `Predicting frame ${state.frame} · ${want.scene.agents.length} agents…`);
-  worker.postMessage({ type: 'predict', id, scene: want.scene, options: want.options });
+  worker.postMessage({ type: 'predict', id, scene: want.scene, options: want.options, session: want.session });
 }
 
 function onPrediction(msg) {
@@ -105,14 +116,20 @@ function onPrediction(msg) {
   state.inFlight = null;
   if (!req || req.id !== msg.id) return;
   engineIdle();
-  if (msg.type === 'error') {
+  if (msg.type === 'error' && req.plan && req.plan.kind !== 'recorded') {
+    onRefusal(req, msg.message);
+  } else if (msg.type === 'error') {
     showError('Prediction failed', msg.message);
     state.last = { key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: [], byId: new Map(), notice: 'The prediction failed (see the message above).' };
   } else {
     const byId = new Map(msg.predictions.map((p) => [p.id, p]));
     state.predictions += 1;
-    state.times[req.options.configuration].push({ ms: msg.ms, agents: req.scene.agents.length, predicted: msg.predictions.length, frame: req.frame, playing: state.playing, scene: req.sceneKey });
-    state.last = { key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: msg.predictions, byId, ms: msg.ms, notice: null };
+    if (req.plan) state.refusal = null;
+    state.times[req.options.configuration].push({ ms: msg.ms, op: msg.op, agents: req.scene.agents.length, predicted: msg.predictions.length, frame: req.frame, playing: state.playing, scene: req.sceneKey });
+    state.last = {
+      key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: msg.predictions, byId, ms: msg.ms, notice: null,
+      setting: req.setting, maxLevel: req.maxLevel, plan: req.plan, op: msg.op, recomputed: msg.recomputed || null,
+    };
     if (req.sceneKey === state.sceneKey && state.index) {
       state.last.errors = errorsOf(state.index, req.frame, msg.predictions);
       accumulate(state.last);
@@ -124,6 +141,23 @@ function onPrediction(msg) {
   }
   onNewPrediction();
   requestPrediction(); // the latest frame, if the state moved on meanwhile
+}
+
+/**
+ * The library refused a plan (a lane that does not exist, a path off the road...): its
+ * message is shown by the plan editor. Where the shown prediction is of the same scene and
+ * settings, the plan goes back to the one it answers; else the road says why nothing is shown.
+ */
+function onRefusal(req, message) {
+  state.refusal = { plan: req.plan, message };
+  const last = state.last;
+  if (last && !last.notice && last.plan && last.setting === req.setting && last.maxLevel === req.maxLevel && last.sceneKey === state.sceneKey) {
+    if (state.plan === req.plan) state.plan = last.plan;
+    state.requestedKey = last.key;
+  } else {
+    state.last = { key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: [], byId: new Map(), notice: `The plan was refused: ${message}` };
+  }
+  syncPlanEditor();
 }
 
 function onNewPrediction() {

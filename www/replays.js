@@ -10,6 +10,7 @@ import { parse } from './predict.js';
 import { resetView } from './road.js';
 import { markTimeline } from './timeline.js';
 import { onStateChanged, pause, syncControls } from './actions.js';
+import { RECORDED } from './plan.js';
 
 function optionLabel(e) {
   const sim = e.simulated ? ' [simulated]' : '';
@@ -159,6 +160,9 @@ export async function applyHash(h, initial = false) {
   if (h.config && CONFIGS.includes(h.config)) state.configuration = h.config;
   if (h.range !== undefined) state.rangeM = clamp(Math.round(h.range), RANGE_MIN, RANGE_MAX);
   if (h.level !== undefined) state.maxLevel = clamp(Math.round(h.level), LEVEL_MIN, LEVEL_MAX);
+  if (h.plan instanceof Error) showError('The link\'s plan is not valid', `${h.plan.message}; the ego follows its recorded future`);
+  state.plan = h.plan && !(h.plan instanceof Error) ? h.plan : RECORDED;
+  state.refusal = null;
   let key = null;
   if (h.scene && state.scenes.some((e) => e.path === h.scene)) key = `scene:${h.scene}`;
   else if (h.scene && h.scene.startsWith('file:')) {

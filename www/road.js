@@ -7,12 +7,15 @@ import { state, view, clamp, ranged, currentKey } from './state.js';
 import { refreshCars, shownCars } from './cars.js';
 import { drawRoadView, drawOverview } from './draw.js';
 import { renderFocus, highlightRows, tooltipHtml } from './panels.js';
+import { currentChanges } from './changes.js';
+
+const NOTHING_DRAWN = Object.freeze({ modeLabels: [], levelTags: [], movedTags: [], levelPaths: [], ghosts: [], handles: null, extension: null });
 
 /** What the road view's input handlers share with the drawing. */
 export const pointer = {
   mouse: null, // the pointer over the road canvas (CSS pixels), null when elsewhere
   overview: null, // the overview strip's mapping as last drawn: { ox, y0, y1, pad }
-  drawn: { modeLabels: [] }, // what the road view's last draw placed (drawRoadView)
+  drawn: NOTHING_DRAWN, // what the road view's last draw placed (drawRoadView)
 };
 
 let dpr = 1;
@@ -71,11 +74,12 @@ function renderNow() {
     index: state.index, cars, egoCar, egoId: state.ego, rangeM: state.rangeM, ranged: ranged(),
     // Faded while the shown prediction answers other settings (not while playing, when it
     // lags the replay by a frame or a few).
-    focusId, opts: state.opts, stale: !state.playing && !!state.last && state.last.key !== currentKey(),
+    focusId, opts: state.opts, stale: !state.playing && !!state.last && state.last.key !== currentKey() && !state.planDrag,
+    planning: state.configuration === 'planning', changes: currentChanges(), planDrag: state.planDrag, coarse: matchMedia('(pointer: coarse)').matches,
   };
   const ctx = el.road.getContext('2d');
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-  pointer.drawn = drawRoadView(ctx, view, m) || { modeLabels: [] };
+  pointer.drawn = drawRoadView(ctx, view, m) || NOTHING_DRAWN;
   const octx = el.overview.getContext('2d');
   octx.setTransform(dpr, 0, 0, dpr, 0, 0);
   const r = el.overview.getBoundingClientRect();

@@ -121,8 +121,21 @@ export class ReplayIndex {
     return { agents, frame };
   }
 
-  /** The ego's plan for planning-aware MFRBP: its recorded future at 5 Hz from t + 0.2 s (<= 25 points). */
-  planOf(id, frame) {
+  /**
+   * The scene of planning-aware MFRBP at `frame`: sceneAt's, with the road's lanes (for
+   * lane changes and the road's extent) and the ego's recorded future (its plan "recorded").
+   */
+  planningSceneAt(frame, ego) {
+    const scene = this.sceneAt(frame);
+    const a = scene.agents.find((x) => x.id === ego);
+    const future = this.recordedPlan(ego, frame);
+    if (a && future.length) a.future = future;
+    if (this.lanes.length) scene.lanes = this.lanes.map(({ id, left, center, right }) => ({ id, left, center, right }));
+    return scene;
+  }
+
+  /** A vehicle's recorded future at 5 Hz from t + 0.2 s (<= 25 points): the ego's plan "recorded". */
+  recordedPlan(id, frame) {
     const tr = this.track(id, frame);
     if (!tr) return [];
     const plan = [];

@@ -1,10 +1,11 @@
 // The page's state: what is open and shown, the settings, the last prediction; the view's
 // mapping; the settings' constants; what identifies a prediction; and the settings' round
-// trip through the address's hash (#scene=…&frame=…&ego=…&range=…&config=…&level=…).
+// trip through the address's hash (#scene=…&frame=…&ego=…&range=…&config=…&level=…&plan=…).
 // Everything else reads and changes this one object; actions.js holds the changes that
 // need the page to follow.
 
 import { View } from './draw.js';
+import { RECORDED, planToken, parsePlanToken } from './plan.js';
 
 export const CONFIGS = ['rbp', 'mfrbp', 'planning'];
 export const SPEEDS = [0.25, 0.5, 1, 2, 4];
@@ -23,7 +24,8 @@ export const state = {
   rangeM: 60,
   configuration: 'mfrbp',
   maxLevel: 1,
-  opts: { showTruth: true, showPaths: true, uncertainty: 'all', showModes: false },
+  plan: RECORDED, // the planning ego's plan (plan.js)
+  opts: { showTruth: true, showPaths: true, uncertainty: 'all', showModes: false, levels: 'focus' },
   hover: null,
   follow: true, // the view follows the ego
   workerReady: false,
@@ -37,6 +39,10 @@ export const state = {
   acc: null, // running errors since the last change: { key, sq[5], n[5], frames:Set }
   toast: null,
   egoSwitch: null, // the last ego the page changed itself: { from, to, frame, text }
+  base: null, // the prediction before the last change of plan or level (changes.js)
+  planDrag: null, // the plan's handle being dragged on the road: { which, at: [x, y] }
+  refusal: null, // the library's refusal of the last plan asked for: { plan, message }
+  sort: { key: 'id', dir: 1 }, // the table's order
 };
 
 /** The road view's mapping between metres and canvas pixels (draw.js). */
@@ -51,11 +57,20 @@ export function ranged(configuration = state.configuration) {
   return configuration === 'mfrbp' || configuration === 'planning';
 }
 
+/** What identifies a prediction but for the plan and the level: the predictions a plan or
+ * level change compares (changes.js), and (with the level) the worker's plan session. */
+export function sceneSetting() {
+  if (!state.index) return null;
+  let key = `${state.sceneKey}|${state.frame}|${state.configuration}|${state.opts.showModes}`;
+  if (ranged()) key += `|${state.ego}|${state.rangeM}`;
+  return key;
+}
+
 /** What identifies a prediction: scene, frame and every setting it depends on. */
 export function currentKey() {
   if (!state.index) return null;
-  let key = `${state.sceneKey}|${state.frame}|${state.configuration}|${state.maxLevel}|${state.opts.showModes}`;
-  if (ranged()) key += `|${state.ego}|${state.rangeM}`;
+  let key = `${sceneSetting()}|${state.maxLevel}`;
+  if (state.configuration === 'planning') key += `|${planToken(state.plan)}`;
   return key;
 }
 
@@ -80,6 +95,7 @@ export function hashOf() {
   p.set('range', String(state.rangeM));
   p.set('config', state.configuration);
   p.set('level', String(state.maxLevel));
+  if (state.plan.kind !== 'recorded') p.set('plan', planToken(state.plan));
   return `#${p}`;
 }
 
@@ -94,11 +110,12 @@ export function scheduleHash() {
   }, wait);
 }
 
-/** The address's settings: { scene, frame, ego, range, config, level }, undefined where absent. */
+/** The address's settings: { scene, frame, ego, range, config, level, plan }, undefined where
+ * absent; `plan` is a plan (plan.js) or an Error naming what is wrong with the link's. */
 export function parseHash() {
   const p = new URLSearchParams(location.hash.replace(/^#/, ''));
   const num = (k) => (p.has(k) && p.get(k) !== '' && Number.isFinite(Number(p.get(k))) ? Number(p.get(k)) : undefined);
-  const out = { scene: p.get('scene') || undefined, frame: num('frame'), ego: num('ego'), range: num('range'), config: p.get('config') || undefined, level: num('level') };
+  const out = { scene: p.get('scene') || undefined, frame: num('frame'), ego: num('ego'), range: num('range'), config: p.get('config') || undefined, level: num('level'), plan: p.get('plan') ? parsePlanToken(p.get('plan')) : undefined };
   if (out.frame !== undefined) out.frame = Math.round(out.frame);
   return out;
 }

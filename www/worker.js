@@ -1,13 +1,18 @@
 // The page's inference worker (a module Web Worker): loads the wasm package with its
 // embedded weights once, then answers
-//   { type: 'predict', id, scene, options } -> { type: 'prediction', id, predictions, ms }
-//   { type: 'parse', id, name, bytes }      -> { type: 'replays', id, replays, ms }
+//   { type: 'predict', id, scene, options, session } -> { type: 'prediction', id, predictions, ms, op, recomputed }
+//   { type: 'parse', id, name, bytes }               -> { type: 'replays', id, replays, ms }
 // and { type: 'error', id, op, message } when the library throws. `ms` is measured here,
 // around the library call only (no messaging, no serialisation to the page).
+// A planning request names its `session` (the scene and settings but the plan): the worker
+// keeps that scene's PlanSession, and a request for the same session with another plan is
+// answered by `updatePlan` (op 'update': only the agents the plan reaches are recomputed,
+// `recomputed` lists them per level), any other by `prepare` (op 'prepare') or `predict'.
 
 import init, { Predictor, readNgsim } from './pkg/mfrbp.js';
 
 let predictor = null;
+let session = null; // { key, plans: PlanSession }
 
 const ready = (async () => {
   const t0 = performance.now();
@@ -35,9 +40,9 @@ self.onmessage = async (ev) => {
   if (msg.type === 'predict') {
     try {
       const t0 = performance.now();
-      const predictions = predictor.predict(msg.scene, msg.options);
+      const { predictions, op, recomputed } = predict(msg);
       const ms = performance.now() - t0;
-      postMessage({ type: 'prediction', id: msg.id, predictions, ms });
+      postMessage({ type: 'prediction', id: msg.id, predictions, ms, op, recomputed });
     } catch (e) {
       postMessage({ type: 'error', id: msg.id, op: 'predict', message: messageOf(e) });
     }
@@ -51,3 +56,17 @@ self.onmessage = async (ev) => {
     }
   }
 };
+
+/** A prediction: a plan update of the kept session, a new session, or a plain prediction. */
+function predict({ scene, options, session: key }) {
+  if (!key) return { predictions: predictor.predict(scene, options), op: 'predict', recomputed: null };
+  if (session && session.key === key) {
+    const u = session.plans.updatePlan(options.plan); // a bad plan throws and leaves the session as it was
+    return { predictions: u.agents, op: 'update', recomputed: u.recomputed };
+  }
+  if (session) session.plans.free();
+  session = null;
+  const plans = predictor.prepare(scene, options);
+  session = { key, plans };
+  return { predictions: plans.predictions(), op: 'prepare', recomputed: null };
+}

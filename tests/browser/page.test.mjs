@@ -237,7 +237,9 @@ test('planning-aware L1-MFRBP: the ego follows its plan, the others as the libra
   assert.equal((await state()).lastNotice, null);
   const { options } = await checkAgainstLibrary();
   assert.equal(options.configuration, 'planning');
-  assert.ok(options.plan.length >= 1 && options.plan.length <= 25, 'a plan of 1 to 25 points');
+  assert.deepEqual(options.plan, { kind: 'recorded' }, 'the plan: the ego\'s recorded future');
+  const ego = (await page.evaluate(() => window.mfrbpState.lastScene)).agents.find((a) => a.id === options.ego);
+  assert.ok(ego.future.length >= 1 && ego.future.length <= 25, 'the scene holds it: 1 to 25 points');
   const egoRow = (await tableRows()).find((r) => r.id === options.ego);
   assert.deepEqual(egoRow, { id: options.ego, level: 0, policy: 'plan' });
   assert.match(await page.textContent('#config button[aria-checked="true"]'), /Planning-aware L1-MFRBP/);
@@ -258,6 +260,227 @@ test('a higher maximum level reaches the table', async () => {
   await page.click('#config button[data-config="mfrbp"]');
   await page.waitForFunction(() => window.mfrbpState.maxLevel === 1 && window.mfrbpState.configuration === 'mfrbp');
   await settled();
+});
+
+/** The shown prediction's drawing record (window.mfrbpState.drawn()): level tags and paths, ghosts, handles, extension. */
+const drawn = (p = page) => p.evaluate(() => window.mfrbpState.drawn());
+
+/** The agents (ids) whose mean moved more than 5 cm between two of the library's answers. */
+function movedBetween(before, after) {
+  const prev = new Map(before.map((p) => [p.id, p.mean]));
+  return after.filter((p) => prev.has(p.id) && p.mean.some(([x, y], k) => Math.hypot(x - prev.get(p.id)[k][0], y - prev.get(p.id)[k][1]) > 0.05))
+    .map((p) => p.id).sort((a, b) => a - b);
+}
+
+test('every level of the focused vehicle is drawn, and a maximum level of 2 looks different from 1', async () => {
+  await page.click('#config button[data-config="mfrbp"]');
+  await page.selectOption('#max-level', '1');
+  await page.selectOption('#levels', 'focus');
+  await settled();
+  await page.mouse.move(5, 5); // no hover: the ego is the focused vehicle
+  await page.waitForTimeout(150);
+  const { options, want } = await checkAgainstLibrary();
+  const ego = want.find((p) => p.id === options.ego);
+  assert.ok(ego && ego.levels && ego.levels.length === 2, 'the library gives the ego\'s level 0 and level 1 (allLevels)');
+  let d = await drawn();
+  assert.deepEqual(d.levelPaths.filter((l) => l.id === options.ego).map((l) => l.level), [0], 'the ego\'s level-0 path is drawn under its level-1 path');
+  assert.deepEqual(d.levelTags.map((t) => t.text).sort(), [`L0 ${ego.levels[0].policy}`, `L1 ${ego.levels[1].policy}`].sort(), 'both levels are tagged at their 5 s points');
+  await stageShot('16-levels-L1');
+  const l1Badge = await page.$eval('#agents tbody tr[data-level="1"] .badge', (b) => getComputedStyle(b).backgroundColor);
+  // The table shows the library's shift of each agent's level-1 mean from its level 0 at 5 s.
+  const shifts = await page.$$eval('#agents tbody tr[data-id]', (rs) => rs.map((r) => ({ id: Number(r.dataset.id), shift: r.dataset.shift === undefined ? null : Number(r.dataset.shift) })));
+  for (const { id, shift } of shifts) {
+    const lib = want.find((p) => p.id === id).shiftM;
+    assert.ok(lib === null ? shift === null : Math.abs(shift - lib) < 1e-6, `agent ${id}: the table's shift (${shift}) is the library's (${lib})`);
+  }
+  // Sorting by it: largest first.
+  await page.click('#agents th[data-sort="shift"]');
+  const sorted = await page.$$eval('#agents tbody tr[data-id]', (rs) => rs.map((r) => (r.dataset.shift === undefined ? null : Number(r.dataset.shift))));
+  const known = sorted.filter((v) => v !== null);
+  assert.deepEqual(known, [...known].sort((a, b) => b - a), 'sorted by the shift, largest first');
+  assert.ok(sorted.indexOf(null) === -1 || sorted.slice(sorted.indexOf(null)).every((v) => v === null), 'agents without a shift (level 0) last');
+  await page.click('#agents th[data-sort="id"]');
+  // Level 2: its own colour, its own tag, and the page says what it moved.
+  await page.selectOption('#max-level', '2');
+  await settled();
+  await page.waitForTimeout(150);
+  const r2 = await checkAgainstLibrary();
+  const top = r2.want.filter((p) => p.level === 2);
+  assert.ok(top.length > 0, 'some agent reasons at level 2');
+  const l2Badge = await page.$eval('#agents tbody tr[data-level="2"] .badge', (b) => getComputedStyle(b).backgroundColor);
+  assert.notEqual(l2Badge, l1Badge, `a level-2 FC-CSP prediction has another colour than level 1 (${l2Badge} vs ${l1Badge})`);
+  d = await drawn();
+  if (r2.want.find((p) => p.id === r2.options.ego).level === 2) {
+    assert.ok(d.levelTags.some((t) => t.text.startsWith('L2 ')), 'the focused vehicle\'s level-2 path is tagged L2');
+    assert.deepEqual(d.levelPaths.filter((l) => l.id === r2.options.ego).map((l) => l.level), [0, 1], 'levels 0 and 1 drawn under level 2');
+  }
+  const line = await page.textContent('#change-line');
+  const movedL2 = top.filter((p) => p.shiftM > 0.01);
+  if (movedL2.length) {
+    assert.match(line, new RegExp(`Level 2 against level 1 at 5 s: ${movedL2.length} of ${top.length} level-2 agents moved`), line);
+  } else {
+    assert.match(line, /Level 2 changed nothing/, line);
+  }
+  assert.match(line, /Since the change \(max level 1 → 2\)/, 'the line names the change');
+  await stageShot('17-levels-L2');
+  // All agents on the toggle.
+  await page.selectOption('#levels', 'all');
+  await page.waitForTimeout(150);
+  d = await drawn();
+  assert.ok(new Set(d.levelPaths.map((l) => l.id)).size > 1, 'the lower levels of other agents are drawn too');
+  await page.selectOption('#levels', 'focus');
+  await page.selectOption('#max-level', '1');
+  await settled();
+});
+
+test('planning: each maneuver re-predicts the neighbours as the library does; a lane that does not exist is refused', async () => {
+  await egoWithFuture();
+  await page.click('#config button[data-config="planning"]');
+  await page.waitForFunction(() => window.mfrbpState.configuration === 'planning');
+  await settled();
+  assert.ok(await page.locator('#plan-editor').isVisible(), 'the plan editor is shown in planning');
+  assert.equal(await page.getAttribute('#plan-kinds [data-plan="recorded"]', 'aria-checked'), 'true');
+  let { scene, options, want } = await checkAgainstLibrary();
+  assert.deepEqual(options.plan, { kind: 'recorded' });
+  await page.mouse.move(5, 5);
+  await shot('18-plan-before');
+  let before = want, neighbours = 0, firstMoved = null;
+  const lane = scene.agents.find((a) => a.id === options.ego).lane;
+  const lanes = scene.lanes.map((l) => l.id);
+  const chips = [['keepLane'], ['laneChange', 'right'], ['laneChange', 'left'], ['brake'], ['speedUp']];
+  for (const [kind, dir] of chips) {
+    const refused = kind === 'laneChange' && !lanes.includes(lane + (dir === 'left' ? -1 : 1));
+    if (refused) continue; // below
+    await page.click(`#plan-kinds [data-plan="${kind}"]${dir ? `[data-direction="${dir}"]` : ''}`);
+    await page.waitForFunction((k) => window.mfrbpState.plan.kind === k, kind);
+    await settled();
+    ({ options, want } = await checkAgainstLibrary());
+    assert.equal(options.plan.kind, kind);
+    assert.equal(await page.evaluate(() => window.mfrbpState.lastOp), 'update', `${kind}: answered by the plan session's update`);
+    const rec = await page.evaluate(() => window.mfrbpState.lastRecomputed);
+    assert.deepEqual(rec[0], [options.ego], 'level 0: only the ego is recomputed');
+    const moved = Object.keys(await page.evaluate(() => window.mfrbpState.movedIds())).map(Number).sort((a, b) => a - b);
+    assert.deepEqual(moved, movedBetween(before, want), `${kind}: the agents marked as moved are those whose library prediction moved`);
+    const others = moved.filter((id) => id !== options.ego);
+    assert.ok(others.every((id) => rec.flat().includes(id)), 'every moved neighbour was recomputed');
+    const ghosts = (await drawn()).ghosts.map((g) => g.id).sort((a, b) => a - b);
+    const onScreen = new Set(await page.evaluate(() => window.mfrbpState.visibleIds()));
+    assert.deepEqual(ghosts.filter((id) => onScreen.has(id)), moved.filter((id) => onScreen.has(id)), 'a ghost for each moved agent on screen');
+    const shown = others.filter((id) => onScreen.has(id));
+    if (shown.length) {
+      const movedM = await page.evaluate(() => window.mfrbpState.movedIds());
+      const most = shown.reduce((a, b) => (movedM[b] > movedM[a] ? b : a));
+      const tags = (await drawn()).movedTags.map((t) => t.text);
+      assert.ok(tags.includes(`${most} moved ${movedM[most].toFixed(2)} m`), `the largest move on screen is labelled (${tags})`);
+    }
+    neighbours += others.length;
+    if (others.length && !firstMoved) {
+      firstMoved = kind;
+      assert.match(await page.textContent('#change-line'), /other agents?'s? predictions? moved/);
+      await shot('19-plan-after');
+      await stageShot('19b-plan-after-road');
+    }
+    before = want;
+  }
+  assert.ok(neighbours > 0, 'some maneuver moved a neighbour\'s prediction');
+  // A lane change into a lane that does not exist: the ego in the leftmost lane, changing left.
+  const left = await page.evaluate(() => {
+    const s = window.mfrbpState;
+    const first = Math.min(...s.lastScene.lanes.map((l) => l.id));
+    return [...document.querySelectorAll('#agents tbody tr[data-id]')].map((r) => Number(r.dataset.id))
+      .find((id) => s.lastScene.agents.find((a) => a.id === id)?.lane === first && s.remainingFrames(id) > 0) ?? null;
+  });
+  assert.notEqual(left, null, 'an agent in the leftmost lane');
+  await page.click(`#agents tbody tr[data-id="${left}"]`);
+  await page.waitForFunction((i) => window.mfrbpState.ego === i, left);
+  await settled();
+  const planBefore = await page.evaluate(() => window.mfrbpState.plan);
+  await page.click('#plan-kinds [data-plan="laneChange"][data-direction="left"]');
+  await page.waitForFunction(() => window.mfrbpState.refusal !== null, null, { timeout: TIMEOUT });
+  await settled();
+  const refusal = await page.evaluate(() => window.mfrbpState.refusal);
+  assert.match(refusal.message, /no lane to the left/, refusal.message);
+  assert.match(await page.textContent('#plan-msg'), /Refused \(lane change left over 4 s\): .*no lane to the left/);
+  assert.deepEqual(await page.evaluate(() => window.mfrbpState.plan), planBefore, 'the plan goes back to the one shown');
+  assert.equal(await page.locator('.error').count(), 0, 'a refusal is not an error banner');
+  assert.equal((await state()).lastNotice, null, 'the last plan\'s prediction stays on screen');
+  await shot('20-plan-refused');
+});
+
+test('dragging the plan\'s end re-predicts as the library does, and the plan survives the URL round trip', async () => {
+  await egoWithFuture();
+  await page.click('#plan-kinds [data-plan="keepLane"]');
+  await settled();
+  await page.mouse.move(5, 5);
+  await page.waitForTimeout(150);
+  const { want: before } = await checkAgainstLibrary();
+  await stageShot('21-drag-before');
+  const h = (await drawn()).handles;
+  assert.ok(h && h.end && h.mid, 'the plan\'s handles are drawn');
+  // One lane across (down or up, whichever exists) and a little back.
+  const { ego, lanes } = await page.evaluate(() => ({ ego: window.mfrbpState.lastScene.agents.find((a) => a.id === window.mfrbpState.ego), lanes: window.mfrbpState.lastScene.lanes.map((l) => l.id) }));
+  const laneH = await page.evaluate(() => { const a = window.mfrbpState.boxOf(window.mfrbpState.ego); return (a.bottom - a.top) * 2; });
+  const dy = (lanes.includes(ego.lane + 1) ? 1 : -1) * laneH;
+  await page.mouse.move(h.end.x, h.end.y);
+  await page.mouse.down();
+  for (let k = 1; k <= 8; k++) await page.mouse.move(h.end.x - 4 * k, h.end.y + (dy * k) / 8, { steps: 2 });
+  await page.mouse.up();
+  await settled();
+  const plan = await page.evaluate(() => window.mfrbpState.plan);
+  assert.equal(plan.kind, 'drag');
+  const { options, want } = await checkAgainstLibrary();
+  assert.equal(options.plan.kind, 'drag');
+  const moved = Object.keys(await page.evaluate(() => window.mfrbpState.movedIds())).map(Number).sort((a, b) => a - b);
+  assert.deepEqual(moved, movedBetween(before, want), 'the agents marked as moved are those whose library prediction moved since the drag began');
+  assert.ok(moved.includes(options.ego), 'the ego\'s plan moved');
+  assert.ok(moved.some((id) => id !== options.ego), `a neighbour's prediction moved (${moved})`);
+  const endNow = want.find((p) => p.id === options.ego).mean[24];
+  assert.ok(Math.hypot(endNow[0] - options.plan.end[0], endNow[1] - options.plan.end[1]) < 0.05, 'the plan ends where it was dragged');
+  await stageShot('22-drag-after');
+  // The link holds the plan: a second page opened on it asks the library the same question.
+  await page.waitForFunction(() => /plan=drag_/.test(location.hash) && location.hash.includes(`ego=${window.mfrbpState.ego}`));
+  const url = await page.evaluate(() => location.href);
+  const second = await browser.newPage({ viewport: { width: 1440, height: 900 } });
+  watch(second);
+  await second.goto(url);
+  await second.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  await settled(second);
+  const got = await second.evaluate(() => ({ plan: window.mfrbpState.plan, options: window.mfrbpState.lastOptions, preds: window.mfrbpState.lastPredictions }));
+  assert.deepEqual(got.plan, plan, `the plan restored from ${url}`);
+  assert.deepEqual(got.options, options, 'the same options reach the library');
+  const mine = new Map(want.map((p) => [p.id, p.mean]));
+  assert.ok(got.preds.every((p) => p.mean.every(([x, y], k) => Math.abs(x - mine.get(p.id)[k][0]) < 1e-6 && Math.abs(y - mine.get(p.id)[k][1]) < 1e-6)), 'and the same predictions come back');
+  await second.close();
+});
+
+test('planning: the extension of a short recorded plan is drawn dashed and labelled', async () => {
+  await page.click('#plan-kinds [data-plan="recorded"]');
+  await settled();
+  const id = await page.evaluate(() => {
+    const s = window.mfrbpState;
+    const ids = s.lastPredictions.map((p) => p.id).filter((i) => s.remainingFrames(i) >= 4 && s.remainingFrames(i) <= 44);
+    return ids.length ? ids[0] : null;
+  });
+  assert.notEqual(id, null, 'an agent whose record ends within 5 s');
+  const frames = await page.evaluate((i) => window.mfrbpState.remainingFrames(i), id);
+  await page.click(`#agents tbody tr[data-id="${id}"]`);
+  await page.waitForFunction((i) => window.mfrbpState.ego === i, id);
+  await settled();
+  await page.mouse.move(5, 5);
+  await page.waitForTimeout(150);
+  const { options, want } = await checkAgainstLibrary();
+  assert.deepEqual(options.plan, { kind: 'recorded' });
+  const ego = want.find((p) => p.id === id);
+  const planned = Math.floor(frames / 2); // 5 Hz points of the 10 Hz record
+  assert.deepEqual(ego.extrapolated, Array.from({ length: 25 }, (_, k) => k >= planned), 'the library flags the points past the record');
+  const ext = (await drawn()).extension;
+  assert.ok(ext, 'the extension is drawn');
+  assert.equal(ext.from, planned);
+  assert.match(ext.box.text, new RegExp(`record ends at ${(planned * 0.2).toFixed(1)} s`));
+  await stageShot('23-plan-extension');
+  await page.click('#config button[data-config="mfrbp"]');
+  await settled();
+  await egoWithFuture();
 });
 
 test('the timeline, the step keys and play/pause move the replay', async () => {
@@ -680,6 +903,33 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   await phone.waitForFunction((id) => window.mfrbpState.ego === id, target.id, { timeout: TIMEOUT });
   await settled(phone);
   await shot('15-phone-tapped', phone);
+  await ctx.close();
+});
+
+test('on a phone, the plan editor fits and a maneuver re-predicts (before and after)', async () => {
+  const ctx = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true, deviceScaleFactor: 2 });
+  const phone = await ctx.newPage();
+  watch(phone);
+  await phone.goto(`${URL_}#config=planning&plan=keepLane`);
+  await phone.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  await settled(phone);
+  assert.deepEqual(await phone.evaluate(() => window.mfrbpState.plan), { kind: 'keepLane' }, 'the link\'s plan');
+  const overflow = () => phone.evaluate(() => ({
+    scrollWidth: document.documentElement.scrollWidth,
+    outside: [...document.querySelectorAll('.plan-editor *')].filter((e) => e.getClientRects().length)
+      .filter((e) => { const r = e.getBoundingClientRect(); return r.left < -0.5 || r.right > window.innerWidth + 0.5; }).map((e) => e.id || e.textContent.trim()),
+  }));
+  assert.deepEqual(await overflow(), { scrollWidth: 390, outside: [] }, 'the plan editor fits a 390 px phone');
+  await phone.locator('.stage').scrollIntoViewIfNeeded();
+  await shot('24-phone-plan-before', phone);
+  await phone.tap('#plan-kinds [data-plan="brake"]');
+  await phone.waitForFunction(() => window.mfrbpState.plan.kind === 'brake');
+  await settled(phone);
+  assert.equal(await phone.evaluate(() => window.mfrbpState.lastOp), 'update');
+  assert.ok(await phone.locator('#plan-param').isVisible(), 'the deceleration control is shown');
+  assert.deepEqual(await overflow(), { scrollWidth: 390, outside: [] }, 'and with the maneuver\'s control');
+  await phone.locator('.stage').scrollIntoViewIfNeeded();
+  await shot('25-phone-plan-after', phone);
   await ctx.close();
 });
 

@@ -1,0 +1,129 @@
+// The plan editor of planning-aware MFRBP: the ego's plan as its recorded future or a
+// maneuver (buttons, and the maneuver's duration or acceleration), or dragged by hand on
+// the road (the handles at the plan's 5 s and 2.6 s points). Every change re-predicts at
+// once (the worker's plan session recomputes only what the plan reaches); a plan the
+// library refuses is named in the editor's message and the plan goes back to the last one.
+
+import { el, esc } from './dom.js';
+import { state, view, clamp, shownPrediction } from './state.js';
+import { setPlan } from './actions.js';
+import { captureBase, holdBase } from './changes.js';
+import { PLAN_PARAMS, planOfKind, withParam, dragPlan, planText } from './plan.js';
+import { pointer, render } from './road.js';
+import { toast } from './panels.js';
+
+/** Index of the plan's midpoint handle in the 25 points (t + 2.6 s, the library's `mid`). */
+export const MID_INDEX = 12;
+
+export function wirePlanEditor() {
+  el.planKinds.addEventListener('click', (e) => {
+    const b = e.target.closest('button[data-plan]');
+    if (!b) return;
+    const kind = b.dataset.plan;
+    if (kind === 'drag') { freezeAsDrag(); return; }
+    const same = state.plan.kind === kind && (kind !== 'laneChange' || state.plan.direction === b.dataset.direction);
+    if (same) return;
+    captureBase();
+    const next = planOfKind(kind, b.dataset.direction);
+    const keep = PLAN_PARAMS[kind] && state.plan.kind === kind ? withParam(next, state.plan[PLAN_PARAMS[kind].name]) : next;
+    setPlan(keep);
+  });
+  let sliding = false;
+  el.planValue.addEventListener('input', () => {
+    if (!sliding) { holdBase(true); sliding = true; }
+    setPlan(withParam(state.plan, Number(el.planValue.value)));
+  });
+  el.planValue.addEventListener('change', () => { sliding = false; holdBase(false); });
+}
+
+/** "Dragged" turns the shown plan into a dragged one through its 5 s and 2.6 s points, to adjust on the road. */
+function freezeAsDrag() {
+  if (state.plan.kind === 'drag') return;
+  const ego = egoPlan();
+  if (!ego) return;
+  const [x, y] = ego.at;
+  const off = (p) => [p[0] - x, p[1] - y];
+  captureBase();
+  setPlan(dragPlan(off(ego.p.mean[ego.p.mean.length - 1]), off(ego.p.mean[MID_INDEX])));
+  toast('Drag the round handles at the end of the ego\'s plan (5 s) and at 2.6 s on the road.');
+}
+
+/** The ego's shown plan: { p (its prediction), at ([x, y] now) }, or null. */
+function egoPlan() {
+  const last = shownPrediction();
+  if (state.configuration !== 'planning' || !last || last.notice || !state.index) return null;
+  const p = last.byId.get(state.ego);
+  const tr = state.index.track(state.ego, last.frame);
+  if (!p || p.policy !== 'plan' || !tr) return null;
+  return { p, at: [tr.v.x[tr.i], tr.v.y[tr.i]] };
+}
+
+/** The handle ('end' or 'mid') under canvas point (x, y), or null (handles as last drawn). */
+export function planHandleAt(x, y) {
+  const hs = pointer.drawn.handles;
+  if (!hs || state.configuration !== 'planning') return null;
+  const reach = matchMedia('(pointer: coarse)').matches ? 20 : 11;
+  let best = null, bestD = reach;
+  for (const which of ['end', 'mid']) {
+    const h = hs[which];
+    const d = h ? Math.hypot(h.x - x, h.y - y) : Infinity;
+    if (d <= bestD) { best = which; bestD = d; }
+  }
+  return best;
+}
+
+/** Starts dragging handle `which` (the base of the change is held until the drag ends). */
+export function startPlanDrag(which) {
+  const ego = egoPlan();
+  if (!ego) return false;
+  holdBase(true);
+  const [x, y] = ego.at;
+  const off = (p) => [p[0] - x, p[1] - y];
+  const cur = state.plan.kind === 'drag' ? state.plan : { end: off(ego.p.mean[ego.p.mean.length - 1]), mid: null };
+  state.planDrag = { which, origin: ego.at, end: cur.end, mid: which === 'mid' ? off(ego.p.mean[MID_INDEX]) : cur.mid, at: null };
+  return true;
+}
+
+/** The dragged handle to canvas point (px, py): kept on the lanes and ahead of the ego. */
+export function movePlanDrag(px, py) {
+  const d = state.planDrag;
+  if (!d || !state.index) return;
+  const ix = state.index;
+  const wx = clamp(view.worldX(py), ix.laneLeft + 0.5, ix.laneRight - 0.5);
+  const wy = Math.max(view.worldY(px), d.origin[1] + (d.which === 'mid' ? 1 : 2));
+  d.at = [wx, wy];
+  const off = [wx - d.origin[0], wy - d.origin[1]];
+  if (d.which === 'end') d.end = off; else d.mid = off;
+  setPlan(dragPlan(d.end, d.mid));
+}
+
+export function endPlanDrag() {
+  state.planDrag = null;
+  holdBase(false);
+  render();
+}
+
+/** The editor shows the state: shown in planning only, the plan's kind, its parameter, the message. */
+export function syncPlanEditor() {
+  const on = state.configuration === 'planning';
+  el.planEditor.hidden = !on;
+  if (!on) return;
+  const plan = state.plan;
+  for (const b of el.planKinds.querySelectorAll('button[data-plan]')) {
+    const checked = b.dataset.plan === plan.kind && (plan.kind !== 'laneChange' || b.dataset.direction === plan.direction);
+    b.setAttribute('aria-checked', String(checked));
+  }
+  const param = PLAN_PARAMS[plan.kind];
+  el.planParam.hidden = !param;
+  if (param) {
+    el.planParamLabel.textContent = param.label;
+    Object.assign(el.planValue, { min: String(param.min), max: String(param.max), step: String(param.step) });
+    el.planValue.value = String(plan[param.name]);
+    el.planValueOut.textContent = `${plan[param.name]} ${param.unit}`;
+  }
+  const r = state.refusal;
+  el.planMsg.dataset.kind = r ? 'refused' : 'hint';
+  el.planMsg.innerHTML = r
+    ? `<strong>Refused (${esc(planText(r.plan))}):</strong> ${esc(r.message)}`
+    : `Plan: ${esc(planText(plan))}. Drag the round handle at the end of the ego's plan (or the small one at 2.6 s) to draw it by hand.`;
+}
