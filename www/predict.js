@@ -5,7 +5,7 @@
 // NGSIM files opened in the page. `window.mfrbpReady` resolves after the first prediction.
 
 import { errorsOf } from './scene.js';
-import { state, ranged, currentKey, sceneSetting } from './state.js';
+import { state, ranged, currentKey, sceneSetting, scheduleHash } from './state.js';
 import { libraryPlan } from './plan.js';
 import { showError, setEngine, engineIdle, renderTable, updatePanels, updateNotice, updatePerf } from './panels.js';
 import { render } from './road.js';
@@ -105,7 +105,7 @@ export function requestPrediction() {
   const id = ++reqSeq;
   state.inFlight = {
     id, key: want.key, frame: state.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options,
-    setting: sceneSetting(), maxLevel: state.maxLevel, plan: state.plan,
+    setting: sceneSetting(), maxLevel: state.maxLevel, plan: state.configuration === 'planning' ? state.plan : null,
   };
   setEngine('busy', `Predicting frame ${state.frame} · ${want.scene.agents.length} agents…`);
   worker.postMessage({ type: 'predict', id, scene: want.scene, options: want.options, session: want.session });
@@ -152,7 +152,10 @@ function onRefusal(req, message) {
   state.refusal = { plan: req.plan, message };
   const last = state.last;
   if (last && !last.notice && last.plan && last.setting === req.setting && last.maxLevel === req.maxLevel && last.sceneKey === state.sceneKey) {
-    if (state.plan === req.plan) state.plan = last.plan;
+    if (state.plan === req.plan) {
+      state.plan = last.plan;
+      scheduleHash();
+    }
     state.requestedKey = last.key;
   } else {
     state.last = { key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: [], byId: new Map(), notice: `The plan was refused: ${message}` };

@@ -419,7 +419,12 @@ test('dragging the plan\'s end re-predicts as the library does, and the plan sur
   assert.ok(h && h.end && h.mid, 'the plan\'s handles are drawn');
   // One lane across (down or up, whichever exists) and a little back.
   const { ego, lanes } = await page.evaluate(() => ({ ego: window.mfrbpState.lastScene.agents.find((a) => a.id === window.mfrbpState.ego), lanes: window.mfrbpState.lastScene.lanes.map((l) => l.id) }));
-  const laneH = await page.evaluate(() => { const a = window.mfrbpState.boxOf(window.mfrbpState.ego); return (a.bottom - a.top) * 2; });
+  // A lane's width in pixels, from the ego's drawn width (the box of a car heading along the road).
+  const laneH = await page.evaluate(() => {
+    const s = window.mfrbpState, a = s.boxOf(s.ego), agent = s.lastScene.agents.find((x) => x.id === s.ego);
+    const lane = s.lastScene.lanes.find((l) => l.id === agent.lane);
+    return ((a.bottom - a.top) / (agent.width || 1.8)) * (lane.right - lane.left);
+  });
   const dy = (lanes.includes(ego.lane + 1) ? 1 : -1) * laneH;
   await page.mouse.move(h.end.x, h.end.y);
   await page.mouse.down();
@@ -920,16 +925,23 @@ test('on a phone, the plan editor fits and a maneuver re-predicts (before and af
       .filter((e) => { const r = e.getBoundingClientRect(); return r.left < -0.5 || r.right > window.innerWidth + 0.5; }).map((e) => e.id || e.textContent.trim()),
   }));
   assert.deepEqual(await overflow(), { scrollWidth: 390, outside: [] }, 'the plan editor fits a 390 px phone');
-  await phone.locator('.stage').scrollIntoViewIfNeeded();
-  await shot('24-phone-plan-before', phone);
+  // The viewport (390 x 844) from the plan editor down: the maneuvers, the road, what moved.
+  const viewShot = async (name) => {
+    await phone.evaluate(() => document.getElementById('plan-editor').scrollIntoView());
+    await phone.waitForTimeout(150);
+    await phone.screenshot({ path: path.join(SHOTS, `${name}.png`) });
+  };
+  await viewShot('24-phone-plan-before');
   await phone.tap('#plan-kinds [data-plan="brake"]');
   await phone.waitForFunction(() => window.mfrbpState.plan.kind === 'brake');
   await settled(phone);
   assert.equal(await phone.evaluate(() => window.mfrbpState.lastOp), 'update');
   assert.ok(await phone.locator('#plan-param').isVisible(), 'the deceleration control is shown');
   assert.deepEqual(await overflow(), { scrollWidth: 390, outside: [] }, 'and with the maneuver\'s control');
-  await phone.locator('.stage').scrollIntoViewIfNeeded();
-  await shot('25-phone-plan-after', phone);
+  await viewShot('25-phone-plan-after');
+  await phone.setViewportSize({ width: 360, height: 780 });
+  await phone.waitForTimeout(150);
+  assert.deepEqual(await overflow(), { scrollWidth: 360, outside: [] }, 'and at 360 px');
   await ctx.close();
 });
 
