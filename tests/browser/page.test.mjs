@@ -383,6 +383,16 @@ test('planning: each maneuver re-predicts the neighbours as the library does; a 
     before = want;
   }
   assert.ok(neighbours > 0, 'some maneuver moved a neighbour\'s prediction');
+  // The maneuver's parameter: the slider re-predicts at once, within the library's bounds.
+  await page.click('#plan-kinds [data-plan="brake"]');
+  await settled();
+  assert.equal(await page.textContent('#plan-param-label'), 'Deceleration');
+  await page.fill('#plan-value', '6');
+  await page.waitForFunction(() => window.mfrbpState.plan.accelMps2 === 6);
+  await settled();
+  ({ options } = await checkAgainstLibrary());
+  assert.deepEqual(options.plan, { kind: 'brake', accelMps2: 6 });
+  assert.match(await page.textContent('#plan-value-out'), /^6 m\/s²$/);
   // A lane change into a lane that does not exist: the ego in the leftmost lane, changing left.
   const left = await page.evaluate(() => {
     const s = window.mfrbpState;
@@ -431,8 +441,7 @@ test('dragging the plan\'s end re-predicts as the library does, and the plan sur
   for (let k = 1; k <= 8; k++) await page.mouse.move(h.end.x - 4 * k, h.end.y + (dy * k) / 8, { steps: 2 });
   await page.mouse.up();
   await settled();
-  const plan = await page.evaluate(() => window.mfrbpState.plan);
-  assert.equal(plan.kind, 'drag');
+  assert.equal((await page.evaluate(() => window.mfrbpState.plan)).kind, 'drag');
   const { options, want } = await checkAgainstLibrary();
   assert.equal(options.plan.kind, 'drag');
   const moved = Object.keys(await page.evaluate(() => window.mfrbpState.movedIds())).map(Number).sort((a, b) => a - b);
@@ -442,8 +451,22 @@ test('dragging the plan\'s end re-predicts as the library does, and the plan sur
   const endNow = want.find((p) => p.id === options.ego).mean[24];
   assert.ok(Math.hypot(endNow[0] - options.plan.end[0], endNow[1] - options.plan.end[1]) < 0.05, 'the plan ends where it was dragged');
   await stageShot('22-drag-after');
+  // The midpoint (t + 2.6 s) too: the plan keeps its end and passes where the midpoint was dropped.
+  const hm = (await drawn()).handles.mid;
+  await page.mouse.move(hm.x, hm.y);
+  await page.mouse.down();
+  for (let k = 1; k <= 4; k++) await page.mouse.move(hm.x + 3 * k, hm.y - (dy * k) / 8, { steps: 2 });
+  await page.mouse.up();
+  await settled();
+  const withMid = await checkAgainstLibrary();
+  assert.ok(withMid.options.plan.mid, 'the plan has a midpoint');
+  assert.deepEqual(withMid.options.plan.end, options.plan.end, 'and the same end');
+  const midNow = withMid.want.find((p) => p.id === options.ego).mean[12];
+  assert.ok(Math.hypot(midNow[0] - withMid.options.plan.mid[0], midNow[1] - withMid.options.plan.mid[1]) < 0.05, 'the plan passes through the midpoint at 2.6 s');
+  const plan = await page.evaluate(() => window.mfrbpState.plan);
+  const { options: optionsNow, want: wantNow } = withMid;
   // The link holds the plan: a second page opened on it asks the library the same question.
-  await page.waitForFunction(() => /plan=drag_/.test(location.hash) && location.hash.includes(`ego=${window.mfrbpState.ego}`));
+  await page.waitForFunction(() => /plan=drag(_[-\d.]+){4}(&|$)/.test(location.hash) && location.hash.includes(`ego=${window.mfrbpState.ego}`));
   const url = await page.evaluate(() => location.href);
   const second = await browser.newPage({ viewport: { width: 1440, height: 900 } });
   watch(second);
@@ -452,8 +475,8 @@ test('dragging the plan\'s end re-predicts as the library does, and the plan sur
   await settled(second);
   const got = await second.evaluate(() => ({ plan: window.mfrbpState.plan, options: window.mfrbpState.lastOptions, preds: window.mfrbpState.lastPredictions }));
   assert.deepEqual(got.plan, plan, `the plan restored from ${url}`);
-  assert.deepEqual(got.options, options, 'the same options reach the library');
-  const mine = new Map(want.map((p) => [p.id, p.mean]));
+  assert.deepEqual(got.options, optionsNow, 'the same options reach the library');
+  const mine = new Map(wantNow.map((p) => [p.id, p.mean]));
   assert.ok(got.preds.every((p) => p.mean.every(([x, y], k) => Math.abs(x - mine.get(p.id)[k][0]) < 1e-6 && Math.abs(y - mine.get(p.id)[k][1]) < 1e-6)), 'and the same predictions come back');
   await second.close();
 });
