@@ -365,8 +365,9 @@ export function drawRoadView(ctx, view, m) {
   if (m.stale) ctx.globalAlpha = 0.55;
   for (const car of m.cars) {
     if (!car.pred || car === focus) continue;
-    if (m.opts.levels === 'all') { drawLevels(ctx, view, car, car.pred, false); noteLevels(car); }
     drawPrediction(ctx, view, car, car.pred, m.opts, false);
+    // The lower levels over the top one: where they run close, both still show.
+    if (m.opts.levels === 'all') { drawLevels(ctx, view, car, car.pred, false); noteLevels(car); }
   }
   ctx.restore();
   const ghosts = m.changes && !m.stale ? drawChanges(ctx, view, m.cars, m.changes) : [];
@@ -376,8 +377,8 @@ export function drawRoadView(ctx, view, m) {
     ctx.save();
     if (m.stale) ctx.globalAlpha = 0.55;
     if (m.opts.showModes) modeEnds = drawModes(ctx, view, focus, focus.pred);
-    if (m.opts.levels !== 'off') { levelTags = drawLevels(ctx, view, focus, focus.pred, true); noteLevels(focus); }
     drawPrediction(ctx, view, focus, focus.pred, m.opts, true);
+    if (m.opts.levels !== 'off') { levelTags = drawLevels(ctx, view, focus, focus.pred, true); noteLevels(focus); }
     ctx.restore();
   }
   let plan = { handles: null, extension: null };

@@ -55,8 +55,9 @@ export function drawLevels(ctx, view, car, p, strong) {
   for (const lv of p.levels) {
     const color = colorOf(lv);
     if (lv.level < p.level) {
-      drawPath(ctx, view, start, lv.mean, 'rgba(15, 18, 22, 0.5)', strong ? 4.2 : 2.4);
-      drawPath(ctx, view, start, lv.mean, strong ? withAlpha(color, 1, 0.15) : withAlpha(color, 0.75), strong ? 2.4 : 1.2, dashOf(lv.level));
+      // Drawn over the top level's path: a dashed casing, so that the gaps show the path beneath.
+      drawPath(ctx, view, start, lv.mean, 'rgba(15, 18, 22, 0.7)', strong ? 4.6 : 2.6, dashOf(lv.level));
+      drawPath(ctx, view, start, lv.mean, strong ? withAlpha(color, 1, 0.15) : withAlpha(color, 0.8), strong ? 2.6 : 1.2, dashOf(lv.level));
     }
     const end = lv.mean[lv.mean.length - 1];
     if (end) tags.push({ kind: 'level', level: lv.level, policy: lv.policy, px: view.sx(end[1]), py: view.sy(end[0]), text: `L${lv.level} ${lv.policy}`, bg: color, fg: inkOn(color) });

@@ -211,10 +211,11 @@ export function updatePerf() {
   }
   if (state.load) rows.push(['Model load', `${Math.round(state.load.compileMs)} ms wasm + ${Math.round(state.load.modelMs)} ms weights`]);
   if (last && last.scene) {
-    const o = JSON.stringify(last.options.plan ? { ...last.options, plan: '…' } : last.options).replace('"…"', '[…]');
+    // The plan is short (a maneuver, the dragged points, or "recorded": the ego's future is in the scene).
+    const o = JSON.stringify(last.options);
     rows.push(['Export', `<button type="button" class="button small" data-download="scene">scene.json</button>
       <button type="button" class="button small" data-download="predictions">predictions.json</button>
-      <details class="repro"><summary>Reproduce with the CLI</summary><code>mfrbp predict --scene ${esc(exportName(last, 'scene'))} --options '${esc(o)}'</code>${last.options.plan ? `<span class="muted"> (the plan is in ${esc(exportName(last, 'predictions'))}: options.plan)</span>` : ''}</details>`]);
+      <details class="repro"><summary>Reproduce with the CLI</summary><code>mfrbp predict --scene ${esc(exportName(last, 'scene'))} --options '${esc(o)}'</code></details>`]);
   }
   el.perf.innerHTML = rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join('');
 }
