@@ -345,6 +345,7 @@ test('planning: each maneuver re-predicts the neighbours as the library does; a 
   await page.mouse.move(5, 5);
   await shot('18-plan-before');
   let before = want, neighbours = 0, firstMoved = null;
+  const updates = []; // the worker's time of each plan update (wasm, one thread) and what it recomputed
   const lane = scene.agents.find((a) => a.id === options.ego).lane;
   const lanes = scene.lanes.map((l) => l.id);
   const chips = [['keepLane'], ['laneChange', 'right'], ['laneChange', 'left'], ['brake'], ['speedUp']];
@@ -359,6 +360,7 @@ test('planning: each maneuver re-predicts the neighbours as the library does; a 
     assert.equal(await page.evaluate(() => window.mfrbpState.lastOp), 'update', `${kind}: answered by the plan session's update`);
     const rec = await page.evaluate(() => window.mfrbpState.lastRecomputed);
     assert.deepEqual(rec[0], [options.ego], 'level 0: only the ego is recomputed');
+    updates.push({ ms: (await state()).lastPredictMs, recomputed: rec.flat().length, agents: want.length });
     const moved = Object.keys(await page.evaluate(() => window.mfrbpState.movedIds())).map(Number).sort((a, b) => a - b);
     assert.deepEqual(moved, movedBetween(before, want), `${kind}: the agents marked as moved are those whose library prediction moved`);
     const others = moved.filter((id) => id !== options.ego);
@@ -383,6 +385,12 @@ test('planning: each maneuver re-predicts the neighbours as the library does; a 
     before = want;
   }
   assert.ok(neighbours > 0, 'some maneuver moved a neighbour\'s prediction');
+  const med = (xs) => { const v = [...xs].sort((a, b) => a - b); return v[v.length >> 1]; };
+  timings.planUpdate = {
+    scene: index[0].name, ego: options.ego, rangeM: options.rangeM, maxLevel: options.maxLevel, updates: updates.length,
+    medianMs: Math.round(med(updates.map((u) => u.ms)) * 10) / 10, medianRecomputed: med(updates.map((u) => u.recomputed)), predictedAgents: med(updates.map((u) => u.agents)),
+  };
+  console.log(`# timing plan update: ${JSON.stringify(timings.planUpdate)}`);
   // The maneuver's parameter: the slider re-predicts at once, within the library's bounds.
   await page.click('#plan-kinds [data-plan="brake"]');
   await settled();
