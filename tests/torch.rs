@@ -320,7 +320,14 @@ fn the_imported_set_predicts_through_the_api() {
     let agents = (0..12u32)
         .map(|i| {
             let (x, y0, v) = (1.8 + 3.66 * (i % 3) as f32, 12.0 * (i / 3) as f32, 25.0 + i as f32 * 0.3);
-            AgentInput { id: i + 1, history: (0..16).map(|k| [x, y0 - v * 0.2 * (15 - k) as f32]).collect(), lane: None, length: Some(4.5), width: None, future: None }
+            AgentInput {
+                id: i + 1,
+                history: (0..16).map(|k| [x, y0 - v * 0.2 * (15 - k) as f32]).collect(),
+                lane: None,
+                length: Some(4.5),
+                width: None,
+                future: None,
+            }
         })
         .collect();
     let scene = SceneInput { agents, frame: 0, lanes: None };
