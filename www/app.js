@@ -5,6 +5,7 @@
 //   controls.js  the event handlers, per group of controls
 //   replays.js   the scene menu, loading scenes and NGSIM files, applying a link
 //   predict.js   the worker protocol: what to predict, requests, answers
+//   weights.js   the weights the worker runs: embedded, or a converted set the user chose
 //   cars.js      the vehicles at the shown frame, with the library's prediction and role
 //   road.js      the road view and overview on screen, hover, tooltip
 //   panels.js    the cards, the table, the legend, the notice, errors and engine status
@@ -67,6 +68,8 @@ window.mfrbpState = Object.freeze({
       extension: d.extension ? { from: d.extension.from, box: at(d.extension.box) } : null,
     };
   },
+  /** The weights the worker runs: { key, kind ('embedded' | 'imported' | 'chosen'), label, summary, provenance }. */
+  get weights() { return copy(state.weights); },
   get playing() { return state.playing; },
   get speed() { return state.speed; },
   get lastScene() { return copy(state.last ? state.last.scene : null); },

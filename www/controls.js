@@ -8,6 +8,7 @@ import { onStateChanged, setFrame, setEgo, setConfiguration, setRange, setMaxLev
 import { loadScene, openFile, applyHash } from './replays.js';
 import { toast, renderTable } from './panels.js';
 import { download } from './exports.js';
+import { wireWeights } from './weights.js';
 import { pointer, render, resetView, defaultPpm, carAt, hoverAt, setHover, hideTooltip } from './road.js';
 import { wirePlanEditor, planHandleAt, startPlanDrag, movePlanDrag, endPlanDrag } from './plan-editor.js';
 
@@ -24,6 +25,7 @@ export function wireControls() {
   wireRoadView();
   wireOverview();
   wireFileDrop();
+  wireWeights();
 }
 
 /** The scene menu and the two file inputs (top bar, the empty page). */

@@ -209,6 +209,7 @@ export function updatePerf() {
   } else if (last && last.notice) {
     rows.push(['Predicted', esc(last.notice)]);
   }
+  rows.push(['Weights', weightsRow()]);
   if (state.load) rows.push(['Model load', `${Math.round(state.load.compileMs)} ms wasm + ${Math.round(state.load.modelMs)} ms weights`]);
   if (last && last.scene) {
     // The plan is short (a maneuver, the dragged points, or "recorded": the ego's future is in the scene).
@@ -228,6 +229,14 @@ export function updatePanels() {
   updatePerf();
   highlightRows();
   renderChangeLine();
+}
+
+/** The prediction card's row: which weights ran, the provenance behind a disclosure. */
+function weightsRow() {
+  const w = state.weights;
+  const facts = w.provenance.map(([k, v]) => `<dt>${esc(k)}</dt><dd>${esc(v)}</dd>`).join('');
+  const open = el.perf.querySelector('details.provenance')?.open ? ' open' : ''; // kept open across frames
+  return `<span id="weights-summary">${esc(w.summary)}</span><details class="provenance"${open}><summary>Provenance</summary><dl class="facts">${facts}</dl></details>`;
 }
 
 // ---------------------------------------------------------------- legend

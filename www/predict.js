@@ -16,7 +16,7 @@ let resolveReady;
 window.mfrbpReady = new Promise((r) => { resolveReady = r; });
 
 const worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
-const parses = new Map();
+const parses = new Map(); // and weight loads: id -> done
 
 worker.onmessage = (ev) => {
   const msg = ev.data;
@@ -30,7 +30,7 @@ worker.onmessage = (ev) => {
     fatal(msg.message);
   } else if (msg.type === 'prediction' || (msg.type === 'error' && msg.op === 'predict')) {
     onPrediction(msg);
-  } else if (msg.type === 'replays' || (msg.type === 'error' && msg.op === 'parse')) {
+  } else if (msg.type === 'replays' || msg.type === 'weights' || (msg.type === 'error' && (msg.op === 'parse' || msg.op === 'weights'))) {
     const done = parses.get(msg.id);
     parses.delete(msg.id);
     if (done) done(msg);
@@ -52,6 +52,13 @@ export function parse(name, bytes, done) {
   const id = ++reqSeq;
   parses.set(id, done);
   worker.postMessage({ type: 'parse', id, name, bytes }, [bytes]);
+}
+
+/** Asks the worker to run other weights ({ embedded: true } or { config, csp, fccsp }); `done` gets { type: 'weights', ms } or { type: 'error', message }. */
+export function sendWeights(set, done) {
+  const id = ++reqSeq;
+  parses.set(id, done);
+  worker.postMessage({ type: 'weights', id, ...set }, set.embedded ? [] : [set.csp, set.fccsp]);
 }
 
 // ---------------------------------------------------------------- what to predict

@@ -12,6 +12,15 @@ export const SPEEDS = [0.25, 0.5, 1, 2, 4];
 export const RANGE_MIN = 10, RANGE_MAX = 200;
 export const LEVEL_MIN = 1, LEVEL_MAX = 8;
 
+/** The weights the package embeds (8-bit copies of weights/rbp, mfrbp and planning). */
+export const EMBEDDED = Object.freeze({
+  key: 'embedded',
+  kind: 'embedded',
+  label: 'embedded (ours)',
+  summary: 'embedded (ours, trained on the training split of our NGSIM files; 8-bit copies, one set per configuration)',
+  provenance: [['Source', 'weights/embedded/ in the repository: mfrbp train on ../shared/ngsim, stored with mfrbp store --as q8'], ['Licence', 'the project\'s']],
+});
+
 export const state = {
   scenes: [], // index.json entries
   files: [], // { key, label, replay } opened in the page
@@ -43,6 +52,7 @@ export const state = {
   planDrag: null, // the plan's handle being dragged on the road: { which, at: [x, y] }
   refusal: null, // the library's refusal of the last plan asked for: { plan, message }
   sort: { key: 'id', dir: 1 }, // the table's order
+  weights: EMBEDDED, // the weights the worker runs (weights.js): { key, kind, label, summary, provenance }
 };
 
 /** The road view's mapping between metres and canvas pixels (draw.js). */
@@ -61,7 +71,7 @@ export function ranged(configuration = state.configuration) {
  * level change compares (changes.js), and (with the level) the worker's plan session. */
 export function sceneSetting() {
   if (!state.index) return null;
-  let key = `${state.sceneKey}|${state.frame}|${state.configuration}|${state.opts.showModes}`;
+  let key = `${state.sceneKey}|${state.frame}|${state.configuration}|${state.opts.showModes}|${state.weights.key}`;
   if (ranged()) key += `|${state.ego}|${state.rangeM}`;
   return key;
 }

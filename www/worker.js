@@ -2,6 +2,8 @@
 // embedded weights once, then answers
 //   { type: 'predict', id, scene, options, session } -> { type: 'prediction', id, predictions, ms, op, recomputed }
 //   { type: 'parse', id, name, bytes }               -> { type: 'replays', id, replays, ms }
+//   { type: 'weights', id, embedded, config, csp, fccsp } -> { type: 'weights', id, ms }
+// (a weight set's config.json text and safetensors bytes, or back to the embedded weights)
 // and { type: 'error', id, op, message } when the library throws. `ms` is measured here,
 // around the library call only (no messaging, no serialisation to the page).
 // A planning request names its `session` (the scene and settings but the plan): the worker
@@ -11,6 +13,7 @@
 
 import init, { Predictor, readNgsim } from './pkg/mfrbp.js';
 
+let embedded = null; // kept, to go back to without rebuilding
 let predictor = null;
 let session = null; // { key, plans: PlanSession }
 
@@ -18,7 +21,8 @@ const ready = (async () => {
   const t0 = performance.now();
   await init({ module_or_path: new URL('./pkg/mfrbp_bg.wasm', import.meta.url) });
   const t1 = performance.now();
-  predictor = new Predictor();
+  embedded = new Predictor();
+  predictor = embedded;
   postMessage({ type: 'ready', compileMs: t1 - t0, modelMs: performance.now() - t1 });
 })().catch((e) => {
   postMessage({ type: 'fatal', message: messageOf(e) });
@@ -46,6 +50,14 @@ self.onmessage = async (ev) => {
     } catch (e) {
       postMessage({ type: 'error', id: msg.id, op: 'predict', message: messageOf(e) });
     }
+  } else if (msg.type === 'weights') {
+    try {
+      const t0 = performance.now();
+      useWeights(msg);
+      postMessage({ type: 'weights', id: msg.id, ms: performance.now() - t0 });
+    } catch (e) {
+      postMessage({ type: 'error', id: msg.id, op: 'weights', message: messageOf(e) }); // the predictor in use stays
+    }
   } else if (msg.type === 'parse') {
     try {
       const t0 = performance.now();
@@ -69,4 +81,13 @@ function predict({ scene, options, session: key }) {
   const plans = predictor.prepare(scene, options);
   session = { key, plans };
   return { predictions: plans.predictions(), op: 'prepare', recomputed: null };
+}
+
+/** Switches the predictor; a set the library refuses throws before anything changes. */
+function useWeights({ embedded: back, config, csp, fccsp }) {
+  const next = back ? embedded : Predictor.fromSafetensors(config, new Uint8Array(csp), new Uint8Array(fccsp));
+  if (predictor !== embedded) predictor.free();
+  predictor = next;
+  if (session) session.plans.free();
+  session = null; // made with the previous weights
 }

@@ -6,6 +6,7 @@
 //   MFRBP_SCREENSHOTS  where the screenshots go
 //   MFRBP_UPLOAD_FILE  a small NGSIM CSV (mfrbp synth) to open through the file input
 //   CHROMIUM           the browser binary (default /usr/bin/chromium)
+// The imported weight set the page loads is the repository's weights/imported-cslstm/rbp.
 // The tests run in order on one page; each step's state is the next one's start.
 
 import { test, before, after } from 'node:test';
@@ -22,7 +23,7 @@ const UPLOAD = process.env.MFRBP_UPLOAD_FILE;
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 const TIMEOUT = 60_000;
 
-let browser, page, predictor, index;
+let browser, page, lib, predictor, index;
 const problems = []; // console errors, page errors, failed requests, HTTP errors
 const timings = {};
 
@@ -65,13 +66,13 @@ const tableRows = () => page.$$eval('#agents tbody tr[data-id]', (rows) => rows.
 
 const byId = (a, b) => a.id - b.id;
 
-/** The library's answer for the page's last scene and options, checked against the DOM and the page. */
-async function checkAgainstLibrary() {
+/** The library's answer (`using`: a Predictor, by default the embedded weights) for the page's last scene and options, checked against the DOM and the page. */
+async function checkAgainstLibrary(using = predictor) {
   const { scene, options, preds } = await page.evaluate(() => ({
     scene: window.mfrbpState.lastScene, options: window.mfrbpState.lastOptions, preds: window.mfrbpState.lastPredictions,
   }));
   assert.ok(scene && scene.agents.length > 0, 'the page sent a scene');
-  const want = predictor.predict(scene, options);
+  const want = using.predict(scene, options);
   const rows = (await tableRows()).sort(byId);
   const lib = want.map((p) => ({ id: p.id, level: p.level, policy: p.policy })).sort(byId);
   assert.deepEqual(rows, lib, 'the table shows the levels and policies the library assigns to this scene');
@@ -97,7 +98,7 @@ async function setRangeNumber(v) {
 before(async () => {
   fs.mkdirSync(SHOTS, { recursive: true });
   const pkg = path.join(ROOT, 'www/pkg');
-  const lib = await import(pathToFileURL(path.join(pkg, 'mfrbp.js')).href);
+  lib = await import(pathToFileURL(path.join(pkg, 'mfrbp.js')).href);
   lib.initSync({ module: fs.readFileSync(path.join(pkg, 'mfrbp_bg.wasm')) });
   predictor = new lib.Predictor();
   const res = await fetch(new URL('scenes/index.json', URL_));
@@ -182,6 +183,88 @@ test('L1-RBP predicts every agent with FC-CSP at level 1, as the library does', 
   assert.ok(rows.every((r) => r.level === 1 && r.policy === 'FC-CSP'), 'all level 1, FC-CSP');
   assert.match(await page.textContent('#config button[aria-checked="true"]'), /L1-RBP/);
   await shot('03-rbp');
+});
+
+/** The worst difference (m) between two sets of predictions' means, over the agents of `a`. */
+function worstMeanDiff(a, b) {
+  const byAgent = new Map(b.map((p) => [p.id, p]));
+  let worst = 0;
+  for (const p of a) p.mean.forEach(([x, y], k) => { const q = byAgent.get(p.id).mean[k]; worst = Math.max(worst, Math.abs(x - q[0]), Math.abs(y - q[1])); });
+  return worst;
+}
+
+test('a converted weight set runs in the page, a bad one is refused, and the embedded weights come back', async () => {
+  const dir = path.join(ROOT, 'weights/imported-cslstm/rbp');
+  const names = ['config.json', 'csp.safetensors', 'fccsp.safetensors', 'LICENSE'];
+  for (const n of names) assert.ok(fs.existsSync(path.join(dir, n)), `${dir}/${n} exists (mfrbp import-torch --with-fccsp)`);
+  const config = JSON.parse(fs.readFileSync(path.join(dir, 'config.json'), 'utf8'));
+  const sha = config.imported_from.sha256.slice(0, 12);
+  const imported = lib.Predictor.fromSafetensors(fs.readFileSync(path.join(dir, 'config.json'), 'utf8'),
+    fs.readFileSync(path.join(dir, 'csp.safetensors')), fs.readFileSync(path.join(dir, 'fccsp.safetensors')));
+  await settled();
+  assert.equal((await page.evaluate(() => window.mfrbpState.weights)).kind, 'embedded', 'the page starts on the embedded weights');
+  assert.match(await page.textContent('#weights-name'), /embedded/);
+  const { scene, options } = await checkAgainstLibrary();
+  const n0 = (await state()).predictions;
+
+  await page.setInputFiles('#weights-files', names.map((n) => path.join(dir, n)));
+  await page.waitForFunction(() => window.mfrbpState.weights.kind === 'imported', null, { timeout: TIMEOUT });
+  await settled();
+  const header = await page.textContent('#weights-name');
+  assert.ok(header.includes(config.imported_from.file) && header.includes(sha), `the header names the imported file and its hash: ${header}`);
+  const title = await page.getAttribute('#weights-name', 'title');
+  assert.ok(title.includes(config.note) && /licence MIT/.test(title), `the header's hover text has the note and the licence: ${title}`);
+  const card = await page.textContent('#perf');
+  assert.ok(card.includes(config.imported_from.sha256) && card.includes(config.input_convention), 'the prediction card holds the full hash and the input convention');
+  assert.ok((await state()).predictions > n0, 'the scene was predicted again');
+  const same = await page.evaluate(() => window.mfrbpState.lastScene);
+  assert.deepEqual(same, scene, 'the same scene as before');
+  await checkAgainstLibrary(imported);
+  const preds = await page.evaluate(() => window.mfrbpState.lastPredictions);
+  const moved = worstMeanDiff(preds, predictor.predict(scene, options));
+  assert.ok(moved > 0.05, `the imported weights predict otherwise than the embedded ones (largest difference ${moved.toFixed(3)} m)`);
+  await shot('03b-imported-weights');
+  await page.locator('.controls').screenshot({ path: path.join(SHOTS, '03c-weights-control.png') });
+  await page.click('#perf details.provenance summary');
+  await page.locator('#perf').screenshot({ path: path.join(SHOTS, '03d-provenance.png') });
+
+  // Bad sets: each is reported, and the imported weights keep running.
+  const bad = async (files, pattern, what) => {
+    await page.setInputFiles('#weights-files', files);
+    await page.waitForSelector('.error', { timeout: TIMEOUT });
+    const text = await page.textContent('.error');
+    assert.match(text, pattern, `${what}: ${text}`);
+    assert.match(text, /Still running: imported/, `${what}: the message says the imported weights still run`);
+    await page.click('.error button');
+    assert.equal((await page.evaluate(() => window.mfrbpState.weights)).kind, 'imported', `${what}: the weights did not change`);
+  };
+  const file = (n) => ({ name: n, mimeType: 'application/octet-stream', buffer: fs.readFileSync(path.join(dir, n)) }); // playwright takes paths or buffers, not both
+  await bad([file('config.json'), file('csp.safetensors'), file('LICENSE')], /CSP-only set.*import-torch.*--with-fccsp/s, 'without fccsp.safetensors');
+  await bad([{ name: 'config.json', mimeType: 'application/json', buffer: Buffer.from('{"experiment": "rbp", ') }, file('csp.safetensors'), file('fccsp.safetensors')],
+    /config\.json is not JSON/, 'a broken config.json');
+  const wrong = { ...config, model: { ...config.model, encoder: 32 } };
+  await bad([{ name: 'config.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(wrong)) }, file('csp.safetensors'), file('fccsp.safetensors')],
+    /shape|size|dimension/i, 'a config whose sizes do not match the tensors');
+  await bad([file('csp.safetensors'), file('fccsp.safetensors')], /no config\.json/, 'without config.json');
+  await settled();
+  await checkAgainstLibrary(imported);
+
+  // The same set chosen as a directory (the folder picker, webkitdirectory): predicted afresh, the same predictions.
+  const n1 = (await state()).predictions;
+  await page.setInputFiles('#weights-dir', dir);
+  await page.waitForFunction((n) => window.mfrbpState.predictions > n && window.mfrbpState.weights.kind === 'imported', n1, { timeout: TIMEOUT });
+  await settled();
+  assert.match((await page.evaluate(() => window.mfrbpState.weights)).provenance[0][1], /rbp$/, 'the directory chosen is named');
+  await checkAgainstLibrary(imported);
+
+  // Back to the embedded weights.
+  await page.click('#weights-embedded');
+  await page.waitForFunction(() => window.mfrbpState.weights.kind === 'embedded', null, { timeout: TIMEOUT });
+  await settled();
+  assert.ok(await page.locator('#weights-embedded').isHidden(), 'the way back is hidden on the embedded weights');
+  await checkAgainstLibrary();
+  assert.ok(worstMeanDiff(await page.evaluate(() => window.mfrbpState.lastPredictions), predictor.predict(scene, options)) < 1e-3, 'the embedded predictions are back');
+  imported.free();
 });
 
 test('L1-MFRBP with a changed sensor range shows the library\'s levels and policies', async () => {
@@ -896,6 +979,11 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   await phone.goto(URL_);
   await phone.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
   await settled(phone);
+  // With the imported weights' longer label (weights/imported-cslstm/rbp).
+  const weightsDir = path.join(ROOT, 'weights/imported-cslstm/rbp');
+  await phone.setInputFiles('#weights-files', ['config.json', 'csp.safetensors', 'fccsp.safetensors', 'LICENSE'].map((n) => path.join(weightsDir, n)));
+  await phone.waitForFunction(() => window.mfrbpState.weights.kind === 'imported', null, { timeout: TIMEOUT });
+  await settled(phone);
   for (const width of [390, 360]) {
     await phone.setViewportSize({ width, height: 844 });
     await phone.waitForTimeout(150);
@@ -920,6 +1008,7 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   await phone.setViewportSize({ width: 390, height: 844 });
   await phone.waitForTimeout(150);
   await shot('14-phone-390', phone);
+  await phone.locator('.weights-control').screenshot({ path: path.join(SHOTS, '14b-phone-weights.png') });
   // A tap a few pixels in front of a car (a finger is larger than a car) makes it the ego;
   // a car is chosen that no other car's margin reaches there.
   const target = await phone.evaluate(() => {
