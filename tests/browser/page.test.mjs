@@ -246,6 +246,9 @@ test('a converted weight set runs in the page, a bad one is refused, and the emb
   await bad([{ name: 'config.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(wrong)) }, file('csp.safetensors'), file('fccsp.safetensors')],
     /shape|size|dimension/i, 'a config whose sizes do not match the tensors');
   await bad([file('csp.safetensors'), file('fccsp.safetensors')], /no config\.json/, 'without config.json');
+  const cspDir = path.join(ROOT, 'weights/imported-cslstm/csp');
+  await bad(['config.json', 'csp.safetensors', 'LICENSE'].map((n) => ({ name: n, mimeType: 'application/octet-stream', buffer: fs.readFileSync(path.join(cspDir, n)) })),
+    /CSP-only set.*rbp\/ directory.*--with-fccsp/s, 'the imported CSP-only set (weights/imported-cslstm/csp)');
   await settled();
   await checkAgainstLibrary(imported);
 
