@@ -17,7 +17,7 @@ export const EMBEDDED = Object.freeze({
   key: 'embedded',
   kind: 'embedded',
   label: 'embedded (ours)',
-  summary: 'embedded (ours, trained on the training split of our NGSIM files; 8-bit copies, one set per configuration)',
+  summary: 'embedded (ours, trained on the training split of our five NGSIM files, see weights/README.md; 8-bit copies, one set per configuration)',
   provenance: [['Source', 'weights/embedded/ in the repository: mfrbp train on ../shared/ngsim, stored with mfrbp store --as q8'], ['Licence', 'the project\'s']],
 });
 

@@ -222,6 +222,7 @@ test('a converted weight set runs in the page, a bad one is refused, and the emb
   await checkAgainstLibrary(imported);
   const preds = await page.evaluate(() => window.mfrbpState.lastPredictions);
   const moved = worstMeanDiff(preds, predictor.predict(scene, options));
+  console.log(`imported weights (${config.imported_from.file}): largest mean difference from the embedded ones ${moved.toFixed(3)} m over ${preds.length} agents (${options.configuration}, frame ${await page.evaluate(() => window.mfrbpState.lastFrame)})`);
   assert.ok(moved > 0.05, `the imported weights predict otherwise than the embedded ones (largest difference ${moved.toFixed(3)} m)`);
   await shot('03b-imported-weights');
   await page.locator('.controls').screenshot({ path: path.join(SHOTS, '03c-weights-control.png') });
