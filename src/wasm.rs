@@ -130,8 +130,8 @@ impl Predictor {
         #[wasm_bindgen(unchecked_param_type = "SceneInput")] scene: JsValue,
         #[wasm_bindgen(unchecked_param_type = "PredictOptions")] options: JsValue,
     ) -> Result<JsValue, JsError> {
-        let scene: SceneInput = serde_wasm_bindgen::from_value(scene).map_err(|e| js_error(format!("scene: {e}")))?;
-        let options: Options = serde_wasm_bindgen::from_value(options).map_err(|e| js_error(format!("options: {e}")))?;
+        let scene: SceneInput = api::limits::deserialize(serde_wasm_bindgen::Deserializer::from(scene), "scene").map_err(js_error)?;
+        let options: Options = api::limits::deserialize(serde_wasm_bindgen::Deserializer::from(options), "options").map_err(js_error)?;
         let out = self.inner.predict(&scene, &options).map_err(js_error)?;
         let ser = serde_wasm_bindgen::Serializer::json_compatible();
         serde::Serialize::serialize(&out, &ser).map_err(js_error)
@@ -148,12 +148,17 @@ extern "C" {
 /// Reads an NGSIM file (CSV export or .txt, plain or gzip; `name` is its file name, used in
 /// messages and to guess a .txt file's location) into its replays, busiest first.
 #[wasm_bindgen(js_name = readNgsim, unchecked_return_type = "Replay[]")]
-pub fn read_ngsim(bytes: &[u8], name: &str, options: Option<ReadNgsimOptionsJs>) -> Result<JsValue, JsError> {
+pub fn read_ngsim(
+    #[wasm_bindgen(unchecked_param_type = "Uint8Array")] bytes: &JsValue,
+    name: &str,
+    options: Option<ReadNgsimOptionsJs>,
+) -> Result<JsValue, JsError> {
+    let bytes = api::limits::ngsim_bytes_of(bytes, name).map_err(js_error)?;
     let options: ReadNgsimOptions = match options.map(JsValue::from) {
-        Some(o) if !o.is_null() && !o.is_undefined() => serde_wasm_bindgen::from_value(o).map_err(|e| js_error(format!("options: {e}")))?,
+        Some(o) if !o.is_null() && !o.is_undefined() => api::limits::deserialize(serde_wasm_bindgen::Deserializer::from(o), "options").map_err(js_error)?,
         _ => ReadNgsimOptions::default(),
     };
-    let replays = api::read_ngsim(bytes, name, &options).map_err(js_error)?;
+    let replays = api::read_ngsim(&bytes, name, &options).map_err(js_error)?;
     let ser = serde_wasm_bindgen::Serializer::json_compatible();
     serde::Serialize::serialize(&replays, &ser).map_err(js_error)
 }

@@ -24,6 +24,11 @@ fn scene_json(n: usize) -> String {
     format!(r#"{{"agents":[{}]}}"#, agents.join(","))
 }
 
+/// A file's bytes as JS passes them to readNgsim.
+fn uint8(bytes: &[u8]) -> JsValue {
+    js_sys::Uint8Array::from(bytes).into()
+}
+
 fn message(e: wasm_bindgen::JsError) -> String {
     js_sys::Error::from(JsValue::from(e)).message().into()
 }
@@ -102,7 +107,7 @@ fn a_thousand_predictions_do_not_grow_wasm_memory() {
 #[wasm_bindgen_test]
 fn ngsim_bytes_become_replays_that_predict() {
     let bytes = csv_bytes(&SynthConfig { rows: 5_000, location: "us-101".into(), ..Default::default() });
-    let replays = js_sys::Array::from(&read_ngsim(&bytes, "synth.csv", None).unwrap_or_else(|e| panic!("{}", message(e))));
+    let replays = js_sys::Array::from(&read_ngsim(&uint8(&bytes), "synth.csv", None).unwrap_or_else(|e| panic!("{}", message(e))));
     assert_eq!(replays.length(), 1);
     let r = replays.get(0);
     assert_eq!(prop(&r, "location").as_string().as_deref(), Some("us-101"));
@@ -120,17 +125,17 @@ fn ngsim_bytes_become_replays_that_predict() {
     let mut broken = bytes.clone();
     let third = broken.iter().enumerate().filter(|(_, &b)| b == b'\n').nth(1).unwrap().0 + 1;
     broken[third] = b'x';
-    let e = message(read_ngsim(&broken, "broken.csv", None).unwrap_err());
+    let e = message(read_ngsim(&uint8(&broken), "broken.csv", None).unwrap_err());
     assert!(e.starts_with("broken.csv:3:"), "{e}");
     let opts = js(r#"{"maxSeconds":-1}"#).unchecked_into();
-    assert!(message(read_ngsim(&bytes, "a.csv", Some(opts)).unwrap_err()).contains("maxSeconds"));
-    assert!(message(read_ngsim(b"", "empty.csv", None).unwrap_err()).contains("empty.csv"));
+    assert!(message(read_ngsim(&uint8(&bytes), "a.csv", Some(opts)).unwrap_err()).contains("maxSeconds"));
+    assert!(message(read_ngsim(&uint8(b""), "empty.csv", None).unwrap_err()).contains("empty.csv"));
 }
 
 #[wasm_bindgen_test]
 fn the_default_scene_loads_in_the_wasm_library() {
     let bytes = include_bytes!("../www/default-scene/us101-simulated-36s-seed1.csv.gz");
-    let replays = js_sys::Array::from(&read_ngsim(bytes, "us101-simulated-36s-seed1.csv.gz", None).unwrap_or_else(|e| panic!("{}", message(e))));
+    let replays = js_sys::Array::from(&read_ngsim(&uint8(bytes), "us101-simulated-36s-seed1.csv.gz", None).unwrap_or_else(|e| panic!("{}", message(e))));
     assert_eq!(replays.length(), 1);
     let r = replays.get(0);
     assert_eq!(prop(&r, "simulated").as_bool(), Some(true));

@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod limits;
 mod predictor;
 
 pub use predictor::{Models, Predictor};
@@ -24,6 +25,7 @@ use crate::units::{FRAME_S, HIST_FRAMES, HIST_LEN, LANE_WIDTH_FT, M_PER_FT, STEP
 pub struct AgentInput {
     pub id: u32,
     /// [x, y] metres, 16 points at 5 Hz or 31 at 10 Hz.
+    #[serde(deserialize_with = "limits::history")]
     pub history: Vec<[f32; 2]>,
     /// 1 = leftmost; derived from x (12 ft lanes from x = 0) when absent.
     pub lane: Option<u8>,
@@ -35,6 +37,7 @@ pub struct AgentInput {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct SceneInput {
+    #[serde(deserialize_with = "limits::agents")]
     pub agents: Vec<AgentInput>,
     #[serde(default)]
     pub frame: u32,
@@ -85,6 +88,7 @@ pub struct Options {
     /// Sensor range (metres) of mfrbp and planning.
     pub range_m: Option<f32>,
     /// The ego's plan (planning): [x, y] metres at 5 Hz from t + 0.2 s, 1 to 25 points.
+    #[serde(default, deserialize_with = "limits::plan")]
     pub plan: Option<Vec<[f32; 2]>>,
     /// Default 1.
     pub max_level: Option<usize>,
@@ -155,6 +159,7 @@ fn scene_from(input: &SceneInput, y0: f64) -> Result<Scene> {
     if input.agents.is_empty() {
         return Err(Error::invalid("the scene has no agents"));
     }
+    limits::check_scene(input.agents.len())?;
     let agents = input
         .agents
         .iter()
@@ -194,6 +199,7 @@ pub fn configuration_of(o: &Options) -> Result<Configuration> {
 
 /// `configuration_of` with the plan's y measured from `y0` metres.
 fn configuration_from(o: &Options, y0: f64) -> Result<Configuration> {
+    limits::check_options(o)?;
     let max_level = o.max_level.unwrap_or(1);
     let name = o.configuration.name();
     let ego = || o.ego.ok_or_else(|| Error::invalid(format!("configuration {name:?} needs an ego id")));
@@ -258,6 +264,7 @@ pub fn read_ngsim(bytes: &[u8], name: &str, o: &ReadNgsimOptions) -> Result<Vec<
         Some(s) => Some((s / FRAME_S).round() as u32),
         None => None,
     };
-    let opts = ReadOptions { lenient: o.lenient, location: o.location.clone() };
+    limits::check_ngsim_bytes(bytes.len(), name)?;
+    let opts = ReadOptions { lenient: o.lenient, location: o.location.clone(), max_text_bytes: Some(limits::MAX_NGSIM_TEXT_BYTES) };
     read_replays(bytes, name, &opts, max_frames)
 }

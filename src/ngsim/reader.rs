@@ -7,8 +7,9 @@
 //!   and no location (taken from [`ReadOptions::location`] or guessed from the file name).
 //!
 //! Either may be gzip-compressed (detected by its magic bytes). Lines are read one at a time
-//! into a reused buffer, so memory does not grow with the file size. Rows are handed to a
-//! callback; grouping them into tracks is [`super::tracks`]' job.
+//! into a reused buffer of at most [`MAX_LINE_BYTES`], so memory does not grow with the file
+//! size, nor with the length of a line. Rows are handed to a callback; grouping them into
+//! tracks is [`super::tracks`]' job.
 
 use std::io::{BufRead, BufReader, Read};
 
@@ -48,6 +49,9 @@ pub struct ReadOptions {
     pub lenient: bool,
     /// Location for files that carry none (the .txt format); guessed from the name if unset.
     pub location: Option<String>,
+    /// Stop with an error past this many bytes of (decompressed) text: a bound on memory
+    /// where the rows are kept (the browser), whatever a small gzip file unpacks to.
+    pub max_text_bytes: Option<u64>,
 }
 
 /// What reading one file found.
@@ -71,6 +75,33 @@ pub const MAX_FRAME: u32 = 10_000_000;
 
 /// Most fields a line may have (a row's fields are split into a fixed array).
 const MAX_FIELDS: usize = 32;
+
+/// Longest line read, in bytes. NGSIM rows are under 300 bytes and the CSV header under 400;
+/// the bound keeps a file without line breaks (a 100 MB line) from being buffered whole.
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// What [`read_line_bounded`] found.
+enum LineRead {
+    End,
+    Line,
+    /// A line longer than [`MAX_LINE_BYTES`]: its first bytes are in the buffer, the rest
+    /// (this many bytes) was skipped.
+    TooLong(usize),
+}
+
+/// Reads one line (with its line break) into `buf`, at most [`MAX_LINE_BYTES`] of it; the
+/// rest of a longer line is read and dropped without being kept.
+fn read_line_bounded(input: &mut dyn BufRead, buf: &mut Vec<u8>) -> std::io::Result<LineRead> {
+    buf.clear();
+    let n = (&mut *input).take(MAX_LINE_BYTES as u64 + 1).read_until(b'\n', buf)?;
+    if n == 0 {
+        return Ok(LineRead::End);
+    }
+    if buf.len() <= MAX_LINE_BYTES || buf.ends_with(b"\n") {
+        return Ok(LineRead::Line);
+    }
+    Ok(LineRead::TooLong(input.skip_until(b'\n')?))
+}
 
 /// Column names of the .txt format, in file order (the CSV export uses the same names).
 pub const TXT_COLUMNS: [&str; 18] = [
@@ -166,22 +197,15 @@ pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: im
 
     let mut report = ReadReport::default();
     let fallback_location = opts.location.as_deref().map(normalise_location).or_else(|| guess_location(name)).unwrap_or_else(|| "unknown".into());
-    let mut line = String::new();
+    let mut line = Vec::new();
     let mut line_no = 0u64;
+    let mut text_bytes = 0u64;
     let mut columns: Option<Columns> = None;
     let mut csv_location = String::new();
     let mut last_raw_location = String::new();
     loop {
-        line.clear();
-        let n = match lines.read_line(&mut line) {
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
-                return Err(Error::Parse {
-                    at: Location { file: name.into(), line: line_no + 1, column: None },
-                    message: "the file is not UTF-8 text (is it an NGSIM trajectory file?)".into(),
-                    text: String::new(),
-                })
-            }
+        let read = match read_line_bounded(&mut *lines, &mut line) {
+            Ok(r) => r,
             Err(e) if is_gzip => {
                 // flate2 reports a cut or damaged stream as an I/O error; say what it means.
                 let at = Location { file: name.into(), line: line_no + 1, column: None };
@@ -195,11 +219,33 @@ pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: im
             }
             Err(e) => return Err(io_err(e)),
         };
-        if n == 0 {
-            break;
+        let at = |line: u64| Location { file: name.into(), line, column: None };
+        text_bytes += (line.len() + if let LineRead::TooLong(skipped) = read { skipped } else { 0 }) as u64;
+        if let Some(max) = opts.max_text_bytes.filter(|&max| text_bytes > max) {
+            let message = format!("the file's text is longer than {} MB, the most read here (read it natively, or cut it up)", max >> 20);
+            return Err(Error::Parse { at: at(line_no + 1), message, text: String::new() });
         }
-        line_no += 1;
-        let text = line.trim_end_matches(['\n', '\r']);
+        match read {
+            LineRead::End => break,
+            LineRead::Line => line_no += 1,
+            LineRead::TooLong(_) => {
+                line_no += 1;
+                let err = Error::Parse {
+                    at: at(line_no),
+                    message: format!("the line is longer than {MAX_LINE_BYTES} bytes (NGSIM rows are under 300): is this an NGSIM trajectory file?"),
+                    text: String::from_utf8_lossy(&line[..80]).into_owned(),
+                };
+                if columns.is_none() {
+                    return Err(err);
+                }
+                skip_row(opts, &mut report, err)?;
+                continue;
+            }
+        }
+        let Ok(text) = std::str::from_utf8(&line) else {
+            return Err(Error::Parse { at: at(line_no), message: "the file is not UTF-8 text (is it an NGSIM trajectory file?)".into(), text: String::new() });
+        };
+        let text = text.trim_end_matches(['\n', '\r']);
         if text.trim().is_empty() {
             continue;
         }
@@ -242,13 +288,7 @@ pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: im
                     message,
                     text: found,
                 };
-                if !opts.lenient {
-                    return Err(err);
-                }
-                report.skipped += 1;
-                if report.first_errors.len() < KEEP_ERRORS {
-                    report.first_errors.push(err.to_string());
-                }
+                skip_row(opts, &mut report, err)?;
             }
         }
     }
@@ -260,6 +300,19 @@ pub fn read_rows<R: Read>(input: R, name: &str, opts: &ReadOptions, mut sink: im
         });
     }
     Ok(report)
+}
+
+/// A malformed row: the error in strict mode; in lenient mode, counted (and its message kept
+/// among the first few).
+fn skip_row(opts: &ReadOptions, report: &mut ReadReport, err: Error) -> Result<()> {
+    if !opts.lenient {
+        return Err(err);
+    }
+    report.skipped += 1;
+    if report.first_errors.len() < KEEP_ERRORS {
+        report.first_errors.push(err.to_string());
+    }
+    Ok(())
 }
 
 fn detect_format(first: &str) -> std::result::Result<(Format, Columns), String> {

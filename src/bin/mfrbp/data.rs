@@ -37,7 +37,7 @@ pub fn data_files(args: &DataArgs) -> Result<(PathBuf, Vec<PathBuf>)> {
 }
 
 pub fn read_options(args: &DataArgs) -> ReadOptions {
-    ReadOptions { lenient: args.lenient, location: args.location.clone() }
+    ReadOptions { lenient: args.lenient, location: args.location.clone(), ..Default::default() }
 }
 
 pub fn selected_files(args: &DataArgs, only: &[String]) -> Result<Vec<PathBuf>> {

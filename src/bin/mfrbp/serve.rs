@@ -1,7 +1,7 @@
 //! The demo: `export-scenes` (NGSIM files -> the page's replay JSON) and `serve` (build the
 //! wasm package for the web, export scenes when data exists, serve www/ on localhost).
 
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::{Component, Path, PathBuf};
 use std::process::Command;
@@ -164,33 +164,106 @@ fn content_type(path: &Path) -> &'static str {
     }
 }
 
-/// The file a request path names: under `scenes` for /scenes/..., else under `root`; `None`
-/// for anything leaving them.
-fn resolve(root: &Path, scenes: &Path, url_path: &str) -> Option<PathBuf> {
-    let path = url_path.split(['?', '#']).next().unwrap_or("/");
-    let rel = Path::new(path.trim_start_matches('/'));
-    if rel.components().any(|c| !matches!(c, Component::Normal(_))) {
-        return None;
+/// Longest request line and header block read (bytes); past them the request is refused.
+const MAX_REQUEST_LINE: u64 = 8 * 1024;
+const MAX_HEADERS: u64 = 64 * 1024;
+/// A client silent for this long is dropped: each connection holds a thread.
+const IDLE: std::time::Duration = std::time::Duration::from_secs(10);
+/// Connections served at once; more are answered 503 at once.
+const MAX_CONNECTIONS: usize = 2048;
+
+/// The request path percent-decoded (`%2e%2e` is `..`); `None` for bad escapes or text
+/// that is not UTF-8.
+fn percent_decode(path: &str) -> Option<String> {
+    let (bytes, mut out) = (path.as_bytes(), Vec::with_capacity(path.len()));
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
     }
-    let p = match rel.strip_prefix("scenes") {
-        Ok(r) => scenes.join(r),
-        Err(_) => root.join(rel),
-    };
-    Some(if p.is_dir() { p.join("index.html") } else { p })
+    String::from_utf8(out).ok()
 }
 
-fn respond(mut stream: TcpStream, root: &Path, scenes: &Path) -> std::io::Result<()> {
-    let mut line = String::new();
-    let mut reader = BufReader::new(stream.try_clone()?);
-    reader.read_line(&mut line)?;
+/// The file a request path names and the folder it must stay in: under `scenes` for
+/// /scenes/..., else under `root`; `None` for anything naming a way out of them (`..`, an
+/// absolute path, encoded or not) or a NUL.
+fn resolve<'a>(root: &'a Path, scenes: &'a Path, url_path: &str) -> Option<(PathBuf, &'a Path)> {
+    let path = percent_decode(url_path.split(['?', '#']).next().unwrap_or("/"))?;
+    let rel = Path::new(path.trim_start_matches('/'));
+    if path.contains('\0') || rel.components().any(|c| !matches!(c, Component::Normal(_))) {
+        return None;
+    }
+    let (p, base) = match rel.strip_prefix("scenes") {
+        Ok(r) => (scenes.join(r), scenes),
+        Err(_) => (root.join(rel), root),
+    };
+    Some((if p.is_dir() { p.join("index.html") } else { p }, base))
+}
+
+/// The bytes of `path` if, with every symlink followed, it is still inside `base`.
+fn read_inside(path: &Path, base: &Path) -> std::io::Result<Vec<u8>> {
+    let (real, base) = (path.canonicalize()?, base.canonicalize()?);
+    if !real.starts_with(&base) {
+        return Err(std::io::Error::new(std::io::ErrorKind::PermissionDenied, "outside the served folder"));
+    }
+    std::fs::read(real)
+}
+
+/// One line of at most `max` bytes (with its line break; shorter at the end of the input);
+/// `None` when it is longer.
+fn read_bounded_line(reader: &mut impl BufRead, max: u64) -> std::io::Result<Option<String>> {
+    let mut line = Vec::new();
+    let n = reader.by_ref().take(max).read_until(b'\n', &mut line)?;
+    Ok((line.ends_with(b"\n") || (n as u64) < max).then(|| String::from_utf8_lossy(&line).into_owned()))
+}
+
+/// The request's method and target, or the refusal to send: a request line over
+/// [`MAX_REQUEST_LINE`] (414) or headers over [`MAX_HEADERS`] (431).
+fn read_request(stream: &TcpStream) -> std::io::Result<Result<(String, String), &'static str>> {
+    let mut reader = BufReader::new(stream);
+    let Some(line) = read_bounded_line(&mut reader, MAX_REQUEST_LINE)? else { return Ok(Err("414 URI Too Long")) };
     // Drain the headers: nothing in them matters to a static server.
-    let mut h = String::new();
-    while reader.read_line(&mut h)? > 2 {
-        h.clear();
+    let mut left = MAX_HEADERS;
+    loop {
+        match read_bounded_line(&mut reader, left)? {
+            Some(h) if h.len() > 2 => left -= h.len() as u64,
+            Some(_) => break,
+            None => return Ok(Err("431 Request Header Fields Too Large")),
+        }
     }
     let mut parts = line.split_whitespace();
-    let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or("/"));
-    let found = (method == "GET" || method == "HEAD").then(|| resolve(root, scenes, target)).flatten().and_then(|p| match std::fs::read(&p) {
+    Ok(Ok((parts.next().unwrap_or("").to_string(), parts.next().unwrap_or("/").to_string())))
+}
+
+fn reply(mut stream: &TcpStream, status: &str, ctype: &str, body: &[u8], head_only: bool) -> std::io::Result<()> {
+    write!(stream, "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n", body.len())?;
+    if !head_only {
+        stream.write_all(body)?;
+    }
+    stream.flush()
+}
+
+fn respond(stream: TcpStream, root: &Path, scenes: &Path) -> std::io::Result<()> {
+    stream.set_read_timeout(Some(IDLE))?;
+    stream.set_write_timeout(Some(IDLE))?;
+    let (method, target) = match read_request(&stream)? {
+        Ok(request) => request,
+        Err(status) => {
+            reply(&stream, status, "text/plain", format!("{status}\n").as_bytes(), false)?;
+            // Read what the client still sends (up to a bound) before closing, so that it is
+            // not reset before it reads the answer.
+            stream.shutdown(std::net::Shutdown::Write)?;
+            stream.set_read_timeout(Some(std::time::Duration::from_secs(1)))?;
+            return std::io::copy(&mut (&stream).take(16 << 20), &mut std::io::sink()).map(drop);
+        }
+    };
+    let found = (method == "GET" || method == "HEAD").then(|| resolve(root, scenes, &target)).flatten().and_then(|(p, base)| match read_inside(&p, base) {
         Ok(body) => Some((body, p)),
         // No scenes exported: an empty list, so the page says how to get data (not a 404).
         Err(_) if p == scenes.join("index.json") => Some((b"[]".to_vec(), p)),
@@ -199,25 +272,30 @@ fn respond(mut stream: TcpStream, root: &Path, scenes: &Path) -> std::io::Result
     let (status, body, ctype) = match found {
         Some((body, p)) => ("200 OK", body, content_type(&p)),
         None if method != "GET" && method != "HEAD" => ("405 Method Not Allowed", b"GET only\n".to_vec(), "text/plain"),
-        None => ("404 Not Found", format!("not found: {target}\n").into_bytes(), "text/plain"),
+        None => ("404 Not Found", b"not found\n".to_vec(), "text/plain"),
     };
-    write!(stream, "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n", body.len())?;
-    if method != "HEAD" {
-        stream.write_all(&body)?;
-    }
-    stream.flush()
+    reply(&stream, status, ctype, &body, method == "HEAD")
 }
 
 /// Serves `root` (and `scenes` as /scenes/) over HTTP on `addr` until killed, one thread
-/// per connection.
+/// per connection, at most [`MAX_CONNECTIONS`] at once.
 pub fn serve_dir(root: &Path, scenes: &Path, addr: &str) -> Result<()> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
     let listener = TcpListener::bind(addr).with_context(|| format!("listening on {addr} (is the port taken? try --port)"))?;
     let local = listener.local_addr()?;
     println!("serving {} at http://{local}/ (Ctrl-C stops)", root.display());
+    let open = Arc::new(AtomicUsize::new(0));
     for stream in listener.incoming().flatten() {
-        let (root, scenes) = (root.to_path_buf(), scenes.to_path_buf());
+        if open.load(Ordering::Relaxed) >= MAX_CONNECTIONS {
+            let _ = reply(&stream, "503 Service Unavailable", "text/plain", b"busy: try again\n", false);
+            continue;
+        }
+        open.fetch_add(1, Ordering::Relaxed);
+        let (root, scenes, open) = (root.to_path_buf(), scenes.to_path_buf(), open.clone());
         std::thread::spawn(move || {
             let _ = respond(stream, &root, &scenes);
+            open.fetch_sub(1, Ordering::Relaxed);
         });
     }
     Ok(())
@@ -230,10 +308,22 @@ mod tests {
     #[test]
     fn requests_stay_inside_www_and_scenes() {
         let (root, scenes) = (Path::new("/srv/www"), Path::new("/data/scenes"));
-        assert_eq!(resolve(root, scenes, "/app.js?v=2"), Some(PathBuf::from("/srv/www/app.js")));
-        assert_eq!(resolve(root, scenes, "/scenes/index.json"), Some(PathBuf::from("/data/scenes/index.json")));
-        assert_eq!(resolve(root, scenes, "/../etc/passwd"), None);
-        assert_eq!(resolve(root, scenes, "/scenes/../../etc/passwd"), None);
+        assert_eq!(resolve(root, scenes, "/app.js?v=2"), Some((PathBuf::from("/srv/www/app.js"), root)));
+        assert_eq!(resolve(root, scenes, "/scenes/index.json"), Some((PathBuf::from("/data/scenes/index.json"), scenes)));
+        assert_eq!(resolve(root, scenes, "/a%20b.json"), Some((PathBuf::from("/srv/www/a b.json"), root)));
+        for bad in [
+            "/../etc/passwd",
+            "/scenes/../../etc/passwd",
+            "/%2e%2e/etc/passwd",
+            "/%2E%2E%2Fetc",
+            "/scenes/..%2f..%2fetc",
+            "/%2fetc/passwd/..",
+            "/a%00b",
+            "/%zz",
+            "/%ff",
+        ] {
+            assert_eq!(resolve(root, scenes, bad), None, "{bad}");
+        }
         assert_eq!(slug("us101 [us-101 07:50]"), "us101-us-101-07-50");
     }
 }

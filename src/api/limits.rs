@@ -1,0 +1,140 @@
+//! The largest input the API accepts, and how it is read so that no input makes it allocate
+//! beyond these bounds: a sequence is refused at its first element over the limit (before
+//! the rest is read), and every error names the field where it happened (`agents[3].history`).
+//! The README's Reliability section lists the limits; tests/limits.rs checks each one.
+
+use serde::de::{Deserialize, DeserializeOwned, Deserializer, SeqAccess, Visitor};
+
+use super::Options;
+use crate::error::{Error, Result};
+pub use crate::scheduler::MAX_LEVEL;
+use crate::units::{FUT_LEN, HIST_FRAMES};
+
+/// Agents in one scene. Real NGSIM frames hold under 400 vehicles; a prediction costs about
+/// 1 ms per agent and level natively (`mfrbp bench predict --agents 1000`).
+pub const MAX_AGENTS: usize = 1000;
+/// Points of a history: 16 at 5 Hz or 31 at 10 Hz (3 s), nothing longer.
+pub const MAX_HISTORY: usize = HIST_FRAMES + 1;
+/// Sensor range, metres (the scheduler's bound).
+pub const MAX_RANGE_M: f32 = 1000.0;
+/// Points of a plan (5 Hz from t + 0.2 s): the 5 s horizon.
+pub const MAX_PLAN: usize = FUT_LEN;
+/// Bytes of a file given to `readNgsim` (checked before they are copied into wasm memory).
+/// A 15-minute NGSIM .txt file is under 200 MB; larger exports are cut up natively with
+/// `mfrbp export-scenes`.
+pub const MAX_NGSIM_BYTES: usize = 512 << 20;
+/// Bytes of text `readNgsim` decompresses from a gzip file: the rows it keeps grow with it.
+pub const MAX_NGSIM_TEXT_BYTES: u64 = 1 << 30;
+
+/// `T` from any serde deserializer (serde_json, serde_wasm_bindgen), an error naming `what`
+/// and the path inside it where the input went wrong.
+pub fn deserialize<'de, T: DeserializeOwned, D: Deserializer<'de>>(input: D, what: &str) -> Result<T> {
+    serde_path_to_error::deserialize(input).map_err(|e| {
+        let path = e.path().to_string();
+        let at = if path == "." { what.to_string() } else { format!("{what}.{path}") };
+        Error::invalid(format!("{at}: {}", e.into_inner()))
+    })
+}
+
+/// A scene a Rust caller built itself (JS and JSON scenes are bounded as they are read).
+pub fn check_scene(agents: usize) -> Result<()> {
+    if agents > MAX_AGENTS {
+        return Err(Error::invalid(format!("the scene has {agents} agents: at most {MAX_AGENTS} are accepted")));
+    }
+    Ok(())
+}
+
+/// The numbers of predict's options, each error naming its JS field: `rangeM` in (0, 1000]
+/// metres, `maxLevel` at most [`MAX_LEVEL`], a plan of 1 to [`MAX_PLAN`] points.
+pub fn check_options(o: &Options) -> Result<()> {
+    if let Some(r) = o.range_m.filter(|r| !(r.is_finite() && *r > 0.0 && *r <= MAX_RANGE_M)) {
+        return Err(Error::invalid(format!("rangeM must be more than 0 and at most {MAX_RANGE_M} metres, got {r}")));
+    }
+    if let Some(l) = o.max_level.filter(|&l| l > MAX_LEVEL) {
+        return Err(Error::invalid(format!("maxLevel must be at most {MAX_LEVEL}, got {l}")));
+    }
+    if let Some(n) = o.plan.as_ref().map(Vec::len).filter(|&n| n == 0 || n > MAX_PLAN) {
+        return Err(Error::invalid(format!("plan must have 1 to {MAX_PLAN} points, got {n}")));
+    }
+    Ok(())
+}
+
+/// A `readNgsim` input of `len` bytes (the file `name`): refused above [`MAX_NGSIM_BYTES`].
+pub fn check_ngsim_bytes(len: usize, name: &str) -> Result<()> {
+    if len > MAX_NGSIM_BYTES {
+        return Err(Error::invalid(format!(
+            "{name}: the file is {:.1} MB; readNgsim takes at most {} MB (read it natively, e.g. `mfrbp export-scenes`)",
+            len as f64 / (1u64 << 20) as f64,
+            MAX_NGSIM_BYTES >> 20
+        )));
+    }
+    Ok(())
+}
+
+/// The bytes of a JS `Uint8Array` (a Node `Buffer` too) or `ArrayBuffer`, refused above
+/// [`MAX_NGSIM_BYTES`] before they are copied into wasm memory.
+#[cfg(target_arch = "wasm32")]
+pub fn ngsim_bytes_of(value: &wasm_bindgen::JsValue, name: &str) -> Result<Vec<u8>> {
+    use wasm_bindgen::JsCast;
+    let array = match (value.dyn_ref::<js_sys::Uint8Array>(), value.dyn_ref::<js_sys::ArrayBuffer>()) {
+        (Some(a), _) => a.clone(),
+        (None, Some(b)) => js_sys::Uint8Array::new(b),
+        _ => return Err(Error::invalid("bytes: expected the file's bytes as a Uint8Array, Buffer or ArrayBuffer")),
+    };
+    check_ngsim_bytes(array.length() as usize, name)?;
+    Ok(array.to_vec())
+}
+
+/// A sequence of at most `max` elements, refused at element `max + 1`.
+struct Bounded<T> {
+    max: usize,
+    what: &'static str,
+    element: std::marker::PhantomData<T>,
+}
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for Bounded<T> {
+    type Value = Vec<T>;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "a sequence of at most {} {}", self.max, self.what)
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Vec<T>, A::Error> {
+        let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(self.max));
+        while let Some(x) = seq.next_element()? {
+            if out.len() == self.max {
+                return Err(serde::de::Error::custom(format!("more than {} {}: at most {} are accepted", self.max, self.what, self.max)));
+            }
+            out.push(x);
+        }
+        Ok(out)
+    }
+}
+
+fn bounded<'de, T: Deserialize<'de>, D: Deserializer<'de>>(d: D, max: usize, what: &'static str) -> std::result::Result<Vec<T>, D::Error> {
+    d.deserialize_seq(Bounded { max, what, element: std::marker::PhantomData })
+}
+
+/// `#[serde(deserialize_with)]` of a scene's agents.
+pub fn agents<'de, T: Deserialize<'de>, D: Deserializer<'de>>(d: D) -> std::result::Result<Vec<T>, D::Error> {
+    bounded(d, MAX_AGENTS, "agents")
+}
+
+/// `#[serde(deserialize_with)]` of an agent's history.
+pub fn history<'de, T: Deserialize<'de>, D: Deserializer<'de>>(d: D) -> std::result::Result<Vec<T>, D::Error> {
+    bounded(d, MAX_HISTORY, "history points")
+}
+
+/// `#[serde(deserialize_with)]` of an optional plan.
+pub fn plan<'de, T: Deserialize<'de>, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<Vec<T>>, D::Error> {
+    Option::<Plan<T>>::deserialize(d).map(|p| p.map(|p| p.0))
+}
+
+/// A plan's points, bounded (serde's `Option` needs a type to deserialize the inside with).
+struct Plan<T>(Vec<T>);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Plan<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        bounded(d, MAX_PLAN, "plan points").map(Plan)
+    }
+}
