@@ -130,8 +130,8 @@ impl Predictor {
         #[wasm_bindgen(unchecked_param_type = "SceneInput")] scene: JsValue,
         #[wasm_bindgen(unchecked_param_type = "PredictOptions")] options: JsValue,
     ) -> Result<JsValue, JsError> {
-        let scene: SceneInput = api::limits::deserialize(serde_wasm_bindgen::Deserializer::from(scene), "scene").map_err(js_error)?;
-        let options: Options = api::limits::deserialize(serde_wasm_bindgen::Deserializer::from(options), "options").map_err(js_error)?;
+        let scene: SceneInput = api::limits::js::from_js(scene, "scene").map_err(js_error)?;
+        let options: Options = api::limits::js::from_js(options, "options").map_err(js_error)?;
         let out = self.inner.predict(&scene, &options).map_err(js_error)?;
         let ser = serde_wasm_bindgen::Serializer::json_compatible();
         serde::Serialize::serialize(&out, &ser).map_err(js_error)
@@ -153,9 +153,9 @@ pub fn read_ngsim(
     name: &str,
     options: Option<ReadNgsimOptionsJs>,
 ) -> Result<JsValue, JsError> {
-    let bytes = api::limits::ngsim_bytes_of(bytes, name).map_err(js_error)?;
+    let bytes = api::limits::js::ngsim_bytes(bytes, name).map_err(js_error)?;
     let options: ReadNgsimOptions = match options.map(JsValue::from) {
-        Some(o) if !o.is_null() && !o.is_undefined() => api::limits::deserialize(serde_wasm_bindgen::Deserializer::from(o), "options").map_err(js_error)?,
+        Some(o) if !o.is_null() && !o.is_undefined() => api::limits::js::from_js(o, "options").map_err(js_error)?,
         _ => ReadNgsimOptions::default(),
     };
     let replays = api::read_ngsim(&bytes, name, &options).map_err(js_error)?;

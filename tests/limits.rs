@@ -194,3 +194,35 @@ fn a_scene_built_in_rust_is_bounded_too() {
     let e = Predictor::embedded().unwrap().predict(&scene, &o).unwrap_err().to_string();
     assert_eq!(e, "the scene has 1001 agents: at most 1000 are accepted");
 }
+
+/// Found while writing the fuzz targets: a 1 kB file of 20 recordings (Global_Time an hour
+/// apart), each a vehicle at Frame_ID 0 and 10,000,000, made readNgsim count vehicles frame
+/// by frame: two 80 MB tables and seconds per recording. Now the window comes from the
+/// tracks' ends.
+#[test]
+fn far_apart_frame_ids_are_read_without_a_table_per_frame() {
+    let _turn = TURNS.lock().unwrap_or_else(|e| e.into_inner());
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fuzz/read_ngsim/finding-far-apart-frames")).unwrap();
+    let csv = &bytes[6..]; // after the fuzz target's option bytes
+    let o = ReadNgsimOptions { max_seconds: Some(120.0), ..Default::default() };
+    let (replays, peak) = peak_of(|| read_ngsim(csv, "far.csv", &o).unwrap());
+    assert_eq!(replays.len(), 20);
+    assert!(replays.iter().all(|r| r.frames == 1200 && r.vehicles.len() == 1), "{:?}", replays.iter().map(|r| r.frames).collect::<Vec<_>>());
+    assert!(peak < 4 * MB, "reading 20 recordings of 10,000,000 frames held {peak} bytes");
+}
+
+/// Found while writing the fuzz targets: locations were found by a linear search (a file
+/// naming a new one per row took quadratic time) and numbered in 16 bits, so the 65,537th
+/// location of a file took the first one's name.
+#[test]
+fn seventy_thousand_locations_keep_their_names() {
+    let _turn = TURNS.lock().unwrap_or_else(|e| e.into_inner());
+    let lines: Vec<String> = (0..70_000).map(|i| Line::new(i + 1, 1, 1.0, 1.0, 1).csv().replace("us-101", &format!("site-{i}"))).collect();
+    let text = common::csv_file(&lines);
+    let (recordings, _) = mfrbp::ngsim::read_recordings(text.as_bytes(), "sites.csv", &ReadOptions::default()).unwrap();
+    assert_eq!(recordings.len(), 70_000);
+    for r in &recordings {
+        let id = r.tracks[0].vehicle_id;
+        assert_eq!(r.location, format!("site-{}", id - 1), "vehicle {id}");
+    }
+}

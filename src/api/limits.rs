@@ -23,6 +23,9 @@ pub const MAX_PLAN: usize = FUT_LEN;
 /// A 15-minute NGSIM .txt file is under 200 MB; larger exports are cut up natively with
 /// `mfrbp export-scenes`.
 pub const MAX_NGSIM_BYTES: usize = 512 << 20;
+/// Characters of a JS argument's JSON text (predict's scene and options, readNgsim's
+/// options): the largest accepted scene, 1000 agents of 31 points, takes under 2 MB.
+pub const MAX_JSON_CHARS: usize = 8 << 20;
 /// Bytes of text `readNgsim` decompresses from a gzip file: the rows it keeps grow with it.
 pub const MAX_NGSIM_TEXT_BYTES: u64 = 1 << 30;
 
@@ -69,20 +72,6 @@ pub fn check_ngsim_bytes(len: usize, name: &str) -> Result<()> {
         )));
     }
     Ok(())
-}
-
-/// The bytes of a JS `Uint8Array` (a Node `Buffer` too) or `ArrayBuffer`, refused above
-/// [`MAX_NGSIM_BYTES`] before they are copied into wasm memory.
-#[cfg(target_arch = "wasm32")]
-pub fn ngsim_bytes_of(value: &wasm_bindgen::JsValue, name: &str) -> Result<Vec<u8>> {
-    use wasm_bindgen::JsCast;
-    let array = match (value.dyn_ref::<js_sys::Uint8Array>(), value.dyn_ref::<js_sys::ArrayBuffer>()) {
-        (Some(a), _) => a.clone(),
-        (None, Some(b)) => js_sys::Uint8Array::new(b),
-        _ => return Err(Error::invalid("bytes: expected the file's bytes as a Uint8Array, Buffer or ArrayBuffer")),
-    };
-    check_ngsim_bytes(array.length() as usize, name)?;
-    Ok(array.to_vec())
 }
 
 /// A sequence of at most `max` elements, refused at element `max + 1`.
@@ -136,5 +125,62 @@ struct Plan<T>(Vec<T>);
 impl<'de, T: Deserialize<'de>> Deserialize<'de> for Plan<T> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
         bounded(d, MAX_PLAN, "plan points").map(Plan)
+    }
+}
+
+/// Reading the JS API's arguments (wasm only).
+#[cfg(target_arch = "wasm32")]
+pub mod js {
+    use wasm_bindgen::prelude::wasm_bindgen;
+    use wasm_bindgen::{JsCast, JsValue};
+
+    use super::*;
+
+    // JSON.stringify, with NaN and the infinities written as strings ("NaN") rather than
+    // null, so that they are refused where they stand instead of reading as absent, and
+    // BigInts as strings ("10n") rather than a TypeError that names no field.
+    #[wasm_bindgen(
+        inline_js = "export function to_json(v) { return JSON.stringify(v, (k, x) => (typeof x === 'number' && !Number.isFinite(x)) ? String(x) : typeof x === 'bigint' ? `${x}n` : x); }"
+    )]
+    extern "C" {
+        #[wasm_bindgen(catch)]
+        fn to_json(value: &JsValue) -> std::result::Result<JsValue, JsValue>;
+    }
+
+    /// `T` from a JS value by way of its JSON text. `JSON.stringify` runs the value's getters,
+    /// proxies and `toJSON` where their exceptions are caught (serde_wasm_bindgen would let one
+    /// unwind through the Rust frames reading it, leaking what they held), and serde_json,
+    /// unlike serde_wasm_bindgen, refuses fields the type does not have.
+    pub fn from_js<T: DeserializeOwned>(value: JsValue, what: &str) -> Result<T> {
+        let text = to_json(&value).map_err(|e| {
+            let why = e.dyn_ref::<js_sys::Error>().map_or_else(|| format!("{e:?}"), |e| String::from(e.message()));
+            Error::invalid(format!("{what}: cannot be read as JSON: {why}"))
+        })?;
+        let Some(len) = text.dyn_ref::<js_sys::JsString>().map(|t| t.length() as usize) else {
+            return Err(Error::invalid(format!("{what}: expected an object, got {}", value.js_typeof().as_string().unwrap_or_default())));
+        };
+        if len > MAX_JSON_CHARS {
+            // Too large to copy in: reading it bounded says which part is over its limit.
+            deserialize::<T, _>(serde_wasm_bindgen::Deserializer::from(value), what)?;
+            return Err(Error::invalid(format!("{what}: {} MB as JSON; at most {} MB are read", len >> 20, MAX_JSON_CHARS >> 20)));
+        }
+        let text = text.as_string().unwrap_or_default();
+        deserialize(&mut serde_json::Deserializer::from_str(&text), what).map_err(|e| {
+            // Where in a JSON text the caller never saw is no help: the path says where.
+            let msg = e.to_string();
+            Error::invalid(msg.rsplit_once(" at line ").map_or(msg.as_str(), |(m, _)| m).to_string())
+        })
+    }
+
+    /// The bytes of a JS `Uint8Array` (a Node `Buffer` too) or `ArrayBuffer`, refused above
+    /// [`MAX_NGSIM_BYTES`] before they are copied into wasm memory.
+    pub fn ngsim_bytes(value: &JsValue, name: &str) -> Result<Vec<u8>> {
+        let array = match (value.dyn_ref::<js_sys::Uint8Array>(), value.dyn_ref::<js_sys::ArrayBuffer>()) {
+            (Some(a), _) => a.clone(),
+            (None, Some(b)) => js_sys::Uint8Array::new(b),
+            _ => return Err(Error::invalid("bytes: expected the file's bytes as a Uint8Array, Buffer or ArrayBuffer")),
+        };
+        check_ngsim_bytes(array.length() as usize, name)?;
+        Ok(array.to_vec())
     }
 }

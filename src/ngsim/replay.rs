@@ -114,26 +114,8 @@ impl Replay {
             Some(n) => n.min(total),
             None => total,
         };
-        // Vehicles per frame, then the best window by a running sum.
-        let mut occupancy = vec![0i64; total as usize + 1];
-        for t in &recording.tracks {
-            occupancy[(t.first_frame - lo) as usize] += 1;
-            occupancy[(t.last_frame() - lo + 1) as usize] -= 1;
-        }
-        let mut per_frame = Vec::with_capacity(total as usize);
-        let mut n = 0i64;
-        for d in &occupancy[..total as usize] {
-            n += d;
-            per_frame.push(n);
-        }
-        let mut window: i64 = per_frame[..len as usize].iter().sum();
-        let (mut best, mut best_start) = (window, 0u32);
-        for s in 1..=(total - len) {
-            window = window + per_frame[(s + len - 1) as usize] - per_frame[(s - 1) as usize];
-            if window > best {
-                (best, best_start) = (window, s);
-            }
-        }
+        let spans: Vec<(i64, i64)> = recording.tracks.iter().map(|t| (i64::from(t.first_frame - lo), i64::from(t.last_frame() - lo))).collect();
+        let best_start = busiest_window(&spans, i64::from(total), i64::from(len)) as u32;
         let (first, last) = (lo + best_start, lo + best_start + len - 1);
         let vehicles = recording
             .tracks
@@ -174,6 +156,36 @@ impl Replay {
     }
 }
 
+/// The start of the window of `len` frames (within `0..total`) holding the most vehicle-frames,
+/// the earliest of equals, for tracks covering the frames `spans` (inclusive). Computed from
+/// the tracks' ends alone: a frame-by-frame count would cost time and memory with the span
+/// of frames, and a small file of far-apart Frame_IDs spans ten million.
+fn busiest_window(spans: &[(i64, i64)], total: i64, len: i64) -> i64 {
+    let last_start = total - len;
+    // W(s), the vehicle-frames of the window at s; W(s + 1) - W(s) gains a frame s + len
+    // and loses frame s: +1 for s in [a - len, b - len], -1 for s in [a, b] per track.
+    let mut w: i64 = spans.iter().map(|&(a, b)| (b.min(len - 1) - a.max(0) + 1).max(0)).sum();
+    let mut steps: Vec<(i64, i64)> = spans.iter().flat_map(|&(a, b)| [(a - len, 1), (b - len + 1, -1), (a, -1), (b + 1, 1)]).collect();
+    steps.sort_unstable();
+    let (mut slope, mut at) = (0i64, 0i64);
+    let (mut best, mut best_at) = (w, 0i64);
+    for (s, change) in steps {
+        // W is linear between steps: its largest value is at one of them (or the last start).
+        let s = s.clamp(0, last_start);
+        w += slope * (s - at);
+        at = s;
+        if w > best {
+            (best, best_at) = (w, at);
+        }
+        slope += change;
+    }
+    w += slope * (last_start - at);
+    if w > best {
+        best_at = last_start;
+    }
+    best_at
+}
+
 /// The replays of one NGSIM file's bytes (plain or gzip, CSV export or .txt), busiest first.
 pub fn read_replays(bytes: &[u8], name: &str, opts: &super::ReadOptions, max_frames: Option<u32>) -> Result<Vec<Replay>> {
     read_replays_reported(bytes, name, opts, max_frames).map(|(replays, _)| replays)
@@ -188,4 +200,33 @@ pub fn read_replays_reported(bytes: &[u8], name: &str, opts: &super::ReadOptions
     let mut replays = recordings.iter().map(|r| Replay::of(r, max_frames)).collect::<Result<Vec<_>>>()?;
     replays.sort_by(|a, b| b.mean_vehicles().total_cmp(&a.mean_vehicles()));
     Ok((replays, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::busiest_window;
+    use crate::rng::Rng;
+
+    /// The frame-by-frame count `busiest_window` replaces.
+    fn by_frames(spans: &[(i64, i64)], total: i64, len: i64) -> i64 {
+        let per_frame: Vec<i64> = (0..total).map(|f| spans.iter().filter(|&&(a, b)| a <= f && f <= b).count() as i64).collect();
+        let window = |s: i64| per_frame[s as usize..(s + len) as usize].iter().sum::<i64>();
+        (0..=total - len).fold(0, |best, s| if window(s) > window(best) { s } else { best })
+    }
+
+    #[test]
+    fn the_busiest_window_is_the_one_a_frame_count_finds() {
+        let mut rng = Rng::new(3);
+        for _ in 0..2000 {
+            let total = 1 + rng.below(60) as i64;
+            let spans: Vec<(i64, i64)> = (0..1 + rng.below(6))
+                .map(|_| {
+                    let a = rng.below(total as usize) as i64;
+                    (a, a + rng.below((total - a) as usize) as i64)
+                })
+                .collect();
+            let len = 1 + rng.below(total as usize) as i64;
+            assert_eq!(busiest_window(&spans, total, len), by_frames(&spans, total, len), "{spans:?} total {total} len {len}");
+        }
+    }
 }

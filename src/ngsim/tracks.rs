@@ -104,7 +104,7 @@ struct Point {
 }
 
 struct Group {
-    location: u16,
+    location: u32,
     period: i64,
     vehicle_id: u32,
     length: f32,
@@ -118,22 +118,26 @@ struct Group {
 pub struct RecordingBuilder {
     file: String,
     locations: Vec<String>,
-    index: HashMap<(u16, i64, u32), usize>,
+    /// Index of each location in `locations`: a file may name as many as it has rows.
+    location_index: HashMap<String, u32>,
+    index: HashMap<(u32, i64, u32), usize>,
     groups: Vec<Group>,
-    last: Option<((u16, i64, u32), usize)>,
+    last: Option<((u32, i64, u32), usize)>,
 }
 
 impl RecordingBuilder {
     pub fn new(file: impl Into<String>) -> Self {
-        RecordingBuilder { file: file.into(), locations: Vec::new(), index: HashMap::new(), groups: Vec::new(), last: None }
+        RecordingBuilder { file: file.into(), locations: Vec::new(), location_index: HashMap::new(), index: HashMap::new(), groups: Vec::new(), last: None }
     }
 
     pub fn push(&mut self, location: &str, row: Row) {
-        let loc = match self.locations.iter().position(|l| l == location) {
-            Some(i) => i as u16,
+        let loc = match self.location_index.get(location) {
+            Some(&i) => i,
             None => {
+                let i = self.locations.len() as u32;
                 self.locations.push(location.to_string());
-                (self.locations.len() - 1) as u16
+                self.location_index.insert(location.to_string(), i);
+                i
             }
         };
         let key = (loc, period_minute(&row), row.vehicle_id);
@@ -165,11 +169,11 @@ impl RecordingBuilder {
     pub fn finish(self) -> Vec<Recording> {
         let RecordingBuilder { file, locations, mut groups, .. } = self;
         // Periods of one location closer than 3 minutes are the same recording (Global_Time jitter).
-        let mut periods: Vec<(u16, i64)> = groups.iter().map(|g| (g.location, g.period)).collect();
+        let mut periods: Vec<(u32, i64)> = groups.iter().map(|g| (g.location, g.period)).collect();
         periods.sort_unstable();
         periods.dedup();
-        let mut cluster_of: HashMap<(u16, i64), usize> = HashMap::new();
-        let mut clusters: Vec<(u16, i64)> = Vec::new();
+        let mut cluster_of: HashMap<(u32, i64), usize> = HashMap::new();
+        let mut clusters: Vec<(u32, i64)> = Vec::new();
         for &(loc, p) in &periods {
             match clusters.last() {
                 Some(&(l, q)) if l == loc && p - q <= 3 => {}

@@ -59,7 +59,7 @@ function sceneCase() {
   const o = clone(pick(GOOD_OPTIONS));
   // The scene passed is `s` unless one is given (undefined included).
   const call = (field, ...scene) => [field, () => PREDICTOR.predict(scene.length ? scene[0] : s, o)];
-  switch (int(14)) {
+  switch (int(15)) {
     case 0:
       return call("scene", pick([undefined, null, true, "x", 7, [], () => 1, Symbol("s"), 10n, new Uint8Array(4)]));
     case 1:
@@ -69,7 +69,7 @@ function sceneCase() {
       delete s.agents;
       return call("agents");
     case 3:
-      a.id = pick([undefined, null, -1, 1.5, "1", NaN, Infinity, 2 ** 32, 1e20, -1n, [], {}]);
+      a.id = pick([undefined, null, -1, 1.5, "1", NaN, Infinity, 2 ** 32, 1e20, [], {}]);
       if (a.id === undefined) delete a.id;
       return call("id");
     case 4:
@@ -102,6 +102,16 @@ function sceneCase() {
     case 11:
       s.frame = pick([-1, 1.5, "x", 2 ** 32, NaN, [], {}, true]);
       return call("frame");
+    case 14: {
+      // Values that run code or cannot be written as JSON: the scene as a whole is named.
+      const k = int(5);
+      if (k === 0) Object.defineProperty(a, "history", { get() { throw new Error("a getter that throws"); }, enumerable: true });
+      if (k === 1) return call("scene", new Proxy(s, { ownKeys() { throw new Error("a proxy that throws"); } }));
+      if (k === 2) s.agents.push(s);
+      if (k === 3) Object.defineProperty(a, "id", { get() { throw new Error("an id getter that throws"); }, enumerable: true });
+      if (k === 4) a.toJSON = () => { throw new Error("toJSON throws"); };
+      return call("scene");
+    }
     case 12: {
       const extra = pick(["foo", "velocity", "Id", "historyM", "__proto__x"]);
       a[extra] = 1;
@@ -224,7 +234,8 @@ test(`${CALLS} bad calls: each a JS Error naming its field, no trap, the Predict
         problems.push(`call ${i}: the message does not name ${field}: ${e.message}`);
       } else {
         errors++;
-        seen.set(field, (seen.get(field) || 0) + 1);
+        const key = field.startsWith("fuzz-") ? "(the file)" : field;
+        seen.set(key, (seen.get(key) || 0) + 1);
       }
       continue;
     }
