@@ -124,21 +124,21 @@ fn write_seeds() {
     let csv = csv_of(&lines(12));
     let txt = txt_of(&lines(12));
     let mixed = csv_of(&[Line::new(1, 1, 1.0, 1.0, 1), Line::new(1, 2, 1.0, 2.0, 1).at("i-80").epoch(common::T0 + 3_600_000), Line::new(1, 1, 1.0, 1.0, 1)]);
-    let files: [(&str, usize, &[u8], bool, Vec<u8>); 6] = [
-        ("csv", 0, &[], false, csv.clone().into_bytes()),
-        ("txt", 1, &[], false, txt.clone().into_bytes()),
-        ("csv-gzip", 0, &[], true, csv.clone().into_bytes()),
-        ("txt-gzip-file", 2, &[], false, gzip(txt.as_bytes())),
-        ("mixed-periods", 0, &[], false, mixed.into_bytes()),
-        ("bad-row-lenient", 0, &[], false, format!("{csv}1,2,x\n").into_bytes()),
+    // (seed name, file name index, gzip it, file bytes)
+    let files: [(&str, usize, bool, Vec<u8>); 6] = [
+        ("csv", 0, false, csv.clone().into_bytes()),
+        ("txt", 1, false, txt.clone().into_bytes()),
+        ("csv-gzip", 0, true, csv.clone().into_bytes()),
+        ("txt-gzip-file", 2, false, gzip(txt.as_bytes())),
+        ("mixed-periods", 0, false, mixed.into_bytes()),
+        ("bad-row-lenient", 0, false, format!("{csv}1,2,x\n").into_bytes()),
     ];
     for target in ["reader", "read_ngsim"] {
         let d = dir(target);
         std::fs::create_dir_all(&d).unwrap();
-        for (name, file_name, options, gz, body) in &files {
+        for (name, file_name, gz, body) in &files {
             // reader: location, lenient, text limit; read_ngsim: maxSeconds, location, lenient.
-            let mut opts = options.to_vec();
-            opts.resize(3, 0);
+            let mut opts = vec![0; 3];
             if *name == "bad-row-lenient" {
                 opts[if target == "reader" { 1 } else { 2 }] = 1;
             }

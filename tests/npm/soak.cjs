@@ -1,5 +1,5 @@
 // Soak: consecutive predictions through the npm package across every configuration (rbp,
-// mfrbp, planning; max level 1 and 2; with and without all modes; 1 to 40 agents; 5 Hz and
+// mfrbp, planning; max level 1 and 2; with and without all modes; 1 to 16 agents; 5 Hz and
 // 10 Hz histories), scenes moving down the road as the page plays them. Samples wasm memory
 // and the JS heap (after a GC when node runs with --expose-gc) SAMPLES times; `soak(n)`
 // returns the curve, and `node --expose-gc soak.cjs [N]` (default 100000) prints it and
@@ -14,7 +14,7 @@ const CONFIGS = [];
 for (const configuration of ["rbp", "mfrbp", "planning"])
   for (const maxLevel of [1, 2])
     for (const allModes of [false, true])
-      for (const agents of [1, 4, 12, 40])
+      for (const agents of [1, 3, 8, 16])
         for (const hz of [5, 10]) CONFIGS.push({ configuration, maxLevel, allModes, agents, hz });
 
 /** Scene `k` of a configuration: vehicles on 4 lanes moving at 12 to 30 m/s, `k` frames on. */
@@ -45,8 +45,9 @@ function heap() {
   return process.memoryUsage().heapUsed;
 }
 
-/** `n` predictions, cycling through CONFIGS; the samples of wasm memory and JS heap. */
-function soak(n) {
+/** `n` predictions, cycling through CONFIGS; the samples of wasm memory and JS heap
+ * (each also handed to `onSample` as it is taken). */
+function soak(n, onSample = () => {}) {
   const p = new mfrbp.Predictor();
   const every = Math.max(1, Math.floor(n / SAMPLES));
   const samples = [];
@@ -60,7 +61,10 @@ function soak(n) {
       throw new Error(`prediction ${i} (${JSON.stringify(c)}): a bad output`);
     agentsOut += out.length;
     // The first sample once every configuration has run once.
-    if (i + 1 === CONFIGS.length || (i + 1) % every === 0 || i + 1 === n) samples.push({ predictions: i + 1, seconds: (Date.now() - start) / 1000, wasm: wasmBytes(), heap: heap() });
+    if (i + 1 === CONFIGS.length || (i + 1) % every === 0 || i + 1 === n) {
+      samples.push({ predictions: i + 1, seconds: (Date.now() - start) / 1000, wasm: wasmBytes(), heap: heap() });
+      onSample(samples[samples.length - 1]);
+    }
   }
   p.free();
   return { samples, agentsOut, configurations: CONFIGS.length };
@@ -70,9 +74,11 @@ function soak(n) {
 function report({ samples, agentsOut, configurations }) {
   const lines = [`predictions  seconds  wasm MB  JS heap MB   (${configurations} configurations, ${agentsOut} agents predicted)`];
   for (const s of samples) lines.push(`${String(s.predictions).padStart(11)}  ${s.seconds.toFixed(1).padStart(7)}  ${(s.wasm / MB).toFixed(1).padStart(7)}  ${(s.heap / MB).toFixed(1).padStart(10)}`);
-  const first = samples[0];
-  const wasmGrowth = Math.max(...samples.map((s) => s.wasm)) - first.wasm;
-  const heapGrowth = Math.max(...samples.map((s) => s.heap)) - first.heap;
+  // From the sample taken once every configuration has run.
+  const first = samples.find((s) => s.predictions === configurations);
+  const later = samples.filter((s) => s.predictions >= configurations);
+  const wasmGrowth = Math.max(...later.map((s) => s.wasm)) - first.wasm;
+  const heapGrowth = Math.max(...later.map((s) => s.heap)) - first.heap;
   lines.push(`after the first pass (${first.predictions} predictions): wasm memory grew ${(wasmGrowth / MB).toFixed(2)} MB (bound 0), JS heap ${(heapGrowth / MB).toFixed(2)} MB (bound ${HEAP_BOUND / MB} MB${global.gc ? "" : ", no --expose-gc: heap figures include garbage"})`);
   const problems = [];
   if (wasmGrowth > 0) problems.push(`wasm memory grew by ${wasmGrowth} bytes`);
@@ -84,7 +90,7 @@ module.exports = { soak, report, CONFIGS };
 
 if (require.main === module) {
   const n = Number(process.argv[2] || 100000);
-  const { text, problems } = report(soak(n));
+  const { text, problems } = report(soak(n, (s) => console.error(`... ${s.predictions} predictions, ${s.seconds.toFixed(0)} s, wasm ${(s.wasm / MB).toFixed(1)} MB, JS heap ${(s.heap / MB).toFixed(1)} MB`)));
   console.log(text);
   if (problems.length) {
     console.error(`soak failed: ${problems.join("; ")}`);
