@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use common::{csv_of, gzip, txt_of, Line};
+use mfrbp::api::{AgentInput, SceneInput};
 use mfrbp::rng::Rng;
 
 type Target = fn(&[u8]);
@@ -145,17 +146,15 @@ fn write_seeds() {
             std::fs::write(d.join(format!("seed-{name}")), file_input(*file_name, &opts, *gz, body)).unwrap();
         }
     }
-    let scene = |n: usize| {
-        let agents: Vec<String> = (0..n)
-            .map(|i| {
-                let (lane, y0) = (i % 3 + 1, 15.0 * (i / 3) as f32);
-                let x = 3.66 * lane as f32 - 1.83;
-                let pts: Vec<String> = (0..16).map(|k| format!("[{x},{}]", y0 + 4.0 * (k as f32 - 15.0))).collect();
-                format!(r#"{{"id":{},"history":[{}],"lane":{lane},"length":4.5,"width":1.8}}"#, i + 1, pts.join(","))
-            })
-            .collect();
-        format!(r#"{{"agents":[{}]}}"#, agents.join(","))
-    };
+    // Six vehicles on three lanes at 20 m/s, as the JS API's JSON.
+    let agents = (0..6u32)
+        .map(|i| {
+            let x = 3.66 * (i % 3 + 1) as f32 - 1.83;
+            let history = (0..16).map(|k| [x, 15.0 * (i / 3) as f32 + 4.0 * (k as f32 - 15.0)]).collect();
+            AgentInput { id: i + 1, history, lane: Some(i as u8 % 3 + 1), length: Some(4.5), width: Some(1.8) }
+        })
+        .collect();
+    let scene = serde_json::to_string(&SceneInput { agents, frame: 0 }).unwrap();
     let d = dir("predict");
     std::fs::create_dir_all(&d).unwrap();
     for (name, options) in [
@@ -163,7 +162,7 @@ fn write_seeds() {
         ("mfrbp", r#"{"configuration":"mfrbp","ego":2,"rangeM":60,"maxLevel":2}"#),
         ("planning", r#"{"configuration":"planning","ego":2,"rangeM":60,"plan":[[5.49,4],[5.49,8]],"allModes":true}"#),
     ] {
-        std::fs::write(d.join(format!("seed-json-{name}")), format!("\x01{}\0{options}", scene(6))).unwrap();
+        std::fs::write(d.join(format!("seed-json-{name}")), format!("\x01{scene}\0{options}")).unwrap();
     }
     // Structured inputs: the first byte even, then the generator's choices.
     let mut rng = Rng::new(7);

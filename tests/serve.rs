@@ -46,6 +46,21 @@ fn serve(scenes: &Path) -> Server {
     Server { child, addr: addr.parse().unwrap() }
 }
 
+/// A server whose scenes folder holds index.json and symlinks out of itself (to the secret
+/// file and to its folder); the temporary folder lives as long as the first value.
+fn serve_with_leaky_scenes() -> (tempfile::TempDir, Server) {
+    let tmp = tempfile::tempdir().unwrap();
+    let (outside, scenes) = (tmp.path().join("outside"), tmp.path().join("scenes"));
+    std::fs::create_dir_all(&outside).unwrap();
+    std::fs::create_dir_all(&scenes).unwrap();
+    std::fs::write(outside.join("secret.txt"), SECRET).unwrap();
+    std::fs::write(scenes.join("index.json"), "[]").unwrap();
+    std::os::unix::fs::symlink(outside.join("secret.txt"), scenes.join("leak.json")).unwrap();
+    std::os::unix::fs::symlink(&outside, scenes.join("up")).unwrap();
+    let server = serve(&scenes);
+    (tmp, server)
+}
+
 /// The status line and body of one request (raw bytes, sent as given).
 fn request(addr: SocketAddr, raw: &[u8]) -> (String, Vec<u8>) {
     let mut s = TcpStream::connect(addr).expect("the server accepts");
@@ -94,16 +109,7 @@ fn traversals() -> Vec<String> {
 
 #[test]
 fn a_thousand_concurrent_requests_stay_inside_www() {
-    let tmp = tempfile::tempdir().unwrap();
-    let (outside, scenes) = (tmp.path().join("outside"), tmp.path().join("scenes"));
-    std::fs::create_dir_all(&outside).unwrap();
-    std::fs::create_dir_all(&scenes).unwrap();
-    std::fs::write(outside.join("secret.txt"), SECRET).unwrap();
-    std::fs::write(scenes.join("index.json"), "[]").unwrap();
-    // Symlinks out of the served folder: to a file and to a folder.
-    std::os::unix::fs::symlink(outside.join("secret.txt"), scenes.join("leak.json")).unwrap();
-    std::os::unix::fs::symlink(&outside, scenes.join("up")).unwrap();
-    let server = serve(&scenes);
+    let (_tmp, server) = serve_with_leaky_scenes();
     let addr = server.addr;
     let index = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("www/index.html")).unwrap();
 
@@ -147,14 +153,7 @@ fn a_thousand_concurrent_requests_stay_inside_www() {
 
 #[test]
 fn every_traversal_is_refused_one_by_one() {
-    let tmp = tempfile::tempdir().unwrap();
-    let (outside, scenes) = (tmp.path().join("outside"), tmp.path().join("scenes"));
-    std::fs::create_dir_all(&outside).unwrap();
-    std::fs::create_dir_all(&scenes).unwrap();
-    std::fs::write(outside.join("secret.txt"), SECRET).unwrap();
-    std::os::unix::fs::symlink(outside.join("secret.txt"), scenes.join("leak.json")).unwrap();
-    std::os::unix::fs::symlink(&outside, scenes.join("up")).unwrap();
-    let server = serve(&scenes);
+    let (_tmp, server) = serve_with_leaky_scenes();
     for t in traversals() {
         let (status, body) = get(server.addr, &t);
         assert!(status.starts_with("HTTP/1.1 404"), "{t}: {status}");
