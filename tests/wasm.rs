@@ -67,14 +67,15 @@ fn bad_inputs_are_js_errors_with_messages() {
     let cases = [
         (r#"{"agents":[]}"#.to_string(), r#"{"configuration":"rbp"}"#, "no agents"),
         (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":99,"rangeM":60}"#, "ego 99 is not in the scene"),
-        (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1,"rangeM":-5}"#, "sensor range"),
+        (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1,"rangeM":-5}"#, "rangeM must be more than 0"),
         (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1}"#, "needs rangeM"),
         (ok_scene.clone(), r#"{"configuration":"fast"}"#, "unknown configuration"),
-        (ok_scene.clone(), r#"{"configuration":"rbp","maxLevel":50}"#, "maximum level 50"),
+        (ok_scene.clone(), r#"{"configuration":"rbp","maxLevel":50}"#, "maxLevel must be at most 8, got 50"),
         (r#"{"agents":[{"id":1,"history":[[0,0],[0,1]]}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history has 2 points"),
         (r#"{"agents":[{"id":1}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history"),
         (r#"{"agents":[{"id":1,"history":[[0,0],[0,1]]},{"id":1,"history":[[0,0]]}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history has"),
-        ("[1,2]".to_string(), r#"{"configuration":"rbp"}"#, "scene:"),
+        // serde reads a struct from an array too, field by field: agents first.
+        ("[1,2]".to_string(), r#"{"configuration":"rbp"}"#, "scene[0]: invalid type"),
     ];
     for (scene, opts, want) in cases {
         let e = p.predict(js(&scene), js(opts)).expect_err(want);

@@ -34,7 +34,11 @@ pub const MAX_NGSIM_TEXT_BYTES: u64 = 1 << 30;
 pub fn deserialize<'de, T: DeserializeOwned, D: Deserializer<'de>>(input: D, what: &str) -> Result<T> {
     serde_path_to_error::deserialize(input).map_err(|e| {
         let path = e.path().to_string();
-        let at = if path == "." { what.to_string() } else { format!("{what}.{path}") };
+        let at = match path.as_str() {
+            "." => what.to_string(),
+            p if p.starts_with('[') => format!("{what}{p}"),
+            p => format!("{what}.{p}"),
+        };
         Error::invalid(format!("{at}: {}", e.into_inner()))
     })
 }
