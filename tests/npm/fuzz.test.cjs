@@ -246,9 +246,10 @@ test(`${CALLS} bad calls: each a JS Error naming its field, no trap, the Predict
       problems.push(`call ${i} (${field}): accepted, returned ${JSON.stringify(result)?.slice(0, 120)}`);
     }
   }
-  // The huge inputs once more, one of each, and a file over readNgsim's limit: refused
-  // before being copied into wasm memory.
+  // A file over readNgsim's limit: refused before it is copied into wasm memory.
+  const memoryBeforeBig = wasmBytes();
   assert.throws(() => readNgsim(Buffer.alloc(600 * MB), "big.csv"), /big\.csv: the file is 600\.0 MB; readNgsim takes at most 512 MB/);
+  assert.strictEqual(wasmBytes(), memoryBeforeBig, "a file over the limit is refused before it is copied into wasm memory");
   const memoryAfter = wasmBytes();
   const after = GOOD_OPTIONS.map((o) => PREDICTOR.predict(goodScene(), o));
   console.log(`# ${CALLS} bad calls (seed ${SEED}): ${errors} Errors naming their field, ${accepted} changed files still readable, ${traps} traps, ${problems.length} problems`);
