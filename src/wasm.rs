@@ -218,8 +218,8 @@ impl PlanSession {
 }
 
 fn inputs(scene: JsValue, options: JsValue) -> Result<(SceneInput, Options), JsError> {
-    let scene: SceneInput = serde_wasm_bindgen::from_value(scene).map_err(|e| js_error(format!("scene: {e}")))?;
-    let options: Options = serde_wasm_bindgen::from_value(options).map_err(|e| js_error(format!("options: {e}")))?;
+    let scene: SceneInput = api::limits::js::from_js(scene, "scene").map_err(js_error)?;
+    let options: Options = api::limits::js::from_js(options, "options").map_err(js_error)?;
     Ok((scene, options))
 }
 
@@ -237,10 +237,15 @@ extern "C" {
 /// Reads an NGSIM file (CSV export or .txt, plain or gzip; `name` is its file name, used in
 /// messages and to guess a .txt file's location) into its replays, busiest first.
 #[wasm_bindgen(js_name = readNgsim, unchecked_return_type = "Replay[]")]
-pub fn read_ngsim(bytes: &[u8], name: &str, options: Option<ReadNgsimOptionsJs>) -> Result<JsValue, JsError> {
+pub fn read_ngsim(
+    #[wasm_bindgen(unchecked_param_type = "Uint8Array")] bytes: &JsValue,
+    name: &str,
+    options: Option<ReadNgsimOptionsJs>,
+) -> Result<JsValue, JsError> {
+    let bytes = api::limits::js::ngsim_bytes(bytes, name).map_err(js_error)?;
     let options: ReadNgsimOptions = match options.map(JsValue::from) {
-        Some(o) if !o.is_null() && !o.is_undefined() => serde_wasm_bindgen::from_value(o).map_err(|e| js_error(format!("options: {e}")))?,
+        Some(o) if !o.is_null() && !o.is_undefined() => api::limits::js::from_js(o, "options").map_err(js_error)?,
         _ => ReadNgsimOptions::default(),
     };
-    to_js(&api::read_ngsim(bytes, name, &options).map_err(js_error)?)
+    to_js(&api::read_ngsim(&bytes, name, &options).map_err(js_error)?)
 }

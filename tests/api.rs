@@ -254,15 +254,18 @@ fn bad_plans_are_errors_naming_the_problem_and_the_predictor_goes_on() {
     off[7][0] = -8.0;
     nan[3][1] = f32::NAN;
     let nan = serde_json::to_string(&nan).unwrap().replace("null", "NaN");
-    let cases = [
-        (serde_json::to_string(&long).unwrap(), "plan of agent 10: 26 points; expected 1 to 25"),
-        (serde_json::to_string(&off).unwrap(), "point 7 (t + 1.6 s) is off the road: x = -8.00 m"),
-        ("[]".to_string(), "plan of agent 10: 0 points"),
-    ];
+    let cases = [(serde_json::to_string(&off).unwrap(), "point 7 (t + 1.6 s) is off the road: x = -8.00 m"), ("[]".to_string(), "plan of agent 10: 0 points")];
     for (plan, what) in &cases {
         let e = p.predict(&scene, &planning(10, plan, "")).unwrap_err().to_string();
         assert!(e.contains(what), "{plan}: {e}");
     }
+    // Too many points are refused as they are read (api::limits); a plan built in Rust is checked when predicted.
+    let e = serde_json::from_str::<Options>(&format!(r#"{{"configuration":"planning","plan":{}}}"#, serde_json::to_string(&long).unwrap()))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("more than 25 plan points: at most 25 are accepted"), "{e}");
+    let o = Options { plan: Some(PlanInput::Points { points: long }), ..planning(10, r#"{"kind":"keepLane"}"#, "") };
+    assert!(p.predict(&scene, &o).unwrap_err().to_string().contains("plan of agent 10: 26 points; expected 1 to 25"));
     let e = serde_json::from_str::<Options>(r#"{"configuration":"planning","plan":{"kind":"points","points":[[1.0]]}}"#).unwrap_err().to_string();
     assert!(e.contains("plan (a plan object): invalid length 1, expected an array of length 2"), "{e}");
     // NaN is not JSON; from JS it arrives as a number: the library's check names the point.

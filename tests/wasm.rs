@@ -24,6 +24,11 @@ fn scene_json(n: usize) -> String {
     format!(r#"{{"agents":[{}]}}"#, agents.join(","))
 }
 
+/// A file's bytes as JS passes them to readNgsim.
+fn uint8(bytes: &[u8]) -> JsValue {
+    js_sys::Uint8Array::from(bytes).into()
+}
+
 fn message(e: wasm_bindgen::JsError) -> String {
     js_sys::Error::from(JsValue::from(e)).message().into()
 }
@@ -62,14 +67,15 @@ fn bad_inputs_are_js_errors_with_messages() {
     let cases = [
         (r#"{"agents":[]}"#.to_string(), r#"{"configuration":"rbp"}"#, "no agents"),
         (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":99,"rangeM":60}"#, "ego 99 is not in the scene"),
-        (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1,"rangeM":-5}"#, "sensor range"),
+        (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1,"rangeM":-5}"#, "rangeM must be more than 0"),
         (ok_scene.clone(), r#"{"configuration":"mfrbp","ego":1}"#, "needs rangeM"),
         (ok_scene.clone(), r#"{"configuration":"fast"}"#, "unknown configuration"),
-        (ok_scene.clone(), r#"{"configuration":"rbp","maxLevel":50}"#, "maximum level 50"),
+        (ok_scene.clone(), r#"{"configuration":"rbp","maxLevel":50}"#, "maxLevel must be at most 8, got 50"),
         (r#"{"agents":[{"id":1,"history":[[0,0],[0,1]]}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history has 2 points"),
         (r#"{"agents":[{"id":1}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history"),
         (r#"{"agents":[{"id":1,"history":[[0,0],[0,1]]},{"id":1,"history":[[0,0]]}]}"#.to_string(), r#"{"configuration":"rbp"}"#, "history has"),
-        ("[1,2]".to_string(), r#"{"configuration":"rbp"}"#, "scene:"),
+        // serde reads a struct from an array too, field by field: agents first.
+        ("[1,2]".to_string(), r#"{"configuration":"rbp"}"#, "scene[0]: invalid type"),
     ];
     for (scene, opts, want) in cases {
         let e = p.predict(js(&scene), js(opts)).expect_err(want);
@@ -102,7 +108,7 @@ fn a_thousand_predictions_do_not_grow_wasm_memory() {
 #[wasm_bindgen_test]
 fn ngsim_bytes_become_replays_that_predict() {
     let bytes = csv_bytes(&SynthConfig { rows: 5_000, location: "us-101".into(), ..Default::default() });
-    let replays = js_sys::Array::from(&read_ngsim(&bytes, "synth.csv", None).unwrap_or_else(|e| panic!("{}", message(e))));
+    let replays = js_sys::Array::from(&read_ngsim(&uint8(&bytes), "synth.csv", None).unwrap_or_else(|e| panic!("{}", message(e))));
     assert_eq!(replays.length(), 1);
     let r = replays.get(0);
     assert_eq!(prop(&r, "location").as_string().as_deref(), Some("us-101"));
@@ -120,17 +126,17 @@ fn ngsim_bytes_become_replays_that_predict() {
     let mut broken = bytes.clone();
     let third = broken.iter().enumerate().filter(|(_, &b)| b == b'\n').nth(1).unwrap().0 + 1;
     broken[third] = b'x';
-    let e = message(read_ngsim(&broken, "broken.csv", None).unwrap_err());
+    let e = message(read_ngsim(&uint8(&broken), "broken.csv", None).unwrap_err());
     assert!(e.starts_with("broken.csv:3:"), "{e}");
     let opts = js(r#"{"maxSeconds":-1}"#).unchecked_into();
-    assert!(message(read_ngsim(&bytes, "a.csv", Some(opts)).unwrap_err()).contains("maxSeconds"));
-    assert!(message(read_ngsim(b"", "empty.csv", None).unwrap_err()).contains("empty.csv"));
+    assert!(message(read_ngsim(&uint8(&bytes), "a.csv", Some(opts)).unwrap_err()).contains("maxSeconds"));
+    assert!(message(read_ngsim(&uint8(b""), "empty.csv", None).unwrap_err()).contains("empty.csv"));
 }
 
 #[wasm_bindgen_test]
 fn the_default_scene_loads_in_the_wasm_library() {
     let bytes = include_bytes!("../www/default-scene/us101-simulated-36s-seed1.csv.gz");
-    let replays = js_sys::Array::from(&read_ngsim(bytes, "us101-simulated-36s-seed1.csv.gz", None).unwrap_or_else(|e| panic!("{}", message(e))));
+    let replays = js_sys::Array::from(&read_ngsim(&uint8(bytes), "us101-simulated-36s-seed1.csv.gz", None).unwrap_or_else(|e| panic!("{}", message(e))));
     assert_eq!(replays.length(), 1);
     let r = replays.get(0);
     assert_eq!(prop(&r, "simulated").as_bool(), Some(true));

@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod limits;
 mod plan;
 mod predictor;
 mod session;
@@ -29,6 +30,7 @@ use crate::units::{FRAME_S, FUT_LEN, HIST_FRAMES, HIST_LEN, LANE_WIDTH_FT, M_PER
 pub struct AgentInput {
     pub id: u32,
     /// [x, y] metres, 16 points at 5 Hz or 31 at 10 Hz.
+    #[serde(deserialize_with = "limits::history")]
     pub history: Vec<[f32; 2]>,
     /// 1 = leftmost; derived from x (12 ft lanes from x = 0) when absent.
     pub lane: Option<u8>,
@@ -44,6 +46,7 @@ pub struct AgentInput {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 pub struct SceneInput {
+    #[serde(deserialize_with = "limits::agents")]
     pub agents: Vec<AgentInput>,
     #[serde(default)]
     pub frame: u32,
@@ -193,6 +196,7 @@ fn scene_from(input: &SceneInput, y0: f64) -> Result<Scene> {
     if input.agents.is_empty() {
         return Err(Error::invalid("the scene has no agents"));
     }
+    limits::check_scene(input.agents.len())?;
     let agents = input
         .agents
         .iter()
@@ -249,6 +253,7 @@ struct Configured {
 }
 
 fn configured(input: &SceneInput, o: &Options, y0: f64) -> Result<Configured> {
+    limits::check_options(o)?;
     let scene = scene_from(input, y0)?;
     let road = plan::road_of(input, &scene)?;
     let max_level = o.max_level.unwrap_or(1);
@@ -367,6 +372,7 @@ pub fn read_ngsim(bytes: &[u8], name: &str, o: &ReadNgsimOptions) -> Result<Vec<
         Some(s) => Some((s / FRAME_S).round() as u32),
         None => None,
     };
-    let opts = ReadOptions { lenient: o.lenient, location: o.location.clone() };
+    limits::check_ngsim_bytes(bytes.len(), name)?;
+    let opts = ReadOptions { lenient: o.lenient, location: o.location.clone(), max_text_bytes: Some(limits::MAX_NGSIM_TEXT_BYTES) };
     read_replays(bytes, name, &opts, max_frames)
 }

@@ -28,13 +28,28 @@ pub const SPEED_UP_DEFAULT_MPS2: f32 = 1.5;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "camelCase", rename_all_fields = "camelCase", deny_unknown_fields)]
 pub enum PlanInput {
-    Points { points: Vec<[f32; 2]> },
+    Points {
+        #[serde(deserialize_with = "super::limits::plan_points")]
+        points: Vec<[f32; 2]>,
+    },
     Recorded,
-    KeepLane { duration_s: Option<f32> },
-    LaneChange { direction: Direction, duration_s: Option<f32> },
-    Brake { accel_mps2: Option<f32> },
-    SpeedUp { accel_mps2: Option<f32> },
-    Drag { end: [f32; 2], mid: Option<[f32; 2]> },
+    KeepLane {
+        duration_s: Option<f32>,
+    },
+    LaneChange {
+        direction: Direction,
+        duration_s: Option<f32>,
+    },
+    Brake {
+        accel_mps2: Option<f32>,
+    },
+    SpeedUp {
+        accel_mps2: Option<f32>,
+    },
+    Drag {
+        end: [f32; 2],
+        mid: Option<[f32; 2]>,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -76,7 +91,7 @@ impl<'de> Deserialize<'de> for PlanJson {
                 f.write_str("a plan: an array of [x, y] points or an object with `kind`")
             }
             fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<PlanInput, A::Error> {
-                let points = Vec::<[f32; 2]>::deserialize(SeqAccessDeserializer::new(seq))
+                let points = super::limits::plan_points(SeqAccessDeserializer::new(seq))
                     .map_err(|e| A::Error::custom(format!("plan (an array of [x, y] points): {e}")))?;
                 Ok(PlanInput::Points { points })
             }
