@@ -28,5 +28,5 @@ for t in $targets; do
   cargo +nightly fuzz run -s none "$t" "fuzz/corpus/$t" "tests/fuzz/$t" -- \
     -max_total_time="$seconds" -timeout="${FUZZ_TIMEOUT:-1}" -rss_limit_mb=2048 -malloc_limit_mb=512 -print_final_stats=1 \
     >"fuzz/$t.log" 2>&1 || { tail -40 "fuzz/$t.log"; echo "$t: a finding (fuzz/$t.log, fuzz/artifacts/$t/)"; exit 1; }
-  grep -E "INITED|DONE|stat::number_of_executed_units|stat::peak_rss_mb" "fuzz/$t.log"
+  grep -E "INITED|DONE|stat::(number_of_executed_units|average_exec_per_sec|slowest_unit_time_sec|peak_rss_mb)" "fuzz/$t.log"
 done
