@@ -219,7 +219,7 @@ fn bad_plans_are_js_errors_and_the_session_goes_on() {
     let long = format!("[{}]", vec!["[5.49,4]"; 26].join(","));
     for (plan, want) in [
         (nan.into(), "point 3 is not finite"),
-        (js(&long), "26 points; expected 1 to 25"),
+        (js(&long), "more than 25 plan points: at most 25 are accepted"),
         (js("[[40,20]]"), "point 0 (t + 0.2 s) is off the road"),
         (js(r#"{"kind":"laneChange","direction":"left"}"#), "no lane to the left of lane 1"),
         (js(r#"{"kind":"fly"}"#), "unknown variant `fly`"),
