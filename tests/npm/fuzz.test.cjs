@@ -173,10 +173,11 @@ function optionsCase() {
   }
 }
 
-const CSV_HEAD = "Vehicle_ID,Frame_ID,Total_Frames,Global_Time,Local_X,Local_Y,Lane_ID\n";
+// Synthetic rows with only the required columns (no NGSIM times or positions).
+const CSV_HEAD = "Vehicle_ID,Frame_ID,Local_X,Local_Y,Lane_ID\n";
 function readCase() {
   const name = `fuzz-${int(1000)}.csv`;
-  const good = Buffer.from(CSV_HEAD + "1,1,10,1118847000100,6,0,1\n1,2,10,1118847000200,6,4,1\n");
+  const good = Buffer.from(CSV_HEAD + "1,1,6,0,1\n1,2,6,4,1\n");
   const call = (field, bytes, options) => [field, () => readNgsim(bytes, name, options)];
   switch (int(6)) {
     case 0:
