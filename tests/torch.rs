@@ -342,21 +342,33 @@ fn the_imported_set_predicts_through_the_api() {
     }
 }
 
-/// Training keeps the reference convention for CSP (fine-tuning imported weights) and refuses
-/// it for FC-CSP, whose level-0 futures are built relative to each agent.
+/// Training keeps the reference convention, for CSP (fine-tuning imported weights) and for
+/// FC-CSP over it; with `freeze_csp` a step changes FC-CSP's weights and not CSP's.
 #[cfg(feature = "cli")] // training is behind the cli feature
 #[test]
-fn training_in_the_target_frame_is_for_csp_only() {
+fn training_runs_in_the_target_frame_and_can_freeze_csp() {
     use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
     let model = mfrbp::policy::nn::CspConfig { neighbour_frame: NeighbourFrame::Target, ..Default::default() };
-    let csp = TrainConfig { experiment: Experiment::Csp, model: model.clone(), batch_size: 64, ..Default::default() };
-    assert!(csp.validate().is_ok());
     let p = common::synthetic();
     let scenes: Vec<Scene> = (0..p.scenes.len()).map(|k| p.scene(k)).filter(|s| s.len() > 3).take(30).collect();
-    let (loss, n) = Trainer::new(csp).unwrap().step(&scenes, Phase::Nll).unwrap();
-    assert!(loss.is_finite() && n > 0, "a training step in the target frame: loss {loss}, {n} targets");
-    let e = TrainConfig { experiment: Experiment::Rbp, model, ..Default::default() }.validate().map(|_| ()).expect_err("refused").to_string();
-    assert!(e.contains("neighbour_frame own"), "{e}");
+    let weights = |t: &Trainer| t.weight_set().unwrap().tensors().unwrap();
+    let same = |a: &std::collections::HashMap<String, candle_core::Tensor>, b: &std::collections::HashMap<String, candle_core::Tensor>| {
+        a.iter().all(|(k, x)| x.flatten_all().unwrap().to_vec1::<f32>().unwrap() == b[k].flatten_all().unwrap().to_vec1::<f32>().unwrap())
+    };
+    for (experiment, freeze_csp) in [(Experiment::Csp, false), (Experiment::Rbp, false), (Experiment::Rbp, true)] {
+        let cfg = TrainConfig { experiment, model: model.clone(), batch_size: 64, freeze_csp, ..Default::default() };
+        let mut t = Trainer::new(cfg).unwrap();
+        let (csp0, fc0) = weights(&t);
+        let (loss, n) = t.step(&scenes, Phase::Nll).unwrap();
+        assert!(loss.is_finite() && n > 0, "{experiment:?}: a training step in the target frame: loss {loss}, {n} targets");
+        let (csp1, fc1) = weights(&t);
+        assert_eq!(same(&csp0, &csp1), freeze_csp, "{experiment:?}, freeze_csp {freeze_csp}: CSP's weights");
+        if let (Some(fc0), Some(fc1)) = (fc0, fc1) {
+            assert!(!same(&fc0, &fc1), "{experiment:?}: FC-CSP's weights did not change");
+        }
+    }
+    let e = TrainConfig { experiment: Experiment::Csp, freeze_csp: true, ..Default::default() }.validate().map(|_| ()).expect_err("refused").to_string();
+    assert!(e.contains("leaves nothing to train"), "{e}");
 }
 
 /// A model without maneuvers predicts one trajectory, with no maneuver probabilities or modes

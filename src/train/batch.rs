@@ -8,7 +8,7 @@ use super::augment::mirror;
 use super::{Experiment, Phase, Trainer};
 use crate::error::{Error, Result};
 use crate::ngsim::{Prepared, Scene, Split};
-use crate::policy::nn::batch::Inputs;
+use crate::policy::nn::batch::{Inputs, NeighbourFrame};
 use crate::policy::nn::decode;
 use crate::policy::{cv, Plan, Policy};
 use crate::rng::Rng;
@@ -175,22 +175,28 @@ impl Truth {
         })
     }
 
-    /// Every encoded agent's level-0 future relative to its position, (M, 25, 2): CSP's
-    /// most likely mode (`csp_best`, (B, 25, 2)) for the level-1 agents, else the fixed one
-    /// (CV or the ego's plan).
+    /// Every encoded row's level-0 future relative to its row's origin, (M, 25, 2): CSP's
+    /// most likely mode (`csp_best`, (B, 25, 2), relative to each target's position) for the
+    /// level-1 agents, else the fixed one (CV or the ego's plan). In the `Target` frame a
+    /// neighbour row's origin is its target's position, so CSP's future is shifted there.
     pub fn level0_futures(&self, parts: &[PartData], inp: &Inputs, csp_best: Tensor) -> Result<Tensor> {
         let (dev, b) = (csp_best.device().clone(), inp.n_targets());
         let mut fixed = Vec::new();
         let mut index = Vec::with_capacity(inp.rows.len());
-        for &(p, a) in &inp.rows {
+        let mut shift = Vec::with_capacity(inp.rows.len() * 2);
+        for (&(p, a), o) in inp.rows.iter().zip(&inp.origins) {
+            let agent = &parts[p].scene.agents[a];
             match self.target_of[p][a] {
-                Some(t) => index.push(t as u32),
+                Some(t) => {
+                    index.push(t as u32);
+                    let q = agent.position();
+                    shift.extend([q[0] - o[0], q[1] - o[1]]);
+                }
                 None => {
-                    let agent = &parts[p].scene.agents[a];
                     let f = parts[p].fixed[a].as_ref().ok_or_else(|| Error::invalid(format!("agent {} has no level-0 prediction", agent.id)))?;
-                    let o = agent.position();
                     index.push((b + fixed.len() / (FUT_LEN * 2)) as u32);
                     fixed.extend(f.iter().flat_map(|q| [q[0] - o[0], q[1] - o[1]]));
+                    shift.extend([0.0, 0.0]);
                 }
             }
         }
@@ -201,7 +207,12 @@ impl Truth {
             Tensor::cat(&[csp_best, Tensor::from_vec(fixed, (rows, FUT_LEN, 2), &dev)?], 0)?
         };
         let n_rows = index.len();
-        Ok(table.index_select(&Tensor::from_vec(index, n_rows, &dev)?, 0)?)
+        let futures = table.index_select(&Tensor::from_vec(index, n_rows, &dev)?, 0)?;
+        Ok(match inp.frame {
+            // Every row's origin is its own agent's position: nothing to shift.
+            NeighbourFrame::Own => futures,
+            NeighbourFrame::Target => futures.broadcast_add(&Tensor::from_vec(shift, (n_rows, 1, 2), &dev)?)?,
+        })
     }
 }
 
@@ -218,4 +229,56 @@ pub fn scenes_for(prepared: &[&Prepared], split: Split) -> Vec<Scene> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ngsim::{prepare, read_recordings, ReadOptions};
+    use crate::policy::nn::batch::Part;
+    use crate::policy::Prediction;
+    use crate::synth::{csv_bytes, SynthConfig};
+    use crate::train::TrainConfig;
+
+    /// FC-CSP trains on the level-0 futures it is given at inference, in either input
+    /// convention: the training table equals `Inputs::with_predictions` of CSP's predictions.
+    #[test]
+    fn level0_futures_are_those_inference_conditions_fccsp_on_in_either_frame() {
+        let synth = SynthConfig { lanes: 3, road_ft: 500.0, rows: 20_000, ..Default::default() };
+        let (mut recs, _) = read_recordings(&csv_bytes(&synth)[..], "synth.csv", &ReadOptions::default()).unwrap();
+        let p = prepare(recs.remove(0));
+        let scene = (0..p.scenes.len()).map(|k| p.scene(k)).max_by_key(|s| s.len()).unwrap();
+        let n = scene.len();
+        assert!(n >= 8, "a scene with neighbours: {n} agents");
+        let dev = Device::Cpu;
+        for frame in [NeighbourFrame::Own, NeighbourFrame::Target] {
+            let mut cfg = TrainConfig { experiment: Experiment::Rbp, ..Default::default() };
+            cfg.model.neighbour_frame = frame;
+            let t = Trainer::new(cfg).unwrap();
+            let level1: Vec<usize> = (0..n).collect();
+            let parts = [PartData { scene: scene.clone(), level1: level1.clone(), fixed: vec![None; n], counts: vec![true; n] }];
+            let ps = [Part { scene: &scene, targets: &level1 }];
+            let inp = Inputs::in_frame(&ps, frame, &dev).unwrap();
+            let truth = Truth::new(&parts, &inp, &dev).unwrap();
+            let ctx = t.csp.context(&inp).unwrap();
+            let (lat, lon) = t.csp.maneuver_logits(&ctx).unwrap();
+            let best = decode::onehot(&decode::most_likely(&lat, &lon).unwrap(), &dev).unwrap();
+            let csp_best = t.csp.decode(&inp, &ctx, Some(&best)).unwrap().traj.get(0).unwrap().narrow(2, 0, 2).unwrap().contiguous().unwrap();
+            let trained = truth.level0_futures(&parts, &inp, csp_best).unwrap();
+
+            let preds = t.csp.predict(&scene, &level1, &[]).unwrap();
+            let others: Vec<Option<&Prediction>> = preds.iter().map(Some).collect();
+            let inferred = Inputs::in_frame(&ps, frame, &dev).unwrap().with_predictions(&ps, &[&others]).unwrap().fut.unwrap();
+            assert_eq!(trained.dims(), inferred.dims());
+            // Rows in no target's grid (in the `Target` frame, the targets' own) are unused.
+            let mut used: Vec<u32> = inp.grid.to_vec1::<u32>().unwrap().into_iter().filter(|&r| (r as usize) < inp.rows.len()).collect();
+            used.sort_unstable();
+            used.dedup();
+            assert!(used.len() > n / 2, "{frame:?}: {} neighbour rows", used.len());
+            let used = Tensor::from_vec(used.clone(), used.len(), &dev).unwrap();
+            let (trained, inferred) = (trained.index_select(&used, 0).unwrap(), inferred.index_select(&used, 0).unwrap());
+            let diff = (trained - inferred).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(diff < 1e-3, "{frame:?}: training's level-0 futures differ from inference's by {diff} ft");
+        }
+    }
 }

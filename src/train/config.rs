@@ -39,6 +39,10 @@ pub struct TrainConfig {
     /// while training; 0: none, the reference.
     #[serde(default)]
     pub dropout: f64,
+    /// Train FC-CSP alone over a fixed CSP (e.g. imported weights): CSP's weights, its loss
+    /// and its dropout are left out, so level 0 stays exactly the model it was.
+    #[serde(default)]
+    pub freeze_csp: bool,
 }
 
 impl Default for TrainConfig {
@@ -58,6 +62,7 @@ impl Default for TrainConfig {
             mirror: false,
             weight_decay: 0.0,
             dropout: 0.0,
+            freeze_csp: false,
         }
     }
 }
@@ -91,9 +96,8 @@ impl TrainConfig {
         if !(self.model.pos_scale.is_finite() && self.model.pos_scale > 0.0) {
             return bad(format!("position scale {} must be a positive number", self.model.pos_scale));
         }
-        if self.experiment.has_fccsp() && self.model.neighbour_frame != crate::policy::nn::NeighbourFrame::Own {
-            // FC-CSP's level-0 futures are built relative to each agent's own position.
-            return bad(format!("experiment {} trains FC-CSP, which needs our input convention (neighbour_frame own)", self.experiment.name()));
+        if self.freeze_csp && !self.experiment.has_fccsp() {
+            return bad(format!("experiment {} trains CSP alone: freezing it leaves nothing to train", self.experiment.name()));
         }
         Ok(())
     }

@@ -88,7 +88,7 @@ impl Trainer {
         let mut rng = Rng::new(cfg.seed);
         seeded_init(&csp_vars, &mut rng)?;
         seeded_init(&fc_vars, &mut rng)?;
-        let mut vars = sorted_vars(&csp_vars, "csp.");
+        let mut vars = if cfg.freeze_csp { Vec::new() } else { sorted_vars(&csp_vars, "csp.") };
         vars.extend(sorted_vars(&fc_vars, "fccsp."));
         let mut adam = Adam::new(vars, cfg.lr)?;
         adam.weight_decay = cfg.weight_decay;
@@ -133,26 +133,34 @@ impl Trainer {
             }
         };
         // CSP: the true mode for its loss and the most likely mode for FC-CSP's input.
-        let ctx = drop(self.csp.context(&inp)?)?;
+        let ctx = self.csp.context(&inp)?;
+        let ctx = if self.cfg.freeze_csp { ctx.detach() } else { drop(ctx)? };
         let (lat_l, lon_l) = self.csp.maneuver_logits(&ctx)?;
         if self.cfg.experiment == Experiment::Csp {
             let traj = self.csp.decode(&inp, &ctx, Some(&truth.onehot))?.traj.get(0)?;
             return Ok((truth.loss(phase, &traj, &lat_l, &lon_l)?, truth.n));
         }
         let best = decode::onehot(&decode::most_likely(&lat_l, &lon_l)?, &self.device)?;
-        let (csp_true, csp_best) = if self.cfg.detach_futures {
+        let (csp_true, csp_best) = if self.cfg.freeze_csp {
+            (None, self.csp.decode(&inp, &ctx, Some(&best))?.traj.get(0)?.detach())
+        } else if self.cfg.detach_futures {
             // The most likely mode decoded from a detached context: no backward through it.
             let best = self.csp.decode(&inp, &ctx.detach(), Some(&best))?.traj.get(0)?;
-            (self.csp.decode(&inp, &ctx, Some(&truth.onehot))?.traj.get(0)?, best.detach())
+            (Some(self.csp.decode(&inp, &ctx, Some(&truth.onehot))?.traj.get(0)?), best.detach())
         } else {
             let out = self.csp.decode(&inp, &ctx, Some(&Tensor::cat(&[&truth.onehot, &best], 0)?))?;
-            (out.traj.get(0)?, out.traj.get(1)?)
+            (Some(out.traj.get(0)?), out.traj.get(1)?)
         };
         inp.fut = Some(truth.level0_futures(parts, &inp, csp_best.narrow(2, 0, 2)?.contiguous()?)?);
         let ctx_fc = drop(self.fc.context(&inp)?)?;
         let (fc_lat, fc_lon) = self.fc.maneuver_logits(&ctx_fc)?;
         let fc_true = self.fc.decode(&inp, &ctx_fc, Some(&truth.onehot))?.traj.get(0)?;
-        Ok(((truth.loss(phase, &csp_true, &lat_l, &lon_l)? + truth.loss(phase, &fc_true, &fc_lat, &fc_lon)?)?, truth.n))
+        let fc_loss = truth.loss(phase, &fc_true, &fc_lat, &fc_lon)?;
+        let loss = match csp_true {
+            Some(csp_true) => (truth.loss(phase, &csp_true, &lat_l, &lon_l)? + fc_loss)?,
+            None => fc_loss,
+        };
+        Ok((loss, truth.n))
     }
 
     /// Mean loss over a split (no update); ego sampling from a fixed seed.

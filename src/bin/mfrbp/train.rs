@@ -71,6 +71,10 @@ pub struct TrainArgs {
     /// `mfrbp simulate` traffic) instead of the seeded initialisation: fine-tuning
     #[arg(long, value_name = "DIR")]
     init_from: Option<PathBuf>,
+    /// Train FC-CSP alone over CSP's weights as they are (from --init-from, e.g. imported
+    /// reference weights): level 0 stays that model, the loss is FC-CSP's only
+    #[arg(long)]
+    freeze_csp: bool,
 }
 
 pub fn train(args: &TrainArgs) -> Result<()> {
@@ -104,6 +108,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             mirror: args.mirror,
             weight_decay: args.weight_decay,
             dropout: args.dropout,
+            freeze_csp: args.freeze_csp,
             ..Default::default()
         };
         cfg.model.pos_scale = args.pos_scale;
