@@ -212,7 +212,7 @@ impl PlanSession {
     /// recomputed per level. A bad plan is an error and leaves the session as it was.
     #[wasm_bindgen(js_name = updatePlan, unchecked_return_type = "PlanUpdate")]
     pub fn update_plan(&mut self, #[wasm_bindgen(unchecked_param_type = "Plan")] plan: JsValue) -> Result<JsValue, JsError> {
-        let plan: PlanJson = serde_wasm_bindgen::from_value(plan).map_err(js_error)?;
+        let plan: PlanJson = api::limits::js::from_js(plan, "plan").map_err(js_error)?;
         to_js(&self.inner.update_plan(&plan.0).map_err(js_error)?)
     }
 }

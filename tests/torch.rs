@@ -275,6 +275,57 @@ fn import_torch_writes_a_weight_set_the_library_loads() {
     assert!(!run.status.success() && stderr.contains("_use_new_zipfile_serialization=True"), "{stderr}");
 }
 
+/// `mfrbp train --init-from` an imported set with `--freeze-csp`: CSP stays the imported one,
+/// and the trained set keeps the source, the caveat (less "untrained") and the licence.
+#[cfg(feature = "cli")]
+#[test]
+fn fccsp_trained_over_imported_weights_keeps_their_provenance() {
+    let out = tempfile::tempdir().unwrap();
+    let p = |x: &std::path::Path| x.to_str().unwrap().to_string();
+    let mfrbp = |args: &[String]| {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_mfrbp")).args(args).output().unwrap();
+        assert!(run.status.success(), "mfrbp {}: {}", args.join(" "), String::from_utf8_lossy(&run.stderr));
+    };
+    let licence = out.path().join("LICENSE-x");
+    std::fs::write(&licence, "MIT License\n").unwrap();
+    let imported = out.path().join("imported");
+    let src = fixtures().join("tiny-zip.pt");
+    let s = |x: &str| x.to_string();
+    mfrbp(&[s("import-torch"), p(&src), s("--out"), p(&imported), s("--with-fccsp"), s("--license"), p(&licence), s("--note"), s("synthetic")]);
+    let data = out.path().join("data");
+    std::fs::create_dir(&data).unwrap();
+    mfrbp(&[s("synth"), s("--out"), p(&data.join("synthetic-us101.csv")), s("--rows"), s("8000"), s("--seed"), s("3")]);
+    let trained = out.path().join("trained").join("rbp");
+    mfrbp(&[
+        s("train"),
+        s("--data"),
+        p(&data),
+        s("--experiment"),
+        s("rbp"),
+        s("--init-from"),
+        p(&imported.join("rbp")),
+        s("--freeze-csp"),
+        s("--mse-epochs"),
+        s("0"),
+        s("--nll-epochs"),
+        s("1"),
+        s("--out"),
+        p(&trained),
+    ]);
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(trained.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["imported_from"]["sha256"].as_str(), Some(torch_import::sha256_hex(&read(&src)).as_str()), "{config}");
+    assert_eq!(config["model"]["neighbour_frame"], "target");
+    let note = config["note"].as_str().unwrap();
+    assert!(note.starts_with("synthetic; FC-CSP then trained by mfrbp train (experiment rbp) over this CSP, frozen") && !note.contains("untrained"), "{note}");
+    assert_eq!(std::fs::read_to_string(trained.join("LICENSE")).unwrap(), "MIT License\n");
+    let (before, after) = (WeightSet::load(&imported.join("rbp")).unwrap(), WeightSet::load(&trained).unwrap());
+    let ((csp0, fc0), (csp1, fc1)) = (before.tensors().unwrap(), after.tensors().unwrap());
+    let values = |t: &candle_core::Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    assert!(csp0.iter().all(|(k, t)| values(t) == values(&csp1[k])), "CSP is frozen");
+    let (fc0, fc1) = (fc0.unwrap(), fc1.unwrap());
+    assert!(fc0.iter().any(|(k, t)| values(t) != values(&fc1[k])), "FC-CSP was trained");
+}
+
 /// The FC-CSP built over an imported CSP predicts as the CSP does until trained (its future
 /// branch's weights in the decoder are zero), whatever the neighbours' futures.
 #[test]

@@ -218,7 +218,8 @@ fn bad_plans_are_js_errors_and_the_session_goes_on() {
     }
     let long = format!("[{}]", vec!["[5.49,4]"; 26].join(","));
     for (plan, want) in [
-        (nan.into(), "point 3 is not finite"),
+        // A JS NaN is read as JSON, where it stands as the string "NaN" (as in `predict`).
+        (nan.into(), r#"plan[3][1]: plan (an array of [x, y] points): invalid type: string "NaN", expected f32"#),
         (js(&long), "more than 25 plan points: at most 25 are accepted"),
         (js("[[40,20]]"), "point 0 (t + 0.2 s) is off the road"),
         (js(r#"{"kind":"laneChange","direction":"left"}"#), "no lane to the left of lane 1"),

@@ -43,6 +43,48 @@ pub struct TrainConfig {
     /// and its dropout are left out, so level 0 stays exactly the model it was.
     #[serde(default)]
     pub freeze_csp: bool,
+    /// Where the starting weights came from, when they record it (imported ones do): kept
+    /// with every set trained from them, caveat and licence included.
+    #[serde(default, flatten)]
+    pub provenance: Provenance,
+}
+
+/// What a weight set trained from others (`--init-from`) carries of their origin, under the
+/// keys `mfrbp import-torch` writes (so the evaluation and the page read it alike).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub started_from: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imported_from: Option<serde_json::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_convention: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub license: Option<String>,
+}
+
+impl Provenance {
+    /// The origin of weights whose `config.json` is `start` (read from `dir`), once `trained`
+    /// (what training did to them) is added to their note.
+    pub fn carried(dir: &str, start: &serde_json::Value, trained: &str) -> Provenance {
+        let text = |k: &str| start.get(k).and_then(|v| v.as_str()).map(str::to_string);
+        let imported_from = start.get("imported_from").cloned();
+        // An imported FC-CSP's "untrained" is no longer true once it is trained.
+        let note = text("note").map(|n| n.replace(&format!("; {}", crate::policy::nn::torch_import::UNTRAINED_FCCSP), ""));
+        let note = match note {
+            Some(n) => format!("{n}; {trained}"),
+            None => trained.to_string(),
+        };
+        Provenance {
+            started_from: Some(dir.to_string()),
+            input_convention: text("input_convention"),
+            note: Some(note).filter(|_| imported_from.is_some() || start.get("note").is_some()),
+            imported_from,
+            license: text("license"),
+        }
+    }
 }
 
 impl Default for TrainConfig {
@@ -63,6 +105,7 @@ impl Default for TrainConfig {
             weight_decay: 0.0,
             dropout: 0.0,
             freeze_csp: false,
+            provenance: Provenance::default(),
         }
     }
 }

@@ -34,7 +34,7 @@ pub use batch::scenes_for;
 use batch::{PartData, Truth};
 use checkpoint::append_log;
 pub use checkpoint::{EpochLog, TrainState};
-pub use config::{default_out, Experiment, Phase, TrainConfig};
+pub use config::{default_out, Experiment, Phase, Provenance, TrainConfig};
 
 /// A training run of one experiment: CSP and (but for the csp baseline) FC-CSP, their
 /// optimiser and the run's state. `fit` trains to the end, checkpointing every epoch.

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 
 use crate::data::{count_bar, load, selected_files, DataArgs};
 use mfrbp::ngsim::{self, Split};
-use mfrbp::train::{scenes_for, Experiment, TrainConfig, Trainer};
+use mfrbp::train::{scenes_for, Experiment, Provenance, TrainConfig, Trainer};
 use mfrbp::units::M_PER_FT;
 
 #[derive(clap::Args)]
@@ -46,10 +46,10 @@ pub struct TrainArgs {
     /// Let FC-CSP's gradient flow into CSP through CSP's predictions
     #[arg(long)]
     no_detach: bool,
-    /// Inputs divided by this, outputs multiplied (the reference: 1)
+    /// Inputs divided by this, outputs multiplied (the reference: 1; with --init-from, the weights')
     #[arg(long, default_value_t = 1.0)]
     pos_scale: f32,
-    /// Predict the offset from the constant-velocity extrapolation
+    /// Predict the offset from the constant-velocity extrapolation (with --init-from, as the weights do)
     #[arg(long)]
     cv_residual: bool,
     /// Augment: mirror half of the training scenes left-right
@@ -114,9 +114,15 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         cfg.model.pos_scale = args.pos_scale;
         cfg.model.cv_residual = args.cv_residual;
         if let Some(dir) = &args.init_from {
-            // What no flag sets comes with the weights (imported ones: the reference's convention).
-            let init = mfrbp::policy::nn::WeightSet::load(dir).with_context(|| format!("--init-from {}", dir.display()))?.model;
-            (cfg.model.neighbour_frame, cfg.model.maneuvers) = (init.neighbour_frame, init.maneuvers);
+            let init = mfrbp::policy::nn::WeightSet::load(dir).with_context(|| format!("--init-from {}", dir.display()))?;
+            // The model (sizes, convention, scale, residual) is the one the weights were made for.
+            cfg.model = init.model.clone();
+            let trained = if args.freeze_csp {
+                format!("FC-CSP then trained by mfrbp train (experiment {}) over this CSP, frozen", experiment.name())
+            } else {
+                format!("then trained further by mfrbp train (experiment {})", experiment.name())
+            };
+            cfg.provenance = Provenance::carried(&dir.display().to_string(), &init.config::<serde_json::Value>()?, &trained);
         }
         cfg.validate().context("the training options")?;
         let mut t = Trainer::new(cfg)?;
@@ -126,6 +132,12 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         }
         t
     };
+    if let (Some(licence), Some(dir)) = (&trainer.cfg.provenance.license, &trainer.cfg.provenance.started_from) {
+        // Weights trained from licensed ones are derived from them: the notice goes along.
+        let (from, to) = (std::path::Path::new(dir).join(licence), out.join(licence));
+        std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+        std::fs::copy(&from, &to).with_context(|| format!("copying the licence of the starting weights, {}, to {}", from.display(), to.display()))?;
+    }
     let files_used: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
     println!(
         "training {:?} on {}: {} training scenes, {} validation scenes -> {}",

@@ -545,6 +545,9 @@ pub struct ImportedConfig {
     pub license: Option<String>,
 }
 
+/// The note of an imported L1-RBP set until its FC-CSP is trained.
+pub const UNTRAINED_FCCSP: &str = "its FC-CSP is untrained (built by fccsp_from_csp): level 1 predicts as level 0";
+
 /// A CSP weight set (experiment csp, f32) of a reference highwayNet checkpoint's bytes.
 pub fn import_highway_net(bytes: &[u8], file: &str, note: Option<String>, license: Option<String>) -> Result<(super::WeightSet, ImportedConfig)> {
     let (config, tensors) = imported(bytes, file, note, license)?;
@@ -559,8 +562,7 @@ pub fn import_highway_net_rbp(bytes: &[u8], file: &str, note: Option<String>, li
         return Err(Error::invalid("an FC-CSP over a CSP without maneuvers is not built (FC-CSP decodes maneuver modes)"));
     }
     config.experiment = super::Experiment::Rbp;
-    let untrained = "its FC-CSP is untrained (built by fccsp_from_csp): level 1 predicts as level 0";
-    config.note = Some(config.note.map_or(untrained.to_string(), |n| format!("{n}; {untrained}")));
+    config.note = Some(config.note.map_or(UNTRAINED_FCCSP.to_string(), |n| format!("{n}; {UNTRAINED_FCCSP}")));
     let fccsp = fccsp_from_csp(&config.model, &tensors)?;
     Ok((super::WeightSet::from_tensors(&config, &tensors, Some(&fccsp))?, config))
 }
