@@ -18,14 +18,15 @@
 //   exports.js   the prediction card's exports and their file names
 //   dom.js       the page's elements; scene.js: replays indexed
 //   draw.js      the canvas drawing (forecast.js: one agent's forecast; paint.js: primitives)
-// This module starts the page and exposes window.mfrbpState, a read-only view for tests.
+// This module starts the page and exposes window.mfrbpState, a read-only view for tests
+// (and, opened with ?test, window.mfrbpTest: crashing the worker).
 
 import { el } from './dom.js';
 import { state, view, parseHash } from './state.js';
 import { syncControls } from './actions.js';
 import { wireControls } from './controls.js';
 import { fetchIndex, fillSceneMenu, applyHash } from './replays.js';
-import { currentRequest } from './predict.js';
+import { currentRequest, crashWorker } from './predict.js';
 import { shownCars } from './cars.js';
 import { buildLegend, renderTable, updatePanels, showError } from './panels.js';
 import { sizeCanvases, render, pointer } from './road.js';
@@ -70,6 +71,12 @@ window.mfrbpState = Object.freeze({
   },
   /** The weights the worker runs: { key, kind ('embedded' | 'imported' | 'chosen'), label, summary, provenance }. */
   get weights() { return copy(state.weights); },
+  /** Workers started after a crash; whether restarting stopped (too many crashes); why the last one was replaced. */
+  get workerRestarts() { return state.workerRestarts; },
+  get workerDead() { return state.workerDead; },
+  get lastCrash() { return state.lastCrash; },
+  /** The worker's wasm memory in bytes, from its last answer. */
+  get wasmBytes() { return state.wasmBytes; },
   get playing() { return state.playing; },
   get speed() { return state.speed; },
   get lastScene() { return copy(state.last ? state.last.scene : null); },
@@ -131,6 +138,9 @@ window.mfrbpState = Object.freeze({
     }).map((c) => c.id);
   },
 });
+
+// Opened with ?test only: the tests' way to crash the inference worker ('throw', 'trap', 'hang').
+if (new URLSearchParams(location.search).has('test')) window.mfrbpTest = Object.freeze({ crashWorker });
 
 // ---------------------------------------------------------------- start
 

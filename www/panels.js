@@ -27,7 +27,8 @@ const ROLE_TEXT = {
 
 // ---------------------------------------------------------------- errors and status
 
-export function showError(title, message) {
+/** An error banner (the same message again counts up); `action` ({ label, run }) adds a button that does what the message asks. */
+export function showError(title, message, action = null) {
   console.warn(`${title}: ${message}`);
   state.lastError = { title, message };
   for (const node of el.errors.children) {
@@ -45,6 +46,14 @@ export function showError(title, message) {
   node.querySelector('strong').textContent = title;
   node.querySelector('.msg').textContent = message;
   node.querySelector('button').addEventListener('click', () => node.remove());
+  if (action) {
+    const b = document.createElement('button');
+    b.type = 'button';
+    b.className = 'action';
+    b.textContent = action.label;
+    b.addEventListener('click', action.run);
+    node.querySelector('.count').after(b);
+  }
   el.errors.append(node);
   while (el.errors.children.length > 4) el.errors.firstElementChild.remove();
 }

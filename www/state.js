@@ -38,6 +38,10 @@ export const state = {
   hover: null,
   follow: true, // the view follows the ego
   workerReady: false,
+  workerRestarts: 0, // workers started after a crash (predict.js)
+  workerDead: false, // it crashed too often: no more restarts
+  lastCrash: null, // why the last worker was replaced
+  wasmBytes: null, // the worker's wasm memory, from its last answer
   inFlight: null, // { id, key, frame, scene, options }
   requestedKey: null, // the key of the last request made (or settled without one)
   last: null, // { key, sceneKey, frame, scene, options, predictions, byId, ms, errors, notice }

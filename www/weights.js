@@ -6,7 +6,7 @@
 
 import { el, esc } from './dom.js';
 import { state, EMBEDDED } from './state.js';
-import { sendWeights, requestPrediction } from './predict.js';
+import { sendWeights, requestPrediction, onWeightsLost } from './predict.js';
 import { showError, setEngine, engineIdle, updatePerf } from './panels.js';
 
 const CSP_ONLY = 'a CSP-only set (csp.safetensors without fccsp.safetensors) cannot make a predictor: every configuration runs FC-CSP at level 1. '
@@ -20,6 +20,14 @@ export function wireWeights() {
     input.addEventListener('change', () => { loadWeightFiles([...input.files]); input.value = ''; });
   }
   el.weightsEmbedded.addEventListener('click', () => switchTo(EMBEDDED, null));
+  // A new worker (after a crash) that refuses the set the old one ran runs the embedded weights.
+  onWeightsLost((message) => {
+    showError(`Weights lost in the restart (${state.weights.label})`, `${message}\nNow running: ${EMBEDDED.summary}. Choose the weights again.`);
+    seq += 1; // a choice still in flight no longer answers
+    state.weights = EMBEDDED;
+    showWeights();
+    requestPrediction();
+  });
   showWeights();
 }
 
@@ -38,7 +46,7 @@ export async function loadWeightFiles(files) {
 
 function switchTo(weights, bytes) {
   if (!state.workerReady) {
-    showError('Not ready', 'the model is still loading; choose the weights again in a moment');
+    showError('Not ready', state.workerDead ? 'the inference worker stopped after crashing: reload the page' : 'the model is still loading; choose the weights again in a moment');
     return;
   }
   if (!bytes && state.weights.kind === 'embedded') return;
