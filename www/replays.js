@@ -113,6 +113,17 @@ export async function loadScene(key, restore = null) {
   return true;
 }
 
+/** The largest file the library's readNgsim reads (MAX_NGSIM_BYTES, src/api/limits.rs); MB here are its 2^20 bytes. */
+export const MAX_NGSIM_BYTES = 512 << 20;
+
+/** Why a file is not read: its size, the limit, and what to do instead. */
+export function tooLarge(file) {
+  const mb = (n) => (n / (1 << 20)).toFixed(1);
+  return `the file is ${mb(file.size)} MB; the page reads NGSIM files of at most ${MAX_NGSIM_BYTES >> 20} MB. `
+    + 'Cut it into smaller files (e.g. by Frame_ID), or export its busiest stretches natively with '
+    + '`mfrbp export-scenes --data DIR --out www/scenes` (DIR: the folder holding the file) and open them from the scene menu.';
+}
+
 /** Reads an NGSIM file (opened or dropped) in the worker and opens its first recording. */
 export function openFile(file) {
   if (!file) return;
@@ -120,8 +131,13 @@ export function openFile(file) {
     showError('Not an NGSIM file', `${file.name}: expected the NGSIM CSV export (.csv) or a trajectories .txt file, plain or gzip (.gz)`);
     return;
   }
+  // Before reading it: a file the library would refuse is never allocated (a 1 GB drop costs nothing).
+  if (file.size > MAX_NGSIM_BYTES) {
+    showError(`${file.name} is too large`, tooLarge(file));
+    return;
+  }
   if (!state.workerReady) {
-    showError('Not ready', 'the model is still loading; open the file again in a moment');
+    showError('Not ready', state.workerDead ? 'the inference worker stopped after crashing: reload the page' : 'the model is still loading; open the file again in a moment');
     return;
   }
   setEngine('busy', `Reading ${file.name} (${(file.size / 1e6).toFixed(1)} MB)…`);
