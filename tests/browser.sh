@@ -6,72 +6,18 @@
 # target/browser-screenshots/. Run from anywhere: bash tests/browser.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-root=$(pwd)
-export PATH="$HOME/.cargo/bin:$PATH"
+# Builds, exports, serves and installs playwright-core: sets root, bin, tmp, url, chromium.
+source tests/browser/serve-page.sh
 
-chromium=${CHROMIUM:-/usr/bin/chromium}
-if [ ! -x "$chromium" ]; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "== installing chromium (apt-get)"
-    apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium
-  else
-    echo "tests/browser.sh needs Chromium at $chromium: install it (apt-get install chromium, as root) or set CHROMIUM=/path/to/chromium" >&2
-    exit 1
-  fi
-fi
-command -v node >/dev/null || { echo "tests/browser.sh needs node (>= 18) and npm" >&2; exit 1; }
-
-echo "== web package (wasm-pack) and the CLI"
-wasm-pack build --release --target web --out-dir www/pkg --no-default-features
-cargo build --release --bin mfrbp
-bin="$root/target/release/mfrbp"
-
-tmp=$(mktemp -d)
-server=""
-cleanup() {
-  if [ -n "$server" ]; then kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; fi
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-
-echo "== scenes"
-data=""
-if [ -n "${NGSIM_DIR:-}" ] && [ -d "${NGSIM_DIR}" ]; then
-  data=$NGSIM_DIR
-elif [ -d ../shared/ngsim ]; then
-  data=../shared/ngsim
-fi
-if [ -n "$data" ]; then
-  "$bin" export-scenes --data "$data" --out "$tmp/scenes"
-else
-  echo "no NGSIM data (NGSIM_DIR, ../shared/ngsim): exporting a synthetic fixture"
-  mkdir -p "$tmp/fixture"
-  "$bin" synth --out "$tmp/fixture/synthetic-us101.csv" --rows 60000 --seed 3
-  "$bin" export-scenes --data "$tmp/fixture" --out "$tmp/scenes"
-fi
 # The small file the test opens through the page's file input.
 "$bin" synth --out "$tmp/upload-us101.csv" --rows 5000 --seed 7
-
-port=$(node -e 'const s=require("net").createServer().listen(0,"127.0.0.1",()=>{console.log(s.address().port);s.close()})')
-"$bin" serve --no-build --no-export --scenes "$tmp/scenes" --addr 127.0.0.1 --port "$port" >"$tmp/serve.log" 2>&1 &
-server=$!
-url="http://127.0.0.1:$port/"
-for _ in $(seq 1 100); do
-  if node -e 'fetch(process.argv[1]).then(r=>process.exit(r.ok?0:1),()=>process.exit(1))' "${url}scenes/index.json"; then break; fi
-  if ! kill -0 "$server" 2>/dev/null; then cat "$tmp/serve.log" >&2; echo "mfrbp serve exited" >&2; exit 1; fi
-  sleep 0.1
-done
-
-echo "== playwright-core (npm, into $tmp/node)"
-mkdir -p "$tmp/node"
-cp tests/browser/package.json tests/browser/page.test.mjs "$tmp/node/"
-(cd "$tmp/node" && npm install --no-audit --no-fund --silent)
+# And one over the page's 512 MB limit: sparse, so it costs no disk (the page must not read it).
+truncate -s 600M "$tmp/big-us101.csv"
 
 shots="$root/target/browser-screenshots"
 rm -rf "$shots"
 mkdir -p "$shots"
 echo "== the page in Chromium ($url)"
 (cd "$tmp/node" && MFRBP_URL="$url" MFRBP_ROOT="$root" MFRBP_SCREENSHOTS="$shots" \
-  MFRBP_UPLOAD_FILE="$tmp/upload-us101.csv" CHROMIUM="$chromium" node --test --test-reporter=spec page.test.mjs)
+  MFRBP_UPLOAD_FILE="$tmp/upload-us101.csv" MFRBP_BIG_FILE="$tmp/big-us101.csv" CHROMIUM="$chromium" node --test --test-reporter=spec page.test.mjs)
 echo "browser test passed; screenshots in target/browser-screenshots/"

@@ -5,6 +5,7 @@
 //                      levels and policies against the library's for the very same scene)
 //   MFRBP_SCREENSHOTS  where the screenshots go
 //   MFRBP_UPLOAD_FILE  a small NGSIM CSV (mfrbp synth) to open through the file input
+//   MFRBP_BIG_FILE     a sparse 600 MB .csv (truncate -s): over the page's file size limit
 //   CHROMIUM           the browser binary (default /usr/bin/chromium)
 // The imported weight set the page loads is the repository's weights/imported-cslstm/rbp.
 // The tests run in order on one page; each step's state is the next one's start.
@@ -20,6 +21,7 @@ const URL_ = process.env.MFRBP_URL || 'http://127.0.0.1:8000/';
 const ROOT = process.env.MFRBP_ROOT || path.resolve(import.meta.dirname, '../..');
 const SHOTS = process.env.MFRBP_SCREENSHOTS || path.join(ROOT, 'target/browser-screenshots');
 const UPLOAD = process.env.MFRBP_UPLOAD_FILE;
+const BIG = process.env.MFRBP_BIG_FILE;
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 const TIMEOUT = 60_000;
 
@@ -60,20 +62,21 @@ async function stageShot(name) {
 }
 
 /** The DOM table of predicted agents: id, level, policy, from its data attributes. */
-const tableRows = () => page.$$eval('#agents tbody tr[data-id]', (rows) => rows.map((r) => ({
+const tableRows = (p = page) => p.$$eval('#agents tbody tr[data-id]', (rows) => rows.map((r) => ({
   id: Number(r.dataset.id), level: Number(r.dataset.level), policy: r.dataset.policy,
 })));
 
 const byId = (a, b) => a.id - b.id;
 
 /** The library's answer (`using`: a Predictor, by default the embedded weights) for the page's last scene and options, checked against the DOM and the page. */
-async function checkAgainstLibrary(using = predictor) {
+async function checkAgainstLibrary(using = predictor, page_ = page) {
+  const page = page_;
   const { scene, options, preds } = await page.evaluate(() => ({
     scene: window.mfrbpState.lastScene, options: window.mfrbpState.lastOptions, preds: window.mfrbpState.lastPredictions,
   }));
   assert.ok(scene && scene.agents.length > 0, 'the page sent a scene');
   const want = using.predict(scene, options);
-  const rows = (await tableRows()).sort(byId);
+  const rows = (await tableRows(page)).sort(byId);
   const lib = want.map((p) => ({ id: p.id, level: p.level, policy: p.policy })).sort(byId);
   assert.deepEqual(rows, lib, 'the table shows the levels and policies the library assigns to this scene');
   const roles = await page.$$eval('#agents tbody tr[data-id]', (rs) => rs.map((r) => ({ id: Number(r.dataset.id), role: r.dataset.role })));
@@ -755,6 +758,30 @@ test('a malformed file is reported in the page', async () => {
   assert.equal(await page.locator('.error').count(), 0);
 });
 
+test('a file over the size limit is refused before it is read, naming its size, the limit and what to do', async () => {
+  assert.ok(BIG && fs.existsSync(BIG), 'MFRBP_BIG_FILE names a sparse file over 512 MB');
+  const size = fs.statSync(BIG).size;
+  assert.ok(size > 512 * 2 ** 20, `the file is over the limit (${size} bytes)`);
+  const s0 = await state();
+  const heap0 = await page.evaluate(() => performance.memory ? performance.memory.usedJSHeapSize : null);
+  await page.setInputFiles('#file', BIG); // by path: Playwright hands Chromium the file, it is not read here
+  await page.waitForSelector('.error', { timeout: TIMEOUT });
+  const text = await page.textContent('.error');
+  const name = path.basename(BIG);
+  assert.match(text, new RegExp(`${name.replace('.', '\\.')} is too large`), `the message names the file: ${text}`);
+  assert.match(text, new RegExp(`${(size / 2 ** 20).toFixed(1)} MB`), `the message names the size: ${text}`);
+  assert.match(text, /at most 512 MB/, `and the limit: ${text}`);
+  assert.match(text, /Cut it into smaller files.*mfrbp export-scenes --data DIR/s, `and what to do: ${text}`);
+  const s = await state();
+  assert.equal(s.sceneKey, s0.sceneKey, 'the open scene stays');
+  assert.equal(await page.evaluate(() => window.mfrbpState.busy), false, 'nothing was sent to the worker');
+  assert.doesNotMatch(await page.textContent('#engine-text'), /Reading/, 'the file was not read');
+  const heap1 = await page.evaluate(() => performance.memory ? performance.memory.usedJSHeapSize : null);
+  if (heap0 !== null) assert.ok(heap1 - heap0 < 64 * 2 ** 20, `the page's heap did not take the file (${((heap1 - heap0) / 2 ** 20).toFixed(1)} MB more)`);
+  await page.click('.error button');
+  await settled();
+});
+
 test('the URL restores scene, frame, ego, range, configuration and level', async () => {
   await page.selectOption('#scene', `scene:${index[0].path}`);
   await page.waitForFunction((name) => window.mfrbpState.replayName === name, index[0].name);
@@ -1067,6 +1094,131 @@ test('on a phone, the plan editor fits and a maneuver re-predicts (before and af
   await phone.waitForTimeout(150);
   assert.deepEqual(await overflow(), { scrollWidth: 360, outside: [] }, 'and at 360 px');
   await ctx.close();
+});
+
+// ---------------------------------------------------------------- the inference worker's crashes
+// Each on a page of its own, opened with ?test (window.mfrbpTest.crashWorker: an uncaught
+// exception, a real wasm trap, a worker that never answers) and a 5 s watchdog.
+
+async function testPage() {
+  const p = await browser.newPage({ viewport: { width: 1440, height: 900 } });
+  watch(p);
+  await p.goto(new URL('?test&watchdog=5000', URL_).href);
+  await p.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  await settled(p);
+  return p;
+}
+
+const crashInfo = (p) => p.evaluate(() => ({ restarts: window.mfrbpState.workerRestarts, dead: window.mfrbpState.workerDead, crash: window.mfrbpState.lastCrash }));
+
+async function crashAndWait(p, how, restarts) {
+  await p.evaluate((h) => window.mfrbpTest.crashWorker(h), how);
+  await p.waitForFunction((n) => window.mfrbpState.workerRestarts === n, restarts, { timeout: TIMEOUT });
+}
+
+/** Moves the replay to frame `f` and waits for its prediction. */
+async function toFrame(p, f) {
+  const n = (await state(p)).predictions;
+  await p.fill('#timeline', String(f));
+  await p.waitForFunction(([fr, k]) => window.mfrbpState.lastFrame === fr && window.mfrbpState.predictions > k, [f, n], { timeout: TIMEOUT });
+  await settled(p);
+}
+
+test('the inference worker crashes (an uncaught exception, then a stuck worker): the page says so, restarts it and goes on', async () => {
+  const p = await testPage();
+  const s0 = await state(p);
+  assert.equal((await crashInfo(p)).restarts, 0);
+  await crashAndWait(p, 'throw', 1);
+  let text = await p.textContent('.error');
+  assert.match(text, /The inference worker crashed.*uncaught exception.*test crash.*restarting it/s, `the page says so: ${text}`);
+  await settled(p);
+  assert.match(await p.textContent('#engine-text'), /Model ready/, 'the new worker is ready');
+  let s = await state(p);
+  for (const k of ['sceneKey', 'frame', 'ego', 'rangeM', 'configuration', 'maxLevel', 'lastFrame']) assert.equal(s[k], s0[k], `the same ${k} as before the crash`);
+  // The new worker answers, as the library does.
+  await toFrame(p, s0.frame + 1);
+  await checkAgainstLibrary(predictor, p);
+  await shot('27-worker-restarted', p);
+
+  // A stuck worker (a busy loop: alive, never answering): the watchdog replaces it and the request in flight is sent again.
+  await p.click('.error button');
+  await p.evaluate(() => window.mfrbpTest.crashWorker('hang'));
+  const range = s0.rangeM + 15;
+  await p.fill('#range-number', String(range));
+  await p.press('#range-number', 'Enter');
+  await p.waitForFunction(() => window.mfrbpState.workerRestarts === 2, null, { timeout: TIMEOUT });
+  text = await p.textContent('.error');
+  assert.match(text, /The inference worker crashed.*no answer for 5 s.*restarting it \(restart 2\)/s, `the page says so: ${text}`);
+  await settled(p);
+  s = await state(p);
+  assert.equal(s.rangeM, range);
+  assert.equal((await p.evaluate(() => window.mfrbpState.lastOptions)).rangeM, range, 'the request in flight was answered by the new worker');
+  await checkAgainstLibrary(predictor, p);
+  assert.equal((await crashInfo(p)).dead, false);
+  await p.close();
+});
+
+test('with imported weights, a wasm trap restarts the worker and the imported weights run again', async () => {
+  const dir = path.join(ROOT, 'weights/imported-cslstm/rbp');
+  const rd = (n) => fs.readFileSync(path.join(dir, n));
+  const config = JSON.parse(rd('config.json').toString('utf8'));
+  const imported = lib.Predictor.fromSafetensors(rd('config.json').toString('utf8'), rd('csp.safetensors'), rd('fccsp.safetensors'));
+  const p = await testPage();
+  await p.setInputFiles('#weights-files', ['config.json', 'csp.safetensors', 'fccsp.safetensors', 'LICENSE'].map((n) => path.join(dir, n)));
+  await p.waitForFunction(() => window.mfrbpState.weights.kind === 'imported', null, { timeout: TIMEOUT });
+  await settled(p);
+  const before_ = await checkAgainstLibrary(imported, p);
+  const preds0 = await p.evaluate(() => window.mfrbpState.lastPredictions);
+  const s0 = await state(p);
+
+  await crashAndWait(p, 'trap', 1);
+  const text = await p.textContent('.error');
+  assert.match(text, /The inference worker crashed.*WebAssembly trap.*unreachable.*same settings and weights/s, `the page names the trap: ${text}`);
+  await settled(p);
+  const w = await p.evaluate(() => window.mfrbpState.weights);
+  assert.equal(w.kind, 'imported', 'the page still says the imported weights run');
+  assert.ok((await p.textContent('#weights-name')).includes(config.imported_from.sha256.slice(0, 12)), 'the header still names them');
+  // The new worker predicts with them: another frame as the imported predictor does, and otherwise than the embedded one...
+  await toFrame(p, s0.frame + 1);
+  const { scene, options } = await checkAgainstLibrary(imported, p);
+  const moved = worstMeanDiff(await p.evaluate(() => window.mfrbpState.lastPredictions), predictor.predict(scene, options));
+  assert.ok(moved > 0.05, `after the restart the predictions differ from the embedded weights' (largest difference ${moved.toFixed(3)} m)`);
+  // ...and the frame of the crash again, with the very predictions of before it.
+  await toFrame(p, s0.frame);
+  assert.deepEqual(await p.evaluate(() => window.mfrbpState.lastScene), before_.scene);
+  assert.ok(worstMeanDiff(await p.evaluate(() => window.mfrbpState.lastPredictions), preds0) < 1e-6, 'the same predictions as before the crash');
+  assert.match(await p.textContent('#perf'), new RegExp(config.imported_from.sha256), 'the prediction card names the imported weights');
+  imported.free();
+  await p.close();
+});
+
+test('a worker that keeps crashing is not restarted forever: after 3 crashes in 30 s the page stops and offers a reload', async () => {
+  const p = await testPage();
+  const t0 = Date.now();
+  await crashAndWait(p, 'throw', 1);
+  await settled(p);
+  await crashAndWait(p, 'trap', 2);
+  await settled(p);
+  await p.evaluate(() => window.mfrbpTest.crashWorker('throw'));
+  await p.waitForFunction(() => window.mfrbpState.workerDead, null, { timeout: TIMEOUT });
+  assert.ok(Date.now() - t0 < 30_000, `the three crashes came within 30 s (${Date.now() - t0} ms)`);
+  const info = await crashInfo(p);
+  assert.equal(info.restarts, 2, 'no third restart');
+  const banner = p.locator('.error', { hasText: 'keeps crashing' });
+  assert.match(await banner.textContent(), /crashed 3 times in 30 s.*not restarted again.*Reload the page/s);
+  assert.match(await p.textContent('#engine-text'), /reload the page/i);
+  // Nothing more is asked of a worker: a new frame is not predicted, and the page does not throw.
+  const n = (await state(p)).predictions;
+  await p.fill('#timeline', String((await state(p)).frame + 1));
+  await p.waitForTimeout(1500);
+  assert.equal((await state(p)).predictions, n, 'no prediction without a worker');
+  assert.equal((await crashInfo(p)).restarts, 2, 'still no restart');
+  await shot('28-worker-stopped', p);
+  // The banner's action reloads the page, which starts afresh.
+  await Promise.all([p.waitForNavigation(), banner.locator('button.action', { hasText: 'Reload the page' }).click()]);
+  await p.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  assert.deepEqual(await crashInfo(p), { restarts: 0, dead: false, crash: null });
+  await p.close();
 });
 
 test('no console errors, page errors or failed requests', () => {
