@@ -77,6 +77,8 @@ window.mfrbpState = Object.freeze({
   get lastCrash() { return state.lastCrash; },
   /** The worker's wasm memory in bytes, from its last answer. */
   get wasmBytes() { return state.wasmBytes; },
+  /** The road view's zoom, pixels per metre. */
+  get zoom() { return view.ppm; },
   get playing() { return state.playing; },
   get speed() { return state.speed; },
   get lastScene() { return copy(state.last ? state.last.scene : null); },

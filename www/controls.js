@@ -155,13 +155,50 @@ function wireKeyboard() {
   });
 }
 
-/** The road view: hover, click (ego), drag (pan), wheel (zoom). */
+/**
+ * A new zoom, keeping the road point (wy, wx) under the canvas point (x, y) unless the view
+ * follows the ego (then only the zoom changes).
+ */
+function zoomTo(ppm, x, y, wy, wx) {
+  view.ppm = clamp(ppm, 1, 80);
+  if (!state.follow) {
+    view.cy = wy - (x - view.w / 2) / view.ppm;
+    view.cx = wx - (y - view.h / 2) / (view.ppm * view.lat);
+  }
+  render();
+}
+
+/** The road view: hover, click or tap (ego), drag (pan), wheel or pinch (zoom). */
 function wireRoadView() {
   let drag = null;
+  // The pointers down and, while two are, the pinch: the zoom and the road point under the
+  // fingers' midpoint when it began. The road canvas takes every touch (touch-action: none),
+  // so without this a phone could not zoom out to see the 5 s forecasts.
+  const down = new Map();
+  let pinch = null;
+  const spread = () => {
+    const [a, b] = [...down.values()];
+    return { d: Math.hypot(a[0] - b[0], a[1] - b[1]), x: (a[0] + b[0]) / 2, y: (a[1] + b[1]) / 2 };
+  };
   const canvas = el.road;
   const pos = (e) => { const r = canvas.getBoundingClientRect(); return [e.clientX - r.left, e.clientY - r.top]; };
+  const lift = (e) => {
+    down.delete(e.pointerId);
+    if (pinch && down.size < 2) pinch = null;
+  };
   canvas.addEventListener('pointerdown', (e) => {
     if (e.button !== 0) return;
+    down.set(e.pointerId, pos(e));
+    if (down.size === 2 && !(drag && drag.plan)) {
+      // A second finger: a pinch, not a tap or a pan of the first.
+      drag = null;
+      canvas.classList.remove('panning');
+      const s = spread();
+      pinch = { d: Math.max(s.d, 1), ppm: view.ppm, wy: view.worldY(s.x), wx: view.worldX(s.y) };
+      hideTooltip();
+      return;
+    }
+    if (down.size > 1) return;
     const [x, y] = pos(e);
     const handle = planHandleAt(x, y);
     if (handle && startPlanDrag(handle)) {
@@ -174,6 +211,12 @@ function wireRoadView() {
   });
   canvas.addEventListener('pointermove', (e) => {
     const [x, y] = pos(e);
+    if (down.has(e.pointerId)) down.set(e.pointerId, [x, y]);
+    if (pinch) {
+      const s = spread();
+      zoomTo(pinch.ppm * Math.max(s.d, 1) / pinch.d, s.x, s.y, pinch.wy, pinch.wx);
+      return;
+    }
     pointer.mouse = { x, y };
     if (drag && drag.plan) {
       movePlanDrag(x, y);
@@ -198,12 +241,14 @@ function wireRoadView() {
     canvas.classList.toggle('grab', !!planHandleAt(x, y));
     hoverAt(x, y);
   });
-  canvas.addEventListener('pointercancel', () => {
+  canvas.addEventListener('pointercancel', (e) => {
+    lift(e);
     if (drag && drag.plan) endPlanDrag();
     drag = null;
     canvas.classList.remove('panning');
   });
   canvas.addEventListener('pointerup', (e) => {
+    lift(e);
     const d = drag;
     drag = null;
     canvas.classList.remove('panning');
@@ -228,14 +273,7 @@ function wireRoadView() {
     e.preventDefault();
     const [x, y] = pos(e);
     const delta = e.deltaMode === 1 ? e.deltaY * 16 : e.deltaY;
-    const f = Math.exp(-delta * 0.0015);
-    const wy = view.worldY(x), wx = view.worldX(y);
-    view.ppm = clamp(view.ppm * f, 1, 80);
-    if (!state.follow) {
-      view.cy = wy - (x - view.w / 2) / view.ppm;
-      view.cx = wx - (y - view.h / 2) / (view.ppm * view.lat);
-    }
-    render();
+    zoomTo(view.ppm * Math.exp(-delta * 0.0015), x, y, view.worldY(x), view.worldX(y));
   }, { passive: false });
 }
 

@@ -1059,6 +1059,23 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   await phone.waitForFunction((id) => window.mfrbpState.ego === id, target.id, { timeout: TIMEOUT });
   await settled(phone);
   await shot('15-phone-tapped', phone);
+
+  // Two fingers pinching from 120 to 60 px apart zoom out by 2 (real touch events, by CDP):
+  // more road and more vehicles on screen, the ego unchanged (a pinch is not a tap).
+  const before = await phone.evaluate(() => ({ zoom: window.mfrbpState.zoom, shown: window.mfrbpState.visibleIds().length, ego: window.mfrbpState.ego }));
+  const road = await phone.locator('#road').boundingBox();
+  const [cx, cy] = [road.x + road.width / 2, road.y + road.height / 2];
+  const cdp = await ctx.newCDPSession(phone);
+  const fingers = (half) => [{ x: cx - half, y: cy, id: 1 }, { x: cx + half, y: cy, id: 2 }];
+  await cdp.send('Input.dispatchTouchEvent', { type: 'touchStart', touchPoints: fingers(60) });
+  for (let half = 55; half >= 30; half -= 5) await cdp.send('Input.dispatchTouchEvent', { type: 'touchMove', touchPoints: fingers(half) });
+  await cdp.send('Input.dispatchTouchEvent', { type: 'touchEnd', touchPoints: [] });
+  await phone.waitForTimeout(150);
+  const after = await phone.evaluate(() => ({ zoom: window.mfrbpState.zoom, shown: window.mfrbpState.visibleIds().length, ego: window.mfrbpState.ego }));
+  assert.ok(Math.abs(after.zoom / before.zoom - 0.5) < 0.03, `a pinch from 120 to 60 px halves the zoom: ${before.zoom.toFixed(2)} -> ${after.zoom.toFixed(2)} px/m`);
+  assert.ok(after.shown > before.shown, `more vehicles on screen after zooming out: ${before.shown} -> ${after.shown}`);
+  assert.equal(after.ego, before.ego, 'the pinch did not pick another ego');
+  await shot('15b-phone-pinched', phone);
   await ctx.close();
 });
 
