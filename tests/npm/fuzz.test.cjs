@@ -1,5 +1,5 @@
 // The JS API under fuzz, from the npm package as a user imports it: 10,000 generated bad
-// calls of predict and readNgsim (wrong types, missing and extra fields, typed arrays, huge
+// calls of predict, readNgsim and a plan session's updatePlan (wrong types, missing and extra fields, typed arrays, huge
 // arrays, numbers out of range). Each one must throw a JS Error whose message names the
 // field it is about, none may trap (WebAssembly.RuntimeError), the same Predictor must then
 // answer a good call exactly as before, and wasm memory must stay within a bound.
@@ -173,6 +173,47 @@ function optionsCase() {
   }
 }
 
+// A plan session's updatePlan with a bad plan: the message names the plan (or the field it
+// does not know); the session must go on as it was.
+const KINDS = ["keepLane", "laneChange", "brake", "speedUp", "drag", "recorded", "points"];
+function planCase() {
+  const call = (field, plan) => [field, () => SESSION.updatePlan(plan)];
+  switch (int(6)) {
+    case 0:
+      return call("plan", pick([undefined, null, 5, "x", "", true, {}, () => 1, 7n, Symbol("s"), new Float64Array(4), new Uint8Array(8), [], HUGE_HISTORY]));
+    case 1: {
+      const points = Array.from({ length: 1 + int(30) }, (_, k) => [5.49, 4 * (k + 1)]);
+      if (points.length <= 25) points[int(points.length)] = pick([[NaN, 1], [1, Infinity], [1], [1, 2, 3], ["a", 1], null, 5, { x: 1, y: 2 }, Float64Array.of(1, 2, 3)]);
+      return call("plan", points);
+    }
+    case 2:
+      return call("plan", { kind: pick([undefined, "", "fly", "Brake", 5, null, [], {}]) });
+    case 3: {
+      const [kind, field, values] = pick([
+        ["brake", "accelMps2", [-1, 0, 0.1, 9, 1e9, NaN, Infinity, "3", [], {}, true]],
+        ["speedUp", "accelMps2", [-1, 0, 9, NaN, "x", []]],
+        ["laneChange", "direction", ["up", "", 5, null, [], {}]],
+        ["laneChange", "durationS", [-2, 0, 0.5, 11, 1e9, NaN, "4", []]],
+        ["drag", "end", [5, "x", [], [1], [NaN, 1], {}]],
+      ]);
+      const plan = { kind, [field]: pick(values) };
+      if (kind === "laneChange" && field === "durationS") plan.direction = "left";
+      return call("plan", plan);
+    }
+    case 4: {
+      const extra = pick(["bogus", "Kind", "accel", "points2", "durationMs"]);
+      return call(extra, { kind: pick(["keepLane", "brake", "speedUp"]), [extra]: 1 });
+    }
+    default: {
+      // Values that run code: the plan as a whole is named.
+      const plan = { kind: pick(KINDS) };
+      if (int(2)) Object.defineProperty(plan, "kind", { get() { throw new Error("a getter that throws"); }, enumerable: true });
+      else plan.toJSON = () => { throw new Error("toJSON throws"); };
+      return call("plan", plan);
+    }
+  }
+}
+
 // Synthetic rows with only the required columns (no NGSIM times or positions).
 const CSV_HEAD = "Vehicle_ID,Frame_ID,Local_X,Local_Y,Lane_ID\n";
 function readCase() {
@@ -211,17 +252,19 @@ function readCase() {
   }
 }
 
-let PREDICTOR;
+let PREDICTOR, SESSION;
 
 test(`${CALLS} bad calls: each a JS Error naming its field, no trap, the Predictor intact, memory bounded`, () => {
   PREDICTOR = new Predictor();
   const before = GOOD_OPTIONS.map((o) => PREDICTOR.predict(goodScene(), o));
+  SESSION = PREDICTOR.prepare(goodScene(), { configuration: "planning", ego: 2, rangeM: 60, plan: { kind: "keepLane" } });
+  const sessionBefore = SESSION.predictions();
   const memoryBefore = wasmBytes();
   const problems = [];
   let traps = 0, errors = 0, accepted = 0;
   const seen = new Map();
   for (let i = 0; i < CALLS; i++) {
-    const [field, call, mayPass] = pick([sceneCase, sceneCase, optionsCase, readCase])();
+    const [field, call, mayPass] = pick([sceneCase, sceneCase, optionsCase, readCase, planCase])();
     let result;
     try {
       result = call();
@@ -259,5 +302,7 @@ test(`${CALLS} bad calls: each a JS Error naming its field, no trap, the Predict
   assert.deepStrictEqual(problems.slice(0, 20), [], `${problems.length} problems`);
   assert.strictEqual(traps, 0);
   assert.deepStrictEqual(after, before, "the same Predictor answers a good call as before the fuzz");
+  assert.deepStrictEqual(SESSION.predictions(), sessionBefore, "every bad plan left the plan session as it was");
+  assert.ok(SESSION.updatePlan({ kind: "brake" }).agents.length > 0, "the plan session takes a good plan after the fuzz");
   assert.ok(memoryAfter - memoryBefore <= MEMORY_BOUND, `wasm memory grew by ${((memoryAfter - memoryBefore) / MB).toFixed(1)} MB`);
 });
