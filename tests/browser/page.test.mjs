@@ -134,6 +134,19 @@ test('opens on the first exported scene and predicts it', async () => {
   assert.ok(s.predictions >= 1);
   assert.ok(s.lastPredictMs > 0, 'the time of the prediction is known');
   assert.notEqual(s.ego, null, 'an ego is chosen');
+  // The ego the page picks: of the vehicles that can be the ego (3 s of history, a recorded
+  // future), those within 60 m of the middle of the traffic, the one whose track lasts longest.
+  const replay = await (await fetch(new URL(`scenes/${index[0].path}`, URL_))).json();
+  const cands = replay.vehicles.map((v) => ({ v, i: s.frame - v.start }))
+    .filter(({ v, i }) => i >= 30 && i < v.x.length - 1)
+    .map(({ v, i }) => ({ id: v.id, x: v.x[i], y: v.y[i], left: v.x.length - 1 - i }));
+  const median = (xs) => [...xs].sort((a, b) => a - b)[xs.length >> 1];
+  const mid = { x: median(cands.map((c) => c.x)), y: median(cands.map((c) => c.y)) };
+  const near = cands.filter((c) => Math.hypot(c.x - mid.x, c.y - mid.y) <= 60);
+  const ego = cands.find((c) => c.id === s.ego);
+  assert.ok(near.length > 1 && ego && near.includes(ego), `the default ego ${s.ego} is one of the ${near.length} vehicles that can lead within 60 m of the traffic's middle`);
+  const longer = near.filter((c) => c.left > ego.left);
+  assert.deepEqual(longer.map((c) => c.id), [], `no vehicle near the middle lasts longer than the default ego (${ego.left} frames left)`);
   const rows = await tableRows();
   assert.ok(rows.length > 0, 'the table lists the predicted agents');
   assert.equal(rows.length, (await page.evaluate(() => window.mfrbpState.lastPredictions.length)));
