@@ -147,7 +147,8 @@ fn resuming_equals_uninterrupted_training() {
     let train = vec![training_scene(12), training_scene(7)];
     let val = as_validation(&train);
     let regularised = TrainConfig { experiment: Experiment::Rbp, dropout: 0.3, weight_decay: 0.05, ..tiny() };
-    for cfg in [TrainConfig { experiment: Experiment::Rbp, ..tiny() }, TrainConfig { experiment: Experiment::Mfrbp, ..tiny() }, regularised] {
+    let frozen = TrainConfig { experiment: Experiment::Rbp, freeze_csp: true, ..tiny() };
+    for cfg in [TrainConfig { experiment: Experiment::Rbp, ..tiny() }, TrainConfig { experiment: Experiment::Mfrbp, ..tiny() }, regularised, frozen] {
         let experiment = cfg.experiment;
         let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
         let mut whole = Trainer::new(cfg.clone()).unwrap();
