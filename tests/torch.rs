@@ -295,6 +295,12 @@ fn fccsp_trained_over_imported_weights_keeps_their_provenance() {
     let data = out.path().join("data");
     std::fs::create_dir(&data).unwrap();
     mfrbp(&[s("synth"), s("--out"), p(&data.join("synthetic-us101.csv")), s("--rows"), s("8000"), s("--seed"), s("3")]);
+    let alone = std::process::Command::new(env!("CARGO_BIN_EXE_mfrbp"))
+        .args(["train", "--data", &p(&data), "--experiment", "rbp", "--freeze-csp", "--out", &p(&out.path().join("alone"))])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&alone.stderr);
+    assert!(!alone.status.success() && stderr.contains("give them with --init-from"), "a frozen CSP needs weights: {stderr}");
     let trained = out.path().join("trained").join("rbp");
     mfrbp(&[
         s("train"),

@@ -95,6 +95,11 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         println!("resuming after epoch {} ({:?} phase)", t.state.epochs_done, t.state.phase);
         t
     } else {
+        if args.freeze_csp && args.init_from.is_none() {
+            anyhow::bail!(
+                "--freeze-csp keeps CSP's weights as they are: give them with --init-from DIR (e.g. weights imported by mfrbp import-torch --with-fccsp)"
+            );
+        }
         let mut cfg = TrainConfig {
             experiment,
             batch_size: args.batch_size,
