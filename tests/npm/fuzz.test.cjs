@@ -5,6 +5,10 @@
 // answer a good call exactly as before, and wasm memory must stay within a bound.
 // FUZZ_CALLS (default 10000) and FUZZ_SEED (default 1) change the run.
 const { test } = require("node:test");
+const { execFileSync } = require("node:child_process");
+const fs = require("node:fs");
+const os = require("node:os");
+const path = require("node:path");
 const assert = require("node:assert");
 const { mfrbp, wasmBytes, MB } = require("./wasm-memory.cjs");
 const { Predictor, readNgsim } = mfrbp;
@@ -214,11 +218,24 @@ function planCase() {
   }
 }
 
-// Synthetic rows with only the required columns (no NGSIM times or positions).
-const CSV_HEAD = "Vehicle_ID,Frame_ID,Local_X,Local_Y,Lane_ID\n";
+// A good NGSIM file, made at run time by the CLI's synthetic generator (MFRBP_BIN, which
+// tests/npm.sh sets): no rows are kept in this file.
+function synthesized() {
+  const bin = process.env.MFRBP_BIN;
+  if (!bin) throw new Error("set MFRBP_BIN to the mfrbp CLI (tests/npm.sh does): the fuzz's good NGSIM file comes from `mfrbp synth`");
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), "mfrbp-fuzz-"));
+  try {
+    execFileSync(bin, ["synth", "--out", path.join(dir, "good.csv"), "--rows", "40", "--seed", "1"]);
+    return fs.readFileSync(path.join(dir, "good.csv"));
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+}
+const GOOD_FILE = synthesized();
+const HEADER = GOOD_FILE.subarray(0, GOOD_FILE.indexOf(10) + 1);
 function readCase() {
   const name = `fuzz-${int(1000)}.csv`;
-  const good = Buffer.from(CSV_HEAD + "1,1,6,0,1\n1,2,6,4,1\n");
+  const good = GOOD_FILE;
   const call = (field, bytes, options) => [field, () => readNgsim(bytes, name, options)];
   switch (int(6)) {
     case 0:
@@ -226,14 +243,14 @@ function readCase() {
     case 1: {
       // Random bytes, sometimes behind a gzip header or the CSV header: the file is named.
       const body = Buffer.from(Array.from({ length: int(4096) }, () => int(256)));
-      const head = pick([Buffer.alloc(0), Buffer.from([0x1f, 0x8b, 8, 0]), Buffer.from(CSV_HEAD)]);
+      const head = pick([Buffer.alloc(0), Buffer.from([0x1f, 0x8b, 8, 0]), HEADER]);
       return call(name, Buffer.concat([head, body]));
     }
     case 2: {
       // A good file, one byte of it changed to one that breaks its row (a letter in a number
       // field, a line break inside a row, or a non-UTF-8 byte).
       const bytes = Buffer.from(good);
-      bytes[CSV_HEAD.length + int(good.length - CSV_HEAD.length - 3)] = pick([0x78, 0xff, 0x2c]);
+      bytes[HEADER.length + int(good.length - HEADER.length - 3)] = pick([0x78, 0xff, 0x2c]);
       return [name, () => readNgsim(bytes, name), true];
     }
     case 3:
