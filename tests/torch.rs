@@ -126,6 +126,12 @@ fn check_against_torch(name: &str, bytes: &[u8], outputs: &Path) {
     close("decoded given maneuvers (train mode)", &ours.traj.get(0).unwrap(), &want["fut_train"].transpose(0, 1).unwrap());
 }
 
+/// Whether two sets of named tensors hold exactly the same values.
+fn same_values(a: &HashMap<String, Tensor>, b: &HashMap<String, Tensor>) -> bool {
+    let values = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    a.len() == b.len() && a.iter().all(|(k, t)| b.get(k).is_some_and(|u| values(t) == values(u)))
+}
+
 fn read(path: &Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -326,10 +332,9 @@ fn fccsp_trained_over_imported_weights_keeps_their_provenance() {
     assert_eq!(std::fs::read_to_string(trained.join("LICENSE")).unwrap(), "MIT License\n");
     let (before, after) = (WeightSet::load(&imported.join("rbp")).unwrap(), WeightSet::load(&trained).unwrap());
     let ((csp0, fc0), (csp1, fc1)) = (before.tensors().unwrap(), after.tensors().unwrap());
-    let values = |t: &candle_core::Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-    assert!(csp0.iter().all(|(k, t)| values(t) == values(&csp1[k])), "CSP is frozen");
+    assert!(same_values(&csp0, &csp1), "CSP is frozen");
     let (fc0, fc1) = (fc0.unwrap(), fc1.unwrap());
-    assert!(fc0.iter().any(|(k, t)| values(t) != values(&fc1[k])), "FC-CSP was trained");
+    assert!(!same_values(&fc0, &fc1), "FC-CSP was trained");
 }
 
 /// The FC-CSP built over an imported CSP predicts as the CSP does until trained (its future
@@ -409,9 +414,6 @@ fn training_runs_in_the_target_frame_and_can_freeze_csp() {
     let p = common::synthetic();
     let scenes: Vec<Scene> = (0..p.scenes.len()).map(|k| p.scene(k)).filter(|s| s.len() > 3).take(30).collect();
     let weights = |t: &Trainer| t.weight_set().unwrap().tensors().unwrap();
-    let same = |a: &std::collections::HashMap<String, candle_core::Tensor>, b: &std::collections::HashMap<String, candle_core::Tensor>| {
-        a.iter().all(|(k, x)| x.flatten_all().unwrap().to_vec1::<f32>().unwrap() == b[k].flatten_all().unwrap().to_vec1::<f32>().unwrap())
-    };
     for (experiment, freeze_csp) in [(Experiment::Csp, false), (Experiment::Rbp, false), (Experiment::Rbp, true)] {
         let cfg = TrainConfig { experiment, model: model.clone(), batch_size: 64, freeze_csp, ..Default::default() };
         let mut t = Trainer::new(cfg).unwrap();
@@ -419,9 +421,9 @@ fn training_runs_in_the_target_frame_and_can_freeze_csp() {
         let (loss, n) = t.step(&scenes, Phase::Nll).unwrap();
         assert!(loss.is_finite() && n > 0, "{experiment:?}: a training step in the target frame: loss {loss}, {n} targets");
         let (csp1, fc1) = weights(&t);
-        assert_eq!(same(&csp0, &csp1), freeze_csp, "{experiment:?}, freeze_csp {freeze_csp}: CSP's weights");
+        assert_eq!(same_values(&csp0, &csp1), freeze_csp, "{experiment:?}, freeze_csp {freeze_csp}: CSP's weights");
         if let (Some(fc0), Some(fc1)) = (fc0, fc1) {
-            assert!(!same(&fc0, &fc1), "{experiment:?}: FC-CSP's weights did not change");
+            assert!(!same_values(&fc0, &fc1), "{experiment:?}: FC-CSP's weights did not change");
         }
     }
     let e = TrainConfig { experiment: Experiment::Csp, freeze_csp: true, ..Default::default() }.validate().map(|_| ()).expect_err("refused").to_string();

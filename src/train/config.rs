@@ -72,18 +72,12 @@ impl Provenance {
         let text = |k: &str| start.get(k).and_then(|v| v.as_str()).map(str::to_string);
         let imported_from = start.get("imported_from").cloned();
         // An imported FC-CSP's "untrained" is no longer true once it is trained.
-        let note = text("note").map(|n| n.replace(&format!("; {}", crate::policy::nn::torch_import::UNTRAINED_FCCSP), ""));
-        let note = match note {
-            Some(n) => format!("{n}; {trained}"),
-            None => trained.to_string(),
+        let note = match text("note") {
+            Some(n) => Some(format!("{}; {trained}", n.replace(&format!("; {}", crate::policy::nn::torch_import::UNTRAINED_FCCSP), ""))),
+            // Weights of other origin say what was done to them; ours keep that in the config.
+            None => imported_from.is_some().then(|| trained.to_string()),
         };
-        Provenance {
-            started_from: Some(dir.to_string()),
-            input_convention: text("input_convention"),
-            note: Some(note).filter(|_| imported_from.is_some() || start.get("note").is_some()),
-            imported_from,
-            license: text("license"),
-        }
+        Provenance { started_from: Some(dir.to_string()), input_convention: text("input_convention"), note, imported_from, license: text("license") }
     }
 }
 
