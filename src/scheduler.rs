@@ -4,7 +4,6 @@
 //! The scheduler sees models only through [`Policy`]; it knows nothing of candle.
 
 use crate::error::{Error, Result};
-use crate::ngsim::samples::EMPTY;
 use crate::ngsim::Scene;
 use crate::policy::{Plan, Policy, Prediction};
 use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
@@ -59,9 +58,10 @@ pub fn run<'p>(scene: &Scene, mut assign: impl FnMut(&Scene, usize) -> Assignmen
 /// Algorithm 1 over `predictions` (per agent, levels 0..=k_i). With `changed` None every
 /// prediction is computed (`predictions` empty). With `changed` Some, `predictions` holds a
 /// previous run's and only the level-0 predictions of the agents `changed` are stale: it is
-/// Algorithm 1 with memoisation. At level k an agent is recomputed when a neighbour in its
-/// grid changed its highest prediction below k (the only other agents a policy sees), so a
-/// change reaches the k-hop neighbourhood by level k and nothing else is touched.
+/// Algorithm 1 with memoisation. At level k an agent is recomputed when an agent its level-k
+/// policy reads ([`Policy::reads`]: its grid, and for a reactive policy the vehicles that
+/// could lead it) changed its highest prediction below k, so a change reaches the k-hop
+/// neighbourhood by level k and nothing else is touched.
 /// Returns the indices recomputed at each level.
 pub fn levels(scene: &Scene, assignments: &[Assignment], predictions: &mut [Vec<Prediction>], changed: Option<&[usize]>) -> Result<Vec<Vec<usize>>> {
     if assignments.len() != scene.len() || predictions.len() != scene.len() {
@@ -93,7 +93,9 @@ pub fn levels(scene: &Scene, assignments: &[Assignment], predictions: &mut [Vec<
         let targets: Vec<usize> = match changed {
             None => (0..scene.len()).filter(|&i| assignments[i].level >= k).collect(),
             Some(c) if k == 0 => c.to_vec(),
-            Some(_) => (0..scene.len()).filter(|&i| assignments[i].level >= k && scene.grid(i).iter().any(|&n| n != EMPTY && moved[n as usize])).collect(),
+            Some(_) => {
+                (0..scene.len()).filter(|&i| assignments[i].level >= k && assignments[i].policies[k].reads(scene, i).iter().any(|&n| moved[n])).collect()
+            }
         };
         // Group the targets by policy (identity), in order of first appearance.
         let mut groups: Vec<(&dyn Policy, Vec<usize>)> = Vec::new();

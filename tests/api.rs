@@ -285,8 +285,8 @@ fn a_plan_update_equals_a_full_prediction_and_recomputes_the_egos_neighbours() {
     let p = Predictor::embedded().unwrap();
     let scene = road_scene();
     let mut rng = mfrbp::rng::Rng::new(5);
-    for max_level in 1..=3 {
-        let extra = format!(r#","maxLevel":{max_level},"allLevels":true"#);
+    for (max_level, reactive) in [(1, true), (2, true), (3, true), (1, false), (2, false)] {
+        let extra = format!(r#","maxLevel":{max_level},"allLevels":true,"reactive":{reactive}"#);
         let mut session = p.prepare(&scene, &planning(10, r#"{"kind":"keepLane"}"#, &extra)).unwrap();
         let first = session.predictions();
         assert_eq!(
@@ -313,19 +313,24 @@ fn a_plan_update_equals_a_full_prediction_and_recomputes_the_egos_neighbours() {
             }
             assert_eq!(update.recomputed.len(), max_level + 1);
             assert_eq!(update.recomputed[0], [10]);
-            // Level 1: exactly the agents with the ego in their grid (its lane and the lanes beside, |dy| < 90 ft).
-            let y_ego = 30.0;
+            // Level 1: exactly the agents with the ego in their grid (its lane and the lanes beside,
+            // |dy| < 90 ft) and, with the reactive step, those the ego could lead (within two
+            // lanes and a car's width across, 30 m behind to 150 m ahead of them).
+            let (x_ego, y_ego) = (scene.agents.iter().find(|a| a.id == 10).unwrap().history[15][0], 30.0);
+            let in_grid = |a: &AgentInput| (a.lane.unwrap() as i32 - 2).abs() <= 1 && (a.history[15][1] - y_ego).abs() < 90.0 * M_PER_FT;
+            // (Agents exactly 30 m ahead of the ego are on the boundary, which rounding in feet decides: left out.)
+            let leads = |a: &AgentInput| (a.history[15][0] - x_ego).abs() <= 30.0 * M_PER_FT && (-29.99..=150.0).contains(&(y_ego - a.history[15][1]));
             let mut near: Vec<u32> = scene
                 .agents
                 .iter()
-                .filter(|a| a.id != 10 && (a.lane.unwrap() as i32 - 2).abs() <= 1 && (a.history[15][1] - y_ego).abs() < 90.0 * M_PER_FT)
+                .filter(|a| a.id != 10 && (in_grid(a) || (reactive && leads(a))))
                 .map(|a| a.id)
                 .filter(|id| full.iter().any(|o| o.id == *id && o.role == EgoRole::Full))
                 .collect();
             near.sort_unstable();
             let mut got = update.recomputed[1].clone();
             got.sort_unstable();
-            assert_eq!(got, near, "max level {max_level}");
+            assert_eq!(got, near, "max level {max_level}, reactive {reactive}");
             assert!(update.recomputed[1].len() < full.len() - 1, "not everyone");
         }
         // A bad plan leaves the session as it was.

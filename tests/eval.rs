@@ -11,7 +11,7 @@ use mfrbp::rng::Rng;
 
 fn constant_prediction(mean: [f32; 2]) -> Prediction {
     let g = Gaussian { mean, sigma_x: 1.0, sigma_y: 2.0, rho: 0.0 };
-    Prediction { steps: vec![g; 25], lat_probs: None, lon_probs: None, modes: Vec::new() }
+    Prediction::of_steps(vec![g; 25])
 }
 
 #[test]

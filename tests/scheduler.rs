@@ -37,7 +37,7 @@ impl Recorder {
 
 fn tagged(id: u32, tag: f32) -> Prediction {
     let g = Gaussian { mean: [id as f32, tag], sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 };
-    Prediction { steps: vec![g; FUT_LEN], lat_probs: None, lon_probs: None, modes: Vec::new() }
+    Prediction::of_steps(vec![g; FUT_LEN])
 }
 
 impl Policy for Recorder {
@@ -226,7 +226,7 @@ impl Policy for Social {
                     .iter()
                     .map(|m| Gaussian { mean: [m[0] + shift[0], m[1] + shift[1]], sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 })
                     .collect();
-                Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new() }
+                Prediction::of_steps(steps)
             })
             .collect())
     }

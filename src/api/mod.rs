@@ -112,6 +112,16 @@ pub struct Options {
     /// Include every level's prediction of each agent (`levels`), not only the last.
     #[serde(default)]
     pub all_levels: bool,
+    /// Levels above 0 answer the vehicles ahead as drivers do (the reactive step, see
+    /// [`crate::policy::reactive`]); false gives FC-CSP's learned predictions alone. Default true.
+    pub reactive: Option<bool>,
+}
+
+impl Options {
+    /// Whether the reactive step runs (the default).
+    pub fn is_reactive(&self) -> bool {
+        self.reactive.unwrap_or(true)
+    }
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -149,6 +159,40 @@ pub struct AgentOutput {
     pub extrapolated: Option<Vec<bool>>,
     /// With `allLevels`: the prediction at each level 0..=level.
     pub levels: Option<Vec<LevelOutput>>,
+    /// Where the reactive step changed this prediction: whom it answered, from when, how hard.
+    pub reaction: Option<ReactionOutput>,
+    /// The other agents whose predicted mean footprint (length x width) this one's meets, with
+    /// the first time it does (pairs overlapping already now are left out).
+    pub overlaps: Vec<OverlapOutput>,
+}
+
+/// Why a prediction differs from the learned one (see [`crate::policy::Reaction`]).
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct ReactionOutput {
+    /// The id of the vehicle it answered.
+    pub to: u32,
+    /// From when (s after now) its path differs from the learned one.
+    pub from_s: f32,
+    pub max_decel_mps2: f32,
+    /// How far back (m) its 5 s point is from the learned one.
+    pub shift_m: f32,
+}
+
+impl From<crate::policy::Reaction> for ReactionOutput {
+    fn from(r: crate::policy::Reaction) -> Self {
+        ReactionOutput { to: r.to, from_s: (r.from_step + 1) as f32 * crate::units::DT_S, max_decel_mps2: r.max_decel_mps2, shift_m: r.shift_m }
+    }
+}
+
+/// A predicted overlap of two agents' footprints.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct OverlapOutput {
+    /// The other agent's id.
+    pub with: u32,
+    /// The first time (s after now) they meet.
+    pub t_s: f32,
 }
 
 /// One level's prediction of an agent (`allLevels`).
@@ -161,6 +205,8 @@ pub struct LevelOutput {
     pub sigma: Vec<[f32; 3]>,
     /// As [`AgentOutput::shift_m`], for this level.
     pub shift_m: Option<f64>,
+    /// As [`AgentOutput::reaction`], for this level.
+    pub reaction: Option<ReactionOutput>,
 }
 
 // The models are invariant to a shift along the road, so `predict` works with y measured
@@ -307,7 +353,14 @@ impl Include {
 
 /// The JS outputs of a configured prediction whose scene had y measured from `y0` metres.
 fn outputs(out: &ScenePrediction, y0: f64, include: Include) -> Vec<AgentOutput> {
-    out.agents.iter().zip(&out.roles).map(|(a, &role)| output(a, role, y0, include)).collect()
+    let mut agents: Vec<AgentOutput> = out.agents.iter().zip(&out.roles).map(|(a, &role)| output(a, role, y0, include)).collect();
+    let paths: Vec<Vec<[f32; 2]>> = out.agents.iter().map(|a| a.prediction().means().collect()).collect();
+    for (a, b, k) in crate::policy::reactive::overlaps(&out.scene, &paths) {
+        let t_s = (k + 1) as f32 * crate::units::DT_S;
+        agents[a].overlaps.push(OverlapOutput { with: out.agents[b].id, t_s });
+        agents[b].overlaps.push(OverlapOutput { with: out.agents[a].id, t_s });
+    }
+    agents
 }
 
 fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> AgentOutput {
@@ -329,7 +382,7 @@ fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> Agen
             .enumerate()
             .map(|(k, pk)| {
                 let (mean, sigma) = steps_m(&pk.steps, y0);
-                LevelOutput { level: k, policy: a.policies[k].clone(), mean, sigma, shift_m: shift(k) }
+                LevelOutput { level: k, policy: a.policies[k].clone(), mean, sigma, shift_m: shift(k), reaction: pk.reaction.map(Into::into) }
             })
             .collect()
     });
@@ -350,6 +403,8 @@ fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> Agen
         shift_m: shift(a.predictions.len() - 1),
         extrapolated,
         levels,
+        reaction: p.reaction.map(Into::into),
+        overlaps: Vec::new(),
     }
 }
 

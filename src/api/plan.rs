@@ -8,11 +8,9 @@ use serde::{Deserialize, Deserializer, Serialize};
 use super::ft;
 use crate::error::{Error, Result};
 use crate::ngsim::Scene;
-use crate::policy::maneuver::{LaneSpan, PlanSpec, Road, Side};
+use crate::policy::maneuver::{LaneSpan, PlanSpec, Road, Side, LANE_CHANGE_S};
 use crate::units::M_PER_FT;
 
-/// Default duration of a lane change, seconds.
-pub const LANE_CHANGE_S: f32 = 4.0;
 /// Default deceleration of "brake" and acceleration of "speed up", m/s^2.
 pub const BRAKE_DEFAULT_MPS2: f32 = 3.0;
 pub const SPEED_UP_DEFAULT_MPS2: f32 = 1.5;

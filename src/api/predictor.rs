@@ -4,7 +4,7 @@
 use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Include, Options, PlanSession, SceneInput};
 use crate::error::{Error, Result};
 use crate::policy::nn::{Experiment, WeightSet};
-use crate::policy::{Csp, Cv, FcCsp, Modes};
+use crate::policy::{Csp, Cv, FcCsp, Modes, Policy, ReactionConfig, Reactive};
 use crate::scheduler::Policies;
 
 /// The networks of one configuration.
@@ -70,7 +70,9 @@ impl Predictor {
         let y0 = y_origin(scene);
         let c = configured(scene, options, y0)?;
         let (cv, csp, fccsp) = self.policies(options);
-        let out = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp: &fccsp })?;
+        let reactive = Reactive::new(&fccsp, ReactionConfig::default())?;
+        let fccsp: &dyn Policy = if options.is_reactive() { &reactive } else { &fccsp };
+        let out = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp })?;
         Ok(outputs(&out, y0, Include::of(options, c.planned)))
     }
 

@@ -9,7 +9,7 @@ use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Inclu
 use crate::error::{Error, Result};
 use crate::policy::maneuver::Road;
 use crate::policy::memo::{Encodings, Memoised};
-use crate::policy::{Csp, Cv, FcCsp};
+use crate::policy::{Csp, Cv, FcCsp, Policy, ReactionConfig, Reactive};
 use crate::scheduler::{Policies, ScenePrediction};
 use std::cell::RefCell;
 
@@ -35,6 +35,8 @@ pub struct PlanSession {
     road: Road,
     ego: u32,
     include: Include,
+    /// Whether levels above 0 run the reactive step.
+    reactive: bool,
     prediction: ScenePrediction,
 }
 
@@ -49,9 +51,12 @@ impl PlanSession {
         let (cv, csp, fccsp) = predictor.policies(options);
         let encodings = RefCell::new(Encodings::default());
         let memo = Memoised { net: &fccsp, memo: &encodings };
-        let prediction = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp: &memo })?;
+        let reactive = Reactive::new(&memo, ReactionConfig::default())?;
+        let level_policy: &dyn Policy = if options.is_reactive() { &reactive } else { &memo };
+        let prediction = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp: level_policy })?;
         let ego = options.ego.ok_or_else(|| Error::invalid("configuration \"planning\" needs an ego id"))?;
-        Ok(PlanSession { cv, csp, fccsp, encodings, y0, road: c.road, ego, include: Include::of(options, c.planned), prediction })
+        let reactive = options.is_reactive();
+        Ok(PlanSession { cv, csp, fccsp, encodings, y0, road: c.road, ego, include: Include::of(options, c.planned), reactive, prediction })
     }
 
     /// The current predictions (as [`Predictor::predict`] returns them).
@@ -66,7 +71,9 @@ impl PlanSession {
         let points = points_of(plan, &self.prediction.scene, self.ego, &self.road, self.y0)?;
         let planned = points.len();
         let memo = Memoised { net: &self.fccsp, memo: &self.encodings };
-        let recomputed = self.prediction.replan(points, Policies { cv: &self.cv, csp: &self.csp, fccsp: &memo })?;
+        let reactive = Reactive::new(&memo, ReactionConfig::default())?;
+        let level_policy: &dyn Policy = if self.reactive { &reactive } else { &memo };
+        let recomputed = self.prediction.replan(points, Policies { cv: &self.cv, csp: &self.csp, fccsp: level_policy })?;
         self.include.planned = Some(planned);
         let p = &self.prediction;
         let agents = outputs(p, self.y0, self.include);

@@ -7,6 +7,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use serde::Serialize;
 
 #[cfg(not(target_arch = "wasm32"))]
+pub mod reactions;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod table;
 
 use crate::error::Result;

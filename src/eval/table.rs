@@ -38,6 +38,8 @@ pub struct TableOptions {
     /// The highest level of the RBP and MFRBP columns: each of levels 1..=it gets a column
     /// (L1-RBP, L2-RBP, ...), evaluated in one run on the same egos.
     pub max_level: usize,
+    /// The reactive step at the levels above 0 (as the library predicts by default); None: FC-CSP as learned.
+    pub reaction: Option<crate::policy::ReactionConfig>,
 }
 
 /// The column of `name` (an L1 column of [`COLUMNS`]) at `level`: "L1-RBP" -> "L2-RBP".
@@ -122,7 +124,12 @@ impl Table {
                 run(&mut table, vec![name.into()], 1, &mut |_| Ok(vec![eval_policy(scenes, split, &csp, &tick)?]))?;
                 continue;
             };
-            let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+            let reactive = opts.reaction.map(|c| crate::policy::Reactive::new(&fc, c)).transpose()?;
+            let level_policy: &dyn crate::policy::Policy = match &reactive {
+                Some(r) => r,
+                None => &fc,
+            };
+            let p = Policies { cv: &cv, csp: &csp, fccsp: level_policy };
             let names: Vec<String> = (1..=max_level).map(|k| level_column(name, k)).collect();
             match experiment {
                 Experiment::Mfrbp | Experiment::Planning => {

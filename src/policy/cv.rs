@@ -88,7 +88,7 @@ impl Cv {
 
     pub fn predict_agent(&self, agent: &Agent) -> Prediction {
         let steps = extrapolate(agent).iter().zip(&self.cfg.sigma).map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] }).collect();
-        Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new() }
+        Prediction::of_steps(steps)
     }
 }
 

@@ -21,6 +21,8 @@ pub const MAX_SPEED_MPS: f32 = 40.0;
 /// A plan's point may lie this far outside the road's outer lane edges (feet): a vehicle's
 /// centre that close to the edge line is still on the road, lanes' edges being estimates.
 pub const ROAD_MARGIN_FT: f32 = 3.0;
+/// Default duration of a lane change, seconds.
+pub const LANE_CHANGE_S: f32 = 4.0;
 /// Over how long the in-lane maneuvers (brake, speed up) settle on the lane centre, seconds.
 pub const KEEP_LANE_S: f32 = 3.0;
 /// The point a dragged midpoint is: t + 2.6 s, the middle one of 25.

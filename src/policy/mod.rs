@@ -9,6 +9,7 @@ pub mod maneuver;
 pub mod memo;
 pub mod nn;
 pub mod plan;
+pub mod reactive;
 
 use serde::{Deserialize, Serialize};
 
@@ -18,6 +19,7 @@ use crate::ngsim::Scene;
 pub use cv::{Cv, CvConfig};
 pub use nn::{Csp, CspConfig, FcCsp, Modes};
 pub use plan::Plan;
+pub use reactive::{Reaction, ReactionConfig, Reactive};
 
 /// A bivariate Gaussian over one future position: mean (x lateral, y longitudinal; feet, in
 /// the scene's frame), standard deviations (feet) and correlation.
@@ -49,9 +51,18 @@ pub struct Prediction {
     /// The decoded maneuver modes of the multimodal policies (all 6 with `Modes::All`, else
     /// the most likely only); empty for the others.
     pub modes: Vec<Mode>,
+    /// Set by [`Reactive`] where the prediction answers a vehicle ahead rather than being the
+    /// learned one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reaction: Option<Reaction>,
 }
 
 impl Prediction {
+    /// A prediction of these steps alone (no maneuvers, modes or reaction).
+    pub fn of_steps(steps: Vec<Gaussian>) -> Self {
+        Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new(), reaction: None }
+    }
+
     pub fn means(&self) -> impl Iterator<Item = [f32; 2]> + '_ {
         self.steps.iter().map(|g| g.mean)
     }
@@ -75,4 +86,11 @@ pub trait Policy {
     /// `others[j]` is agent j's highest-level prediction computed so far (below the level
     /// being computed), `None` before any; history-only policies ignore it.
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>>;
+
+    /// The agents whose predictions `predict` reads for agent `i`: the scheduler's incremental
+    /// path recomputes `i` when one of them changed. The default, a social policy's, is `i`'s
+    /// neighbour grid (a history-only policy reads nobody, which the grid over-covers safely).
+    fn reads(&self, scene: &Scene, i: usize) -> Vec<usize> {
+        reactive::grid_neighbours(scene, i)
+    }
 }

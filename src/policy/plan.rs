@@ -55,7 +55,7 @@ impl Policy for Plan {
                     pts.push([l[0] + v[0], l[1] + v[1]]);
                 }
                 let steps = pts.into_iter().map(|mean| Gaussian { mean, sigma_x: PLAN_SIGMA_FT, sigma_y: PLAN_SIGMA_FT, rho: 0.0 }).collect();
-                Ok(Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new() })
+                Ok(Prediction::of_steps(steps))
             })
             .collect()
     }

@@ -21,7 +21,7 @@ pub enum SplitArg {
 }
 
 impl SplitArg {
-    fn split(self) -> Option<Split> {
+    pub fn split(self) -> Option<Split> {
         match self {
             SplitArg::Test => Some(Split::Test),
             SplitArg::Val => Some(Split::Val),
@@ -29,7 +29,7 @@ impl SplitArg {
             SplitArg::All => None,
         }
     }
-    fn name(self) -> &'static str {
+    pub fn name(self) -> &'static str {
         self.split().map_or("all", Split::name)
     }
 }
@@ -64,6 +64,12 @@ pub struct EvalArgs {
     /// Highest level of the RBP and MFRBP columns (the weights as trained, FC-CSP at every level above 0): every level 1..=K gets a column, with each level's RMSE over the level below's
     #[arg(long, default_value_t = 1)]
     max_level: usize,
+    /// FC-CSP's learned predictions alone at the levels above 0, without the reactive step the library runs by default
+    #[arg(long)]
+    learned: bool,
+    /// The reactive step's parameters as JSON over the defaults (see `mfrbp eval-reactions --help`)
+    #[arg(long, value_name = "JSON", conflicts_with = "learned")]
+    reaction: Option<String>,
     /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -96,7 +102,15 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if args.max_level == 0 || args.max_level > mfrbp::scheduler::MAX_LEVEL {
         anyhow::bail!("--max-level {} must be 1 to {}", args.max_level, mfrbp::scheduler::MAX_LEVEL);
     }
-    let opts = TableOptions { passes: args.passes, range_ft: args.range_m / M_PER_FT, seed: args.seed, bootstrap: args.bootstrap, max_level: args.max_level };
+    let reaction = if args.learned { None } else { Some(crate::reactions::reaction_config(args.reaction.as_deref())?) };
+    let opts = TableOptions {
+        passes: args.passes,
+        range_ft: args.range_m / M_PER_FT,
+        seed: args.seed,
+        bootstrap: args.bootstrap,
+        max_level: args.max_level,
+        reaction,
+    };
     let evaluate = |weights: &std::path::Path, with_cv: bool| -> Result<Table> {
         let bar = Bar(count_bar(0, "{msg} [{bar:30}] {pos}/{len} scenes eta {eta}"));
         let table = Table::evaluate(weights, &scenes, split, &opts, with_cv, &bar)?;
@@ -145,7 +159,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             .chain(&args.against)
             .flat_map(|d| weight_notes(d).into_iter().map(move |(e, n)| serde_json::json!({"weights": d.join(e.name()), "note": n})))
             .collect();
-        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "max_level": args.max_level, "level_ratios": levels, "against_weights": args.against, "against": against, "notes": notes});
+        let doc = serde_json::json!({"reaction": opts.reaction, "split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "max_level": args.max_level, "level_ratios": levels, "against_weights": args.against, "against": against, "notes": notes});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())

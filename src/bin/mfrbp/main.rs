@@ -7,6 +7,7 @@ mod data;
 mod eval;
 mod import;
 mod predict;
+mod reactions;
 mod serve;
 mod simulate;
 mod train;
@@ -55,6 +56,9 @@ enum Command {
     Train(train::TrainArgs),
     /// Print the paper's Table 1 (RMSE in metres at 1..5 s, NLL, counts) on a split
     Eval(eval::EvalArgs),
+    /// The reaction benchmark: the others' predicted answers to scripted plans of the ego
+    /// (brake, lane change, speed up): collisions, responses, decelerations, propagation by level
+    EvalReactions(reactions::ReactionArgs),
     /// Predict a scene given as JSON (the JS API's types, metres) with the embedded weights; prints JSON
     Predict {
         /// Scene JSON file: { "agents": [{ "id", "history": [[x, y], ...], "lane"?, ... }] }
@@ -123,6 +127,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::FitCv { data, out } => data::fit_cv(&data, &out),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => eval::eval(&args),
+        Command::EvalReactions(args) => reactions::eval_reactions(&args),
         Command::Store { input, out, storage } => weights::store(&input, &out, storage),
         Command::Predict { scene, options } => predict::predict(&scene, &options),
         Command::ImportTorch(args) => import::import_torch(&args),

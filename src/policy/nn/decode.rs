@@ -92,6 +92,7 @@ impl Output {
                     lat_probs: Some([lat[i][0], lat[i][1], lat[i][2]]),
                     lon_probs: Some([lon[i][0], lon[i][1]]),
                     modes,
+                    reaction: None,
                 }
             })
             .collect())

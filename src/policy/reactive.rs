@@ -1,0 +1,458 @@
+//! Reactive: the step of a level that makes a learned prediction physical. A level-k agent's
+//! learned path (FC-CSP's most likely mode) is kept where it is safe; where it would close on
+//! a vehicle ahead faster than a driver would, its longitudinal motion is replaced by a
+//! car-following answer to that vehicle's level-(k-1) prediction: the Intelligent Driver
+//! Model's interaction term (Treiber, Hennecke & Helbing 2000, in the min form of IDM+,
+//! Schakel et al. 2010), braking bounded by what tyres give and its onset by a jerk limit.
+//! The lateral path is the learned one.
+//!
+//! A vehicle ahead is any other agent whose predicted footprint overlaps the agent's lane
+//! corridor (its learned lateral position, both widths) at that step, so a vehicle cutting in
+//! becomes a leader from the step it enters. Because the answer at level k reads the others'
+//! level-(k-1) predictions, a braking ego is answered by its follower at level 1, by the
+//! follower's follower at level 2, and so on: level-k reasoning's stop-and-go wave.
+//!
+//! No candle here: the wrapper runs any [`Policy`] and rewrites its means.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Gaussian, Policy, Prediction};
+use crate::error::{Error, Result};
+use crate::ngsim::samples::EMPTY;
+use crate::ngsim::{Agent, Scene};
+use crate::units::{DT_S, FUT_LEN, LANE_WIDTH_FT, M_PER_FT};
+
+/// A footprint's size where the data gives none (feet): a typical passenger car.
+pub const DEFAULT_LENGTH_FT: f32 = 15.0;
+pub const DEFAULT_WIDTH_FT: f32 = 6.0;
+
+/// An agent's length and width (feet), the defaults where unknown.
+pub fn footprint_ft(agent: &Agent) -> (f32, f32) {
+    let or = |v: f32, d: f32| if v > 0.0 { v } else { d };
+    (or(agent.length, DEFAULT_LENGTH_FT), or(agent.width, DEFAULT_WIDTH_FT))
+}
+
+/// Whether two footprints overlap: `a` and `b` are front-centre positions (NGSIM's convention,
+/// feet), with (length, width) sizes; the road-following frame makes them axis-aligned.
+pub fn footprints_overlap(a: [f32; 2], size_a: (f32, f32), b: [f32; 2], size_b: (f32, f32)) -> bool {
+    let lateral = (a[0] - b[0]).abs() < (size_a.1 + size_b.1) / 2.0;
+    let longitudinal = a[1] - size_a.0 < b[1] && b[1] - size_b.0 < a[1];
+    lateral && longitudinal
+}
+
+/// Every pair (a < b) of `paths` (per agent of `scene`, 25 points) whose footprints meet, with
+/// the first step (0-based) they do; pairs that overlap already now are left out (that is the
+/// data's, not a prediction's).
+pub fn overlaps(scene: &Scene, paths: &[Vec<[f32; 2]>]) -> Vec<(usize, usize, usize)> {
+    let sizes: Vec<(f32, f32)> = scene.agents.iter().map(footprint_ft).collect();
+    let mut out = Vec::new();
+    for a in 0..scene.len() {
+        for b in a + 1..scene.len() {
+            if footprints_overlap(scene.agents[a].position(), sizes[a], scene.agents[b].position(), sizes[b]) {
+                continue;
+            }
+            if let Some(k) = paths[a].iter().zip(&paths[b]).position(|(p, q)| footprints_overlap(*p, sizes[a], *q, sizes[b])) {
+                out.push((a, b, k));
+            }
+        }
+    }
+    out
+}
+
+/// The car-following law and its parameters (SI units). The defaults are the textbook
+/// highway values (Treiber & Kesting, "Traffic Flow Dynamics"), chosen by measurement among
+/// the variants the model card lists.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+pub struct ReactionConfig {
+    /// IDM's desired time gap T (s).
+    pub time_gap_s: f32,
+    /// IDM's minimum gap s0 (m), bumper to bumper.
+    pub min_gap_m: f32,
+    /// IDM's maximum acceleration a (m/s^2).
+    pub accel_mps2: f32,
+    /// IDM's comfortable deceleration b (m/s^2).
+    pub comfort_decel_mps2: f32,
+    /// What an answer may brake at most (m/s^2): emergency braking of a passenger car (tyres
+    /// give 8-10).
+    pub max_decel_mps2: f32,
+    /// How fast braking builds up (m/s^3).
+    pub max_jerk_mps3: f32,
+    /// The driver sees the vehicle ahead as it was this long ago (s); 0: at once.
+    pub reaction_s: f32,
+    /// A vehicle about to enter the corridor (its predicted footprint in it within this long,
+    /// s) is answered already: a driver sees a car drifting in before it is in.
+    pub anticipation_s: f32,
+    /// Use the driver's own current time gap to its leader as T where it is shorter (NGSIM's
+    /// drivers keep shorter gaps than the textbook's; their own gap is what they keep).
+    pub own_time_gap: bool,
+    /// How far ahead (m) another agent can be a leader; also how far a change reaches.
+    pub reach_ahead_m: f32,
+    /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
+    pub reach_behind_m: f32,
+}
+
+impl Default for ReactionConfig {
+    fn default() -> Self {
+        ReactionConfig {
+            time_gap_s: 1.0,
+            min_gap_m: 2.0,
+            accel_mps2: 1.0,
+            comfort_decel_mps2: 1.5,
+            max_decel_mps2: 8.0,
+            max_jerk_mps3: 20.0,
+            reaction_s: 0.0,
+            anticipation_s: 1.0,
+            own_time_gap: true,
+            reach_ahead_m: 150.0,
+            reach_behind_m: 30.0,
+        }
+    }
+}
+
+impl ReactionConfig {
+    /// An error naming the first parameter out of its physical range.
+    pub fn check(&self) -> Result<()> {
+        let checks: [(&str, f32, f32, f32); 10] = [
+            ("timeGapS", self.time_gap_s, 0.1, 5.0),
+            ("minGapM", self.min_gap_m, 0.0, 20.0),
+            ("accelMps2", self.accel_mps2, 0.1, 10.0),
+            ("comfortDecelMps2", self.comfort_decel_mps2, 0.1, 10.0),
+            ("maxDecelMps2", self.max_decel_mps2, 1.0, 15.0),
+            ("maxJerkMps3", self.max_jerk_mps3, 1.0, 1000.0),
+            ("reactionS", self.reaction_s, 0.0, 3.0),
+            ("anticipationS", self.anticipation_s, 0.0, 5.0),
+            ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
+            ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
+        ];
+        match checks.iter().find(|(_, v, lo, hi)| !(v.is_finite() && (lo..=hi).contains(&v))) {
+            Some((name, v, lo, hi)) => Err(Error::invalid(format!("reaction {name} = {v} is outside {lo} to {hi}"))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Why an agent's prediction differs from its learned one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Reaction {
+    /// The vehicle it answered (its id): the leader at the first constrained step.
+    pub to: u32,
+    /// The first step (0-based, t + 0.2 s is 0) whose position the answer moved.
+    pub from_step: usize,
+    /// Its strongest deceleration over the 5 s (m/s^2).
+    pub max_decel_mps2: f32,
+    /// How far back (m) its 5 s point is from the learned one.
+    pub shift_m: f32,
+}
+
+/// A policy whose predictions answer the vehicles ahead (see the module doc): `inner`'s
+/// prediction, made physical against the others' lower-level predictions.
+/// It keeps the inner policy's name: a prediction it changed says so in [`Prediction::reaction`].
+pub struct Reactive<'a> {
+    pub inner: &'a dyn Policy,
+    pub config: ReactionConfig,
+}
+
+impl<'a> Reactive<'a> {
+    pub fn new(inner: &'a dyn Policy, config: ReactionConfig) -> Result<Self> {
+        config.check()?;
+        Ok(Reactive { inner, config })
+    }
+}
+
+/// The agents that could lead agent `i` within the 5 s (by `config`'s reach).
+pub fn candidates(scene: &Scene, i: usize, config: &ReactionConfig) -> Vec<usize> {
+    let p = scene.agents[i].position();
+    let (ahead, behind) = (config.reach_ahead_m / M_PER_FT, config.reach_behind_m / M_PER_FT);
+    // Two lanes either side: both vehicles may change lanes toward each other.
+    let lateral = 2.0 * LANE_WIDTH_FT + DEFAULT_WIDTH_FT;
+    (0..scene.len())
+        .filter(|&j| {
+            let q = scene.agents[j].position();
+            j != i && (q[0] - p[0]).abs() <= lateral && (-behind..=ahead).contains(&(q[1] - p[1]))
+        })
+        .collect()
+}
+
+/// A path as positions at steps 0..=25 (0: now, then t + 0.2 s, ...).
+fn path(agent: &Agent, steps: &[Gaussian]) -> Vec<[f32; 2]> {
+    std::iter::once(agent.position()).chain(steps.iter().map(|g| g.mean)).collect()
+}
+
+/// A vehicle the follower may answer: its id, size and predicted path (steps 0..=25).
+struct Other {
+    id: u32,
+    size: (f32, f32),
+    path: Vec<[f32; 2]>,
+}
+
+/// What a follower does on a free road.
+#[derive(Clone, Copy)]
+enum Free {
+    /// Its learned path's longitudinal motion (the reactive policy).
+    Learned,
+    /// IDM's free-road term toward this desired speed (ft/s): the physical reference.
+    Idm { desired: f32 },
+}
+
+/// The follower's longitudinal positions (steps 0..=25) along `path` (steps 0..=25: its
+/// lateral positions, and under [`Free::Learned`] its desired longitudinal motion) when it
+/// answers the leaders among `others`. `speed0` is its current speed (ft/s).
+fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed0: f32, free: Free, others: &[Other]) -> (Vec<f32>, Option<Reaction>) {
+    let n = path.len();
+    let ft = 1.0 / M_PER_FT;
+    let (a_max, b_comf) = (config.accel_mps2 * ft, config.comfort_decel_mps2 * ft);
+    let (b_max, jerk) = (config.max_decel_mps2 * ft, config.max_jerk_mps3 * ft);
+    let s0 = config.min_gap_m * ft;
+    let delay = (config.reaction_s / DT_S).round() as usize;
+    let ahead = (config.anticipation_s / DT_S).round() as usize;
+    let learned_speed = |k: usize| if k == 0 { speed0 } else { (path[k][1] - path[k - 1][1]) / DT_S };
+    // The leader of a follower at y at step k: the nearest vehicle ahead in its corridor (gap
+    // bumper to bumper, its speed).
+    let leader = |k: usize, y: f32| -> Option<(usize, f32, f32)> {
+        others
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.path[k][1] > y && (k..=(k + ahead).min(n - 1)).any(|m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0))
+            .map(|(j, o)| (j, o.path[k][1] - o.size.0 - y, (o.path[k.max(1)][1] - o.path[k.max(1) - 1][1]) / DT_S))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    };
+    // The driver's own time gap, measured now to its current leader.
+    let own_gap = leader(0, path[0][1]).map(|(_, s, _)| (s - s0).max(0.0) / speed0.max(1.0));
+    let t_gap = match own_gap {
+        Some(g) if config.own_time_gap => config.time_gap_s.min(g),
+        _ => config.time_gap_s,
+    };
+    let mut y = vec![path[0][1]; n];
+    let mut v = vec![speed0; n];
+    let mut accel_prev = match free {
+        Free::Learned => (learned_speed(1) - speed0) / DT_S,
+        Free::Idm { .. } => 0.0,
+    };
+    let mut reaction: Option<Reaction> = None;
+    let mut max_decel = 0.0f32;
+    for k in 1..n {
+        let seen = (k - 1).saturating_sub(delay);
+        // IDM's interaction term, a_max (s*/s)^2, and the leader it answers.
+        let interaction = leader(seen, y[seen]).map(|(j, s, v_lead)| {
+            let dv = v[seen] - v_lead;
+            let s_star = s0 + (v[seen] * t_gap + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
+            (j, if s <= 0.0 { f32::INFINITY } else { a_max * (s_star / s).powi(2) })
+        });
+        let braking = |a: f32| a.max(-b_max).max(accel_prev - jerk * DT_S);
+        let (vk, answered) = match free {
+            Free::Learned => {
+                let v_free = learned_speed(k);
+                // After an answer, back to the learned speed no faster than IDM's acceleration (or
+                // the learned path's own, where higher); a path never answered is unchanged.
+                let a_learned = (v_free - learned_speed(k - 1)) / DT_S;
+                let v_recover = v_free.min(v[k - 1] + a_learned.max(a_max) * DT_S);
+                // IDM+ (the min form): the learned path is the free-road behaviour.
+                match interaction.map(|(j, int)| (j, (v[k - 1] + braking(a_max - int) * DT_S).max(0.0))) {
+                    Some((j, v_follow)) if v_follow < v_recover => (v_follow, Some(j)),
+                    _ => (v_recover, None),
+                }
+            }
+            Free::Idm { desired } => {
+                let a_free = a_max * (1.0 - (v[k - 1] / desired.max(1.0)).powi(4));
+                let a = braking(a_free - interaction.map_or(0.0, |(_, int)| int));
+                ((v[k - 1] + a * DT_S).max(0.0), interaction.filter(|(_, int)| *int > 0.0).map(|(j, _)| j))
+            }
+        };
+        if let (None, Some(j)) = (reaction, answered) {
+            reaction = Some(Reaction { to: others[j].id, from_step: k - 1, max_decel_mps2: 0.0, shift_m: 0.0 });
+        }
+        // Until the first answer a learned path is kept to the bit.
+        y[k] = match (free, reaction) {
+            (Free::Learned, None) => path[k][1],
+            _ => y[k - 1] + vk * DT_S,
+        };
+        v[k] = vk;
+        accel_prev = (vk - v[k - 1]) / DT_S;
+        max_decel = max_decel.max(-accel_prev * M_PER_FT);
+    }
+    if let Some(r) = reaction.as_mut() {
+        r.max_decel_mps2 = max_decel;
+        r.shift_m = (path[n - 1][1] - y[n - 1]) * M_PER_FT;
+    }
+    (y, reaction)
+}
+
+/// The others of agent `i` it may answer: its candidates with a prediction.
+fn leaders_of(scene: &Scene, i: usize, config: &ReactionConfig, others: &[Option<&Prediction>]) -> Vec<Other> {
+    candidates(scene, i, config)
+        .into_iter()
+        .filter_map(|j| {
+            let p = others[j]?;
+            (p.steps.len() == FUT_LEN).then(|| Other { id: scene.agents[j].id, size: footprint_ft(&scene.agents[j]), path: path(&scene.agents[j], &p.steps) })
+        })
+        .collect()
+}
+
+/// The physical reference: agent `i` driven by the Intelligent Driver Model alone (free-road
+/// term toward `desired_mps`, interaction with the leaders among the others' predictions
+/// `others`), its lane kept. 25 positions from t + 0.2 s (feet).
+pub fn idm_reference(config: &ReactionConfig, scene: &Scene, i: usize, others: &[Option<&Prediction>], desired_mps: f32) -> Vec<[f32; 2]> {
+    let agent = &scene.agents[i];
+    let speed0 = super::cv::velocity_per_step(&agent.hist)[1] / DT_S;
+    let p = agent.position();
+    let lane: Vec<[f32; 2]> = vec![p; FUT_LEN + 1];
+    let free = Free::Idm { desired: desired_mps / M_PER_FT };
+    let (y, _) = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(scene, i, config, others));
+    y[1..].iter().map(|&yk| [p[0], yk]).collect()
+}
+
+impl Reactive<'_> {
+    /// `pred` (of agent `i`) made to answer the others' predictions `others` (steps shifted
+    /// along the road, all modes too).
+    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, others: &[Option<&Prediction>]) {
+        let agent = &scene.agents[i];
+        let leaders = leaders_of(scene, i, &self.config, others);
+        if leaders.is_empty() || pred.steps.len() != FUT_LEN {
+            return;
+        }
+        let speed0 = super::cv::velocity_per_step(&agent.hist)[1] / DT_S;
+        let size = footprint_ft(agent);
+        let apply = |steps: &mut Vec<Gaussian>| {
+            let (y, r) = drive(&self.config, size, &path(agent, steps), speed0, Free::Learned, &leaders);
+            if r.is_some() {
+                for (g, &yk) in steps.iter_mut().zip(&y[1..]) {
+                    g.mean[1] = yk;
+                }
+            }
+            r
+        };
+        pred.reaction = apply(&mut pred.steps);
+        for m in &mut pred.modes {
+            apply(&mut m.steps);
+        }
+    }
+}
+
+impl Policy for Reactive<'_> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        let mut out = self.inner.predict(scene, targets, others)?;
+        for (&i, p) in targets.iter().zip(&mut out) {
+            self.react(scene, i, p, others);
+        }
+        Ok(out)
+    }
+
+    fn reads(&self, scene: &Scene, i: usize) -> Vec<usize> {
+        let mut r = self.inner.reads(scene, i);
+        r.extend(candidates(scene, i, &self.config));
+        r.sort_unstable();
+        r.dedup();
+        r
+    }
+}
+
+/// The neighbour grid of agent `i`: the agents a social policy reads.
+pub fn grid_neighbours(scene: &Scene, i: usize) -> Vec<usize> {
+    scene.grid(i).iter().filter(|&&n| n != EMPTY).map(|&n| n as usize).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn straight(y0: f32, v_ft: f32) -> Vec<[f32; 2]> {
+        (0..=FUT_LEN).map(|k| [6.0, y0 + v_ft * DT_S * k as f32]).collect()
+    }
+
+    fn stopping(y0: f32, v_ft: f32, decel_ft: f32) -> Vec<[f32; 2]> {
+        (0..=FUT_LEN)
+            .map(|k| {
+                let t = (k as f32 * DT_S).min(v_ft / decel_ft);
+                [6.0, y0 + v_ft * t - 0.5 * decel_ft * t * t]
+            })
+            .collect()
+    }
+
+    const CAR: (f32, f32) = (DEFAULT_LENGTH_FT, DEFAULT_WIDTH_FT);
+
+    #[test]
+    fn footprints_overlap_only_where_both_axes_do() {
+        assert!(footprints_overlap([0.0, 100.0], CAR, [0.0, 90.0], CAR), "10 ft apart, 15 ft long");
+        assert!(!footprints_overlap([0.0, 100.0], CAR, [0.0, 84.0], CAR), "16 ft apart");
+        assert!(!footprints_overlap([0.0, 100.0], CAR, [12.0, 100.0], CAR), "the next lane");
+        assert!(footprints_overlap([0.0, 100.0], CAR, [5.0, 100.0], CAR), "5 ft across, 6 ft wide");
+    }
+
+    #[test]
+    fn a_follower_stops_behind_a_braking_leader_within_the_tyres_limit() {
+        let v = 30.0 / M_PER_FT; // 30 m/s
+        for gap_m in [5.0f32, 15.0, 30.0, 50.0] {
+            let lead_y = gap_m / M_PER_FT + DEFAULT_LENGTH_FT;
+            let lead = Other { id: 1, size: CAR, path: stopping(lead_y, v, 6.0 / M_PER_FT) };
+            let learned = straight(0.0, v); // the learned path drives on
+            let (y, r) = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
+            let r = r.expect("it reacts");
+            assert_eq!(r.to, 1);
+            let lead_path = stopping(lead_y, v, 6.0 / M_PER_FT);
+            if gap_m >= 15.0 {
+                let hit = y.iter().zip(&lead_path).position(|(&yk, &b)| footprints_overlap([6.0, yk], CAR, b, CAR));
+                assert_eq!(hit, None, "gap {gap_m} m: overlap");
+            }
+            let decel: Vec<f32> = (2..y.len()).map(|k| -((y[k] - y[k - 1]) - (y[k - 1] - y[k - 2])) / (DT_S * DT_S) * M_PER_FT).collect();
+            assert!(decel.iter().all(|&d| d <= 8.0 + 1e-3), "gap {gap_m} m: braking beyond the limit: {decel:?}");
+            assert!((r.max_decel_mps2 - decel.iter().cloned().fold(0.0, f32::max)).abs() < 0.6);
+            assert!(y.windows(2).all(|w| w[1] >= w[0] - 1e-4), "never backwards");
+        }
+    }
+
+    #[test]
+    fn the_idm_reference_follows_a_stopping_leader_and_drives_free_without_one() {
+        let v = 25.0 / M_PER_FT;
+        let lead_y = 40.0 / M_PER_FT + DEFAULT_LENGTH_FT;
+        let lead = Other { id: 1, size: CAR, path: stopping(lead_y, v, 3.0 / M_PER_FT) };
+        let lane = vec![[6.0, 0.0]; FUT_LEN + 1];
+        let cfg = ReactionConfig::default();
+        let (y, r) = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[lead]);
+        assert_eq!(r.map(|r| r.to), Some(1));
+        let gap_m = (stopping(lead_y, v, 3.0 / M_PER_FT)[FUT_LEN][1] - DEFAULT_LENGTH_FT - y[FUT_LEN]) * M_PER_FT;
+        assert!((2.0..25.0).contains(&gap_m), "behind the slowing leader at a following gap: {gap_m} m");
+        assert!(y[FUT_LEN] - y[FUT_LEN - 1] < v * DT_S * 0.8, "and slower than it was");
+        let (free, none) = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[]);
+        assert!(none.is_none() && free[FUT_LEN] > v * 5.0, "accelerates toward its desired speed");
+    }
+
+    #[test]
+    fn a_safe_learned_path_is_kept_exactly() {
+        let v = 20.0 / M_PER_FT;
+        let lead = Other { id: 1, size: CAR, path: straight(400.0, v) };
+        let learned = stopping(0.0, v, 1.0 / M_PER_FT);
+        let (y, r) = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
+        assert!(r.is_none());
+        assert!(y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
+        // A vehicle in the next lane is nobody's leader.
+        let beside = Other { id: 2, size: CAR, path: straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect() };
+        assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).1.is_none());
+    }
+
+    #[test]
+    fn a_vehicle_cutting_in_is_answered_once_it_is_about_to_enter() {
+        let v = 25.0 / M_PER_FT;
+        // A slower car 20 m ahead moves from the next lane into ours over steps 5..10.
+        let cut: Vec<[f32; 2]> =
+            (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
+        let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[Other { id: 7, size: CAR, path: cut }]);
+        let r = r.expect("it answers the cut-in");
+        assert_eq!(r.to, 7);
+        // It is in the lane from step 8 (t + 1.8 s; half a lane across), seen 1 s before.
+        assert!((3..=4).contains(&r.from_step), "answered at step {}", r.from_step);
+        assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
+    }
+
+    #[test]
+    fn the_config_is_checked() {
+        assert!(ReactionConfig::default().check().is_ok());
+        let e = ReactionConfig { max_decel_mps2: f32::NAN, ..Default::default() }.check().unwrap_err().to_string();
+        assert!(e.contains("maxDecelMps2"), "{e}");
+    }
+}
