@@ -7,8 +7,9 @@
 //! The lateral path is the learned one.
 //!
 //! A vehicle ahead is any other agent whose predicted footprint overlaps the agent's lane
-//! corridor (its learned lateral position, both widths) at that step, so a vehicle cutting in
-//! becomes a leader from the step it enters. Because the answer at level k reads the others'
+//! corridor (its learned lateral position, both widths) at that step or within the
+//! anticipation time, so a vehicle cutting in is answered as it starts to move in; of the
+//! vehicles ahead, the one whose IDM term asks the most is answered. Because the answer at level k reads the others'
 //! level-(k-1) predictions, a braking ego is answered by its follower at level 1, by the
 //! follower's follower at level 2, and so on: level-k reasoning's stop-and-go wave.
 //!
@@ -102,7 +103,7 @@ impl Default for ReactionConfig {
             max_decel_mps2: 8.0,
             max_jerk_mps3: 20.0,
             reaction_s: 0.0,
-            anticipation_s: 1.0,
+            anticipation_s: 2.0,
             own_time_gap: true,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
@@ -208,18 +209,17 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     let delay = (config.reaction_s / DT_S).round() as usize;
     let ahead = (config.anticipation_s / DT_S).round() as usize;
     let learned_speed = |k: usize| if k == 0 { speed0 } else { (path[k][1] - path[k - 1][1]) / DT_S };
-    // The leader of a follower at y at step k: the nearest vehicle ahead in its corridor (gap
-    // bumper to bumper, its speed).
-    let leader = |k: usize, y: f32| -> Option<(usize, f32, f32)> {
+    // The vehicles ahead of a follower at y at step k, in its corridor then or within the
+    // anticipation: (index, gap bumper to bumper, speed).
+    let ahead_of = |k: usize, y: f32| {
         others
             .iter()
             .enumerate()
-            .filter(|(_, o)| o.path[k][1] > y && (k..=(k + ahead).min(n - 1)).any(|m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0))
-            .map(|(j, o)| (j, o.path[k][1] - o.size.0 - y, (o.path[k.max(1)][1] - o.path[k.max(1) - 1][1]) / DT_S))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .filter(move |(_, o)| o.path[k][1] > y && (k..=(k + ahead).min(n - 1)).any(|m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0))
+            .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, (o.path[k.max(1)][1] - o.path[k.max(1) - 1][1]) / DT_S))
     };
-    // The driver's own time gap, measured now to its current leader.
-    let own_gap = leader(0, path[0][1]).map(|(_, s, _)| (s - s0).max(0.0) / speed0.max(1.0));
+    // The driver's own time gap, measured now to the vehicle ahead.
+    let own_gap = ahead_of(0, path[0][1]).map(|(_, s, _)| s).min_by(f32::total_cmp).map(|s| (s - s0).max(0.0) / speed0.max(1.0));
     let t_gap = match own_gap {
         Some(g) if config.own_time_gap => config.time_gap_s.min(g),
         _ => config.time_gap_s,
@@ -234,12 +234,16 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     let mut max_decel = 0.0f32;
     for k in 1..n {
         let seen = (k - 1).saturating_sub(delay);
-        // IDM's interaction term, a_max (s*/s)^2, and the leader it answers.
-        let interaction = leader(seen, y[seen]).map(|(j, s, v_lead)| {
-            let dv = v[seen] - v_lead;
-            let s_star = s0 + (v[seen] * t_gap + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
-            (j, if s <= 0.0 { f32::INFINITY } else { a_max * (s_star / s).powi(2) })
-        });
+        // IDM's interaction term, a_max (s*/s)^2, against every vehicle ahead: the one that
+        // asks the most is answered. The nearest one alone would not do: a lower level's
+        // prediction of the car in between may drive through the one beyond it.
+        let interaction = ahead_of(seen, y[seen])
+            .map(|(j, s, v_lead)| {
+                let dv = v[seen] - v_lead;
+                let s_star = s0 + (v[seen] * t_gap + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
+                (j, if s <= 0.0 { f32::INFINITY } else { a_max * (s_star / s).powi(2) })
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1));
         let braking = |a: f32| a.max(-b_max).max(accel_prev - jerk * DT_S);
         let (vk, answered) = match free {
             Free::Learned => {

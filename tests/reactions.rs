@@ -1,0 +1,140 @@
+#![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
+//! The others' answers to the ego's plan: a queue behind a braking ego (made in code), the
+//! reactive step inside Algorithm 1, the reaction benchmark on it, and the incremental path.
+
+mod common;
+
+use common::cv_agent;
+use mfrbp::api::Models;
+use mfrbp::eval::reactions::{evaluate, ReactionOptions};
+use mfrbp::ngsim::{Agent, Scene};
+use mfrbp::policy::maneuver::{PlanSpec, Road};
+use mfrbp::policy::nn::{Experiment, WeightSet};
+use mfrbp::policy::reactive::{footprint_ft, footprints_overlap};
+use mfrbp::policy::{Cv, Policy, ReactionConfig, Reactive};
+use mfrbp::scheduler::{Configuration, Policies};
+use mfrbp::units::{FUT_LEN, M_PER_FT};
+
+/// The ego (id 1, at y = 300 ft) and four followers in lane 2, 12 m bumper to bumper, all at
+/// 20 m/s, with a car in each lane beside; the ego's recorded future holds its speed.
+fn queue() -> Scene {
+    let v = 20.0 / M_PER_FT * 0.2; // feet per 5 Hz step
+    let spacing = 12.0 / M_PER_FT + 15.0;
+    let mut agents: Vec<Agent> = (0..5).map(|k| cv_agent(1 + k, 2, [18.0, 300.0 - spacing * k as f32], [0.0, v])).collect();
+    agents.push(cv_agent(10, 1, [6.0, 280.0], [0.0, v]));
+    agents.push(cv_agent(11, 3, [30.0, 250.0], [0.0, v]));
+    agents[0].fut = (1..=FUT_LEN).map(|k| [18.0, 300.0 + v * k as f32]).collect();
+    Scene::new(0, agents).unwrap()
+}
+
+fn brake(scene: &Scene, mps2: f32) -> Vec<[f32; 2]> {
+    PlanSpec::Brake { mps2 }.points(&scene.agents[0], &Road::of_lane_ids(1, 3)).unwrap()
+}
+
+#[test]
+fn followers_stay_behind_a_braking_ego_and_each_level_carries_the_answer_one_vehicle_back() {
+    let scene = queue();
+    let m = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
+    let cv = Cv::default();
+    let reactive = Reactive::new(&m.fccsp, ReactionConfig::default()).unwrap();
+    let (learned, answered) = (Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp }, Policies { cv: &cv, csp: &m.csp, fccsp: &reactive as &dyn Policy });
+    let plan = brake(&scene, 6.0);
+    let run = |plan: &[[f32; 2]], p: Policies| {
+        Configuration::Planning { ego: 1, range_ft: 200.0 / M_PER_FT, max_level: 3, plan: plan.to_vec() }.predict(&scene, p).unwrap()
+    };
+    let (raw, out, recorded) = (run(&plan, learned), run(&plan, answered), run(&scene.agents[0].fut, answered));
+    let size = footprint_ft(&scene.agents[0]);
+    let meets = |path: Vec<[f32; 2]>, ahead: &[[f32; 2]]| path.iter().zip(ahead).any(|(p, q)| footprints_overlap(*p, size, *q, size));
+    // FC-CSP alone drives the first follower through the stopped ego.
+    assert!(meets(raw.agents[1].prediction().means().collect(), &plan), "the learned follower drives through: the test would not notice a fix");
+    let level = |a: usize, k: usize| -> Vec<[f32; 2]> { out.agents[a].predictions[k.min(out.agents[a].level)].means().collect() };
+    assert!(!meets(level(1, 1), &plan), "the first follower stays behind the ego from level 1");
+    let r = out.agents[1].predictions[1].reaction.expect("it says whom it answered");
+    assert_eq!(r.to, 1);
+    assert!(r.max_decel_mps2 <= 8.0 + 1e-3 && r.shift_m > 5.0, "{r:?}");
+    // Each follower's 5 s point, held back from where the recorded plan leaves it (m), per level.
+    let response = |a: usize, k: usize| {
+        (recorded.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1] - out.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1]) * M_PER_FT
+    };
+    assert!(response(1, 1) > 5.0, "the first follower answers at level 1: {} m", response(1, 1));
+    // Level 2 holds the second follower further back than level 1 (it answers the first's
+    // level-1 answer), level 3 the third further than level 2.
+    assert!(response(2, 2) > response(2, 1) + 0.5, "level 2 carries it to the second follower: {} then {} m", response(2, 1), response(2, 2));
+    assert!(response(3, 3) > response(3, 2) + 0.5, "level 3 to the third: {} then {} m", response(3, 2), response(3, 3));
+    for k in 1..=3 {
+        for a in 1..=k {
+            assert!(!meets(level(a, k), &level(a - 1, k - 1)), "level {k}: follower {a} stays behind the vehicle ahead's level-{} path", k - 1);
+        }
+    }
+    // The cars beside are nobody's followers: they do not answer.
+    assert!(out.agents[5].prediction().reaction.is_none() && out.agents[6].prediction().reaction.is_none());
+}
+
+#[test]
+fn the_benchmark_on_the_queue_counts_the_learned_collisions_and_none_of_the_reactive_ones() {
+    let scene = queue();
+    let m = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
+    let cv = Cv::default();
+    let opts = ReactionOptions { stride: 1, bootstrap: 50, ..ReactionOptions::default() };
+    let report = evaluate(&[scene], None, Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp }, &opts, &|| {}).unwrap();
+    assert_eq!(report.egos, 1, "only the ego has a recorded future");
+    let cell = |iv: &str, column: &str| report.cells[iv]["0-27 m"].iter().find(|c| c.column == column).unwrap().clone();
+    for iv in ["brake 3 m/s^2", "brake 6 m/s^2"] {
+        assert_eq!(cell(iv, "L1 learned").collision.value, 1.0, "{iv}");
+        assert_eq!(cell(iv, "CSP (level 0)").collision.value, 1.0, "{iv}");
+        for k in 1..=3 {
+            let c = cell(iv, &format!("L{k} reactive"));
+            assert_eq!((c.collision.value, c.recorded_collision), (0.0, 0.0), "{iv} L{k}");
+            assert!(c.response_m[1] > 5.0 && c.max_decel_median_mps2 <= 8.0 + 1e-3, "{iv} L{k}: {c:?}");
+        }
+        let (reactive, idm) = (cell(iv, "L1 reactive").response_m[1], cell(iv, "IDM reference").response_m[1]);
+        assert!(reactive > idm / 2.0 && reactive < 2.0 * idm, "{iv}: within a factor 2 of IDM's: {reactive} vs {idm}");
+        assert!(cell(iv, "L2 reactive").second_response_m.unwrap() > 0.5, "{iv}: propagation at level 2");
+    }
+}
+
+#[test]
+fn a_plan_session_with_the_reactive_step_equals_a_full_prediction_and_reaches_past_the_grid() {
+    use mfrbp::api::{AgentInput, Options, PlanInput, Predictor, SceneInput};
+    let scene = queue();
+    // The queue as the JS API's scene (metres).
+    let input = SceneInput {
+        agents: scene
+            .agents
+            .iter()
+            .map(|a| AgentInput {
+                id: a.id,
+                history: a.hist.iter().map(|p| [p[0] * M_PER_FT, p[1] * M_PER_FT]).collect(),
+                lane: Some(a.lane),
+                length: Some(a.length * M_PER_FT),
+                width: Some(a.width * M_PER_FT),
+                future: (!a.fut.is_empty()).then(|| a.fut.iter().map(|p| [p[0] * M_PER_FT, p[1] * M_PER_FT]).collect()),
+            })
+            .collect(),
+        frame: 0,
+        lanes: None,
+    };
+    let p = Predictor::embedded().unwrap();
+    let options = |plan: &str| -> Options {
+        serde_json::from_str(&format!(r#"{{"configuration":"planning","ego":1,"rangeM":200,"maxLevel":2,"allLevels":true,"plan":{plan}}}"#)).unwrap()
+    };
+    let mut session = p.prepare(&input, &options(r#"{"kind":"recorded"}"#)).unwrap();
+    let plan = r#"{"kind":"brake","accelMps2":6}"#;
+    let update = session.update_plan(&PlanInput::from_json(serde_json::from_str(plan).unwrap()).unwrap()).unwrap();
+    let full = p.predict(&input, &options(plan)).unwrap();
+    assert_eq!(serde_json::to_value(&update.agents).unwrap(), serde_json::to_value(&full).unwrap(), "the incremental path is exact");
+    // Followers 3 and 4 (39 and 66 m back) are outside the ego's grid (+-27 m) but answer it.
+    let mut level1 = update.recomputed[1].clone();
+    level1.sort_unstable();
+    assert!([2, 3, 4].iter().all(|id| level1.contains(id)), "{level1:?}");
+    // At level 2 the first two followers are consistent with what they answer.
+    for id in [1, 2, 3] {
+        let a = full.iter().find(|a| a.id == id).unwrap();
+        assert!(a.overlaps.iter().all(|o| o.with > 3), "agent {id}: {:?}", a.overlaps);
+    }
+    // Without the reactive step the follower drives into the ego, and the overlap is reported.
+    let learned: Options = serde_json::from_str(&format!(r#"{{"configuration":"planning","ego":1,"rangeM":200,"reactive":false,"plan":{plan}}}"#)).unwrap();
+    let raw = p.predict(&input, &learned).unwrap();
+    let follower = raw.iter().find(|a| a.id == 2).unwrap();
+    assert!(follower.overlaps.iter().any(|o| o.with == 1 && o.t_s > 0.0 && o.t_s <= 5.0), "{:?}", follower.overlaps);
+}
