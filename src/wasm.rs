@@ -64,6 +64,25 @@ export interface PredictOptions {
   allModes?: boolean;
   /** Include every level's prediction of each agent (`levels`). */
   allLevels?: boolean;
+  /** Levels above 0 answer the vehicles ahead as drivers do (IDM, bounded braking); false: FC-CSP as learned. Default true. */
+  reactive?: boolean;
+}
+/** Where the reactive step changed a prediction: whom it answered, from when, how hard. */
+export interface Reaction {
+  /** The id of the vehicle it answered. */
+  to: number;
+  /** From when (s after now) its path differs from the learned one. */
+  fromS: number;
+  maxDecelMps2: number;
+  /** How far back (m) its 5 s point is from the learned one. */
+  shiftM: number;
+}
+/** A predicted overlap of two agents' mean footprints (length x width). */
+export interface Overlap {
+  /** The other agent's id. */
+  with: number;
+  /** The first time (s after now) they meet. */
+  tS: number;
 }
 export interface ModePrediction {
   /** 0 keep lane, 1 left, 2 right. */
@@ -94,6 +113,12 @@ export interface AgentPrediction {
   extrapolated: boolean[] | null;
   /** With `allLevels`: the prediction at each level 0..=level. */
   levels: LevelPrediction[] | null;
+  /** Set where the reactive step changed this prediction. */
+  reaction: Reaction | null;
+  /** The agents whose predicted footprint this one's meets (pairs overlapping already now left out). */
+  overlaps: Overlap[];
+  /** The planning ego only: one line when the plan asks for more than the training data holds, else null. */
+  planNote: string | null;
 }
 export interface LevelPrediction {
   level: number;
@@ -102,6 +127,8 @@ export interface LevelPrediction {
   sigma: [number, number, number][];
   /** As AgentPrediction.shiftM, for this level. */
   shiftM: number | null;
+  /** As AgentPrediction.reaction, for this level. */
+  reaction: Reaction | null;
 }
 export interface PlanUpdate {
   /** Every predicted agent, as `predict` returns them for the new plan. */

@@ -50,10 +50,25 @@ fn stats_by_hand() {
     let s = Stats::of(&prepare(recording_of(&csv_of(&lines))));
     // Rows 30..=39 have a history; rows 38, 39 have no 5 Hz future point: 8 samples, none
     // with 25 points; vehicle 1 of max 1 is test.
+    // At a constant speed every one of its 40 - 20 one-second windows brakes at 0.
+    let mut decel_1s = vec![0; 151];
+    decel_1s[0] = 20;
     assert_eq!(
         s,
-        Stats { rows: 40, duplicate_rows: 0, vehicles: 1, frames: 40, tracks: 1, samples: [0, 0, 8], full_future: [0, 0, 0], lane_changes: 1, neighbours: 0 }
+        Stats {
+            rows: 40,
+            duplicate_rows: 0,
+            vehicles: 1,
+            frames: 40,
+            tracks: 1,
+            samples: [0, 0, 8],
+            full_future: [0, 0, 0],
+            lane_changes: 1,
+            neighbours: 0,
+            decel_1s
+        }
     );
+    assert_eq!(s.decel_quantile_mps2(0.99), Some(0.1));
 }
 
 #[test]
@@ -103,6 +118,9 @@ fn stats_on_the_shared_ngsim_files() {
     }
     // 68339 + 43476 + 128861 + 47852 + 10811 = 299339 rows; 142 + 316 + 231 + 67 + 13 = 769.
     assert_eq!(stats_row(&text, "all"), Some((299_339, 769)));
+    // The braking figure the library's plan note quotes is this data's.
+    let p99 = format!("99th percentile {:.1} m/s^2", mfrbp::policy::maneuver::DATA_DECEL_P99_MPS2);
+    assert!(text.contains(&p99), "DATA_DECEL_P99_MPS2 is not what stats prints ({p99}):\n{text}");
 }
 
 #[test]

@@ -164,6 +164,9 @@ pub struct AgentOutput {
     /// The other agents whose predicted mean footprint (length x width) this one's meets, with
     /// the first time it does (pairs overlapping already now are left out).
     pub overlaps: Vec<OverlapOutput>,
+    /// The planning ego only: one line when the plan brakes harder than the training data's
+    /// 99th percentile (see [`crate::policy::maneuver::plan_note`]).
+    pub plan_note: Option<String>,
 }
 
 /// Why a prediction differs from the learned one (see [`crate::policy::Reaction`]).
@@ -355,6 +358,9 @@ impl Include {
 fn outputs(out: &ScenePrediction, y0: f64, include: Include) -> Vec<AgentOutput> {
     let mut agents: Vec<AgentOutput> = out.agents.iter().zip(&out.roles).map(|(a, &role)| output(a, role, y0, include)).collect();
     let paths: Vec<Vec<[f32; 2]>> = out.agents.iter().map(|a| a.prediction().means().collect()).collect();
+    if let Some(e) = out.ego_at() {
+        agents[e].plan_note = crate::policy::maneuver::plan_note(&out.scene.agents[e], &paths[e]);
+    }
     for (a, b, k) in crate::policy::reactive::overlaps(&out.scene, &paths) {
         let t_s = (k + 1) as f32 * crate::units::DT_S;
         agents[a].overlaps.push(OverlapOutput { with: out.agents[b].id, t_s });
@@ -405,6 +411,7 @@ fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> Agen
         levels,
         reaction: p.reaction.map(Into::into),
         overlaps: Vec::new(),
+        plan_note: None,
     }
 }
 

@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use super::samples::{Prepared, Split, FUT_LEN};
+use crate::units::{FRAME_S, M_PER_FT};
 
 #[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct Stats {
@@ -20,6 +21,24 @@ pub struct Stats {
     pub lane_changes: usize,
     /// Sum of neighbours over samples (see `mean_neighbours`).
     pub neighbours: u64,
+    /// How hard the recorded vehicles brake: per 0.1 m/s^2 bin from 0, the 1 s windows (every
+    /// frame of every track) whose deceleration averaged over the window falls in it; the last
+    /// bin holds everything above. See [`Stats::decel_quantile_mps2`].
+    pub decel_1s: Vec<u64>,
+}
+
+/// Bins of [`Stats::decel_1s`]: 0.1 m/s^2 wide, up to 15 m/s^2.
+const DECEL_BINS: usize = 150;
+const DECEL_BIN_MPS2: f64 = 0.1;
+
+/// The decelerations (m/s^2, positive when braking) averaged over 1 s of a track: the mean
+/// speed of one second against the next, at every frame.
+pub fn decelerations_1s(y_ft: &[f32]) -> impl Iterator<Item = f64> + '_ {
+    let n = (1.0 / FRAME_S).round() as usize;
+    (0..y_ft.len().saturating_sub(2 * n)).map(move |i| {
+        let (a, b, c) = (f64::from(y_ft[i]), f64::from(y_ft[i + n]), f64::from(y_ft[i + 2 * n]));
+        ((b - a) - (c - b)) * f64::from(M_PER_FT)
+    })
 }
 
 impl Stats {
@@ -32,8 +51,12 @@ impl Stats {
             frames: r.frame_count(),
             tracks: r.tracks.len(),
             lane_changes: r.tracks.iter().map(|t| t.lane.windows(2).filter(|w| w[0] != w[1]).count()).sum(),
+            decel_1s: vec![0; DECEL_BINS + 1],
             ..Default::default()
         };
+        for d in r.tracks.iter().flat_map(|t| decelerations_1s(&t.y)) {
+            s.decel_1s[((d.max(0.0) / DECEL_BIN_MPS2) as usize).min(DECEL_BINS)] += 1;
+        }
         for (i, sample) in p.samples.iter().enumerate().filter(|(_, s)| s.fut_len > 0) {
             let k = Split::ALL.iter().position(|&x| x == sample.split).unwrap_or(0);
             s.samples[k] += 1;
@@ -55,6 +78,29 @@ impl Stats {
         }
         self.lane_changes += o.lane_changes;
         self.neighbours += o.neighbours;
+        self.decel_1s.resize(self.decel_1s.len().max(o.decel_1s.len()), 0);
+        self.decel_1s.iter_mut().zip(&o.decel_1s).for_each(|(a, b)| *a += b);
+    }
+
+    /// The q-quantile (0..1) of the 1 s decelerations (m/s^2, the upper edge of its bin; braking
+    /// only, so below the share of braking windows it is 0). None without windows.
+    pub fn decel_quantile_mps2(&self, q: f64) -> Option<f64> {
+        let total: u64 = self.decel_1s.iter().sum();
+        let want = (q * total as f64).ceil() as u64;
+        let mut seen = 0;
+        self.decel_1s
+            .iter()
+            .position(|&c| {
+                seen += c;
+                seen >= want.max(1)
+            })
+            .filter(|_| total > 0)
+            .map(|k| (k + 1) as f64 * DECEL_BIN_MPS2)
+    }
+
+    /// How many 1 s windows there are.
+    pub fn decel_windows(&self) -> u64 {
+        self.decel_1s.iter().sum()
     }
 
     pub fn total_samples(&self) -> usize {

@@ -21,6 +21,26 @@ pub const MAX_SPEED_MPS: f32 = 40.0;
 /// A plan's point may lie this far outside the road's outer lane edges (feet): a vehicle's
 /// centre that close to the edge line is still on the road, lanes' edges being estimates.
 pub const ROAD_MARGIN_FT: f32 = 3.0;
+/// The training data's 99th percentile of braking averaged over 1 s (m/s^2): what `mfrbp stats`
+/// prints for every file of `../shared/ngsim`, the shipped weights' data (a test checks it).
+/// A plan braking harder asks the networks for something they never saw.
+pub const DATA_DECEL_P99_MPS2: f32 = 2.0;
+
+/// One line when `points` (the plan from `ego`'s position) brake harder, averaged over 1 s,
+/// than the training data's 99th percentile; None otherwise.
+pub fn plan_note(ego: &Agent, points: &[[f32; 2]]) -> Option<String> {
+    let ys: Vec<f32> = std::iter::once(ego.position()[1]).chain(points.iter().map(|p| p[1])).collect();
+    let per_s = (1.0 / DT_S).round() as usize;
+    // Mean speed of one second against the next, at every step (the same measure as stats').
+    let strongest =
+        (0..ys.len().saturating_sub(2 * per_s)).map(|i| ((ys[i + per_s] - ys[i]) - (ys[i + 2 * per_s] - ys[i + per_s])) * M_PER_FT).fold(0.0f32, f32::max);
+    (strongest > DATA_DECEL_P99_MPS2).then(|| {
+        format!(
+            "This plan brakes at {strongest:.1} m/s^2 (over 1 s); 99% of the training data brakes at most {DATA_DECEL_P99_MPS2:.1}: the others' answers there come from the reactive step's car following, not from anything the networks saw."
+        )
+    })
+}
+
 /// Default duration of a lane change, seconds.
 pub const LANE_CHANGE_S: f32 = 4.0;
 /// Over how long the in-lane maneuvers (brake, speed up) settle on the lane centre, seconds.
@@ -313,6 +333,27 @@ mod tests {
         assert!((eval_poly(&c, 5.0) - 30.0).abs() < 1e-9);
         assert!((eval_poly(&c, 2.5) - 12.0).abs() < 1e-9);
         assert!((c[1] - 2.0).abs() < 1e-9 && c[2].abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_plan_braking_beyond_the_data_gets_a_note() {
+        let v = 20.0 / M_PER_FT * DT_S;
+        let ego = Agent {
+            id: 1,
+            lane: 1,
+            length: 15.0,
+            width: 6.0,
+            hist: std::array::from_fn(|k| [6.0, v * k as f32]),
+            fut: Vec::new(),
+            maneuver: None,
+            split: None,
+        };
+        let road = Road::of_lane_ids(1, 2);
+        let hard = PlanSpec::Brake { mps2: 6.0 }.points(&ego, &road).unwrap();
+        let note = plan_note(&ego, &hard).expect("6 m/s^2 is beyond the data");
+        assert!(note.contains("brakes at 6.0 m/s^2") && note.contains("at most 2.0"), "{note}");
+        assert_eq!(plan_note(&ego, &PlanSpec::Brake { mps2: 1.5 }.points(&ego, &road).unwrap()), None);
+        assert_eq!(plan_note(&ego, &PlanSpec::KeepLane { duration_s: 3.0 }.points(&ego, &road).unwrap()), None);
     }
 
     #[test]

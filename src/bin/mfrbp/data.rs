@@ -116,6 +116,12 @@ pub fn stats(args: &DataArgs, json: Option<&Path>) -> Result<()> {
         println!("duplicate (vehicle, frame) rows dropped: {dups}");
     }
     println!("samples: a full 3 s history and at least one future point; full = the whole 5 s future");
+    if let (Some(p99), Some(p999)) = (total.decel_quantile_mps2(0.99), total.decel_quantile_mps2(0.999)) {
+        println!(
+            "braking, averaged over 1 s ({} windows, every frame of every track): 99th percentile {p99:.1} m/s^2, 99.9th {p999:.1} m/s^2 (0.1 m/s^2 bins)",
+            total.decel_windows()
+        );
+    }
     if let Some(path) = json {
         std::fs::write(path, serde_json::to_string_pretty(&serde_json::json!({ "recordings": out, "total": total }))?)
             .with_context(|| format!("writing {}", path.display()))?;
