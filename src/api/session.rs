@@ -9,6 +9,7 @@ use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Inclu
 use crate::error::{Error, Result};
 use crate::policy::maneuver::Road;
 use crate::policy::memo::{Encodings, Memoised};
+use crate::policy::reactive::InnerMemo;
 use crate::policy::{Csp, Cv, FcCsp, Policy, ReactionConfig, Reactive};
 use crate::scheduler::{Policies, ScenePrediction};
 use std::cell::RefCell;
@@ -31,6 +32,8 @@ pub struct PlanSession {
     fccsp: FcCsp,
     /// FC-CSP's encodings of the scene's histories and of the predictions seen so far.
     encodings: RefCell<Encodings>,
+    /// FC-CSP's learned predictions before the reactive step, by what they read.
+    learned: InnerMemo,
     y0: f64,
     road: Road,
     ego: u32,
@@ -51,12 +54,13 @@ impl PlanSession {
         let (cv, csp, fccsp) = predictor.policies(options);
         let encodings = RefCell::new(Encodings::default());
         let memo = Memoised { net: &fccsp, memo: &encodings };
-        let reactive = Reactive::new(&memo, ReactionConfig::default())?;
+        let learned = InnerMemo::default();
+        let reactive = Reactive::with_memo(&memo, ReactionConfig::default(), &learned)?;
         let level_policy: &dyn Policy = if options.is_reactive() { &reactive } else { &memo };
         let prediction = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp: level_policy })?;
         let ego = options.ego.ok_or_else(|| Error::invalid("configuration \"planning\" needs an ego id"))?;
         let reactive = options.is_reactive();
-        Ok(PlanSession { cv, csp, fccsp, encodings, y0, road: c.road, ego, include: Include::of(options, c.planned), reactive, prediction })
+        Ok(PlanSession { cv, csp, fccsp, encodings, learned, y0, road: c.road, ego, include: Include::of(options, c.planned), reactive, prediction })
     }
 
     /// The current predictions (as [`Predictor::predict`] returns them).
@@ -71,7 +75,7 @@ impl PlanSession {
         let points = points_of(plan, &self.prediction.scene, self.ego, &self.road, self.y0)?;
         let planned = points.len();
         let memo = Memoised { net: &self.fccsp, memo: &self.encodings };
-        let reactive = Reactive::new(&memo, ReactionConfig::default())?;
+        let reactive = Reactive::with_memo(&memo, ReactionConfig::default(), &self.learned)?;
         let level_policy: &dyn Policy = if self.reactive { &reactive } else { &memo };
         let recomputed = self.prediction.replan(points, Policies { cv: &self.cv, csp: &self.csp, fccsp: level_policy })?;
         self.include.planned = Some(planned);

@@ -15,6 +15,9 @@
 //!
 //! No candle here: the wrapper runs any [`Policy`] and rewrites its means.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
+
 use serde::{Deserialize, Serialize};
 
 use super::{Gaussian, Policy, Prediction};
@@ -153,12 +156,57 @@ pub struct Reaction {
 pub struct Reactive<'a> {
     pub inner: &'a dyn Policy,
     pub config: ReactionConfig,
+    /// Inner predictions of one scene kept across calls (a plan session's): see [`InnerMemo`].
+    memo: Option<&'a InnerMemo>,
 }
+
+/// The inner policy's predictions of one scene's agents, keyed by the agent and the exact bits
+/// of the predictions the inner policy reads for it: a plan change reaches many agents through
+/// the reactive step alone (the ego ahead of them, outside their grid), whose learned
+/// prediction it does not change. Only for one scene: the key does not hold the histories.
+#[derive(Debug, Clone, Default)]
+pub struct InnerMemo(RefCell<HashMap<Vec<u32>, Prediction>>);
+
+/// Entries kept at most (a long plan-editing session adds some per plan).
+const MAX_MEMO: usize = 4096;
 
 impl<'a> Reactive<'a> {
     pub fn new(inner: &'a dyn Policy, config: ReactionConfig) -> Result<Self> {
         config.check()?;
-        Ok(Reactive { inner, config })
+        Ok(Reactive { inner, config, memo: None })
+    }
+
+    /// The same, reusing and filling `memo` (which must only ever see one scene).
+    pub fn with_memo(inner: &'a dyn Policy, config: ReactionConfig, memo: &'a InnerMemo) -> Result<Self> {
+        Ok(Reactive { memo: Some(memo), ..Reactive::new(inner, config)? })
+    }
+
+    /// The inner policy's predictions of `targets`, from the memo where it has them.
+    fn inner_predictions(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        let Some(memo) = self.memo else { return self.inner.predict(scene, targets, others) };
+        let key = |i: usize| -> Vec<u32> {
+            let mut k = vec![i as u32];
+            for j in self.inner.reads(scene, i) {
+                k.push(u32::MAX - j as u32); // separator and index
+                if let Some(p) = others[j] {
+                    k.extend(p.steps.iter().flat_map(|g| [g.mean[0].to_bits(), g.mean[1].to_bits()]));
+                }
+            }
+            k
+        };
+        let keys: Vec<Vec<u32>> = targets.iter().map(|&i| key(i)).collect();
+        let mut map = memo.0.borrow_mut();
+        if map.len() > MAX_MEMO {
+            map.clear();
+        }
+        let missing: Vec<usize> = (0..targets.len()).filter(|&t| !map.contains_key(&keys[t])).collect();
+        if !missing.is_empty() {
+            let picked: Vec<usize> = missing.iter().map(|&t| targets[t]).collect();
+            for (&t, p) in missing.iter().zip(self.inner.predict(scene, &picked, others)?) {
+                map.insert(keys[t].clone(), p);
+            }
+        }
+        Ok(keys.iter().map(|k| map[k].clone()).collect())
     }
 }
 
@@ -340,7 +388,7 @@ impl Policy for Reactive<'_> {
     }
 
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
-        let mut out = self.inner.predict(scene, targets, others)?;
+        let mut out = self.inner_predictions(scene, targets, others)?;
         for (&i, p) in targets.iter().zip(&mut out) {
             self.react(scene, i, p, others);
         }

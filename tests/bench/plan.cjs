@@ -17,7 +17,11 @@ const maxLevel = Number(levelArg || 1);
 const ranges = (rangesArg || "60,200").split(",").map(Number);
 const ego = Math.floor(scene.agents.length / 2);
 // The same plans as `mfrbp bench plan` (BENCH_PLANS in src/bin/mfrbp/bench.rs).
-const plans = [{ kind: "laneChange", direction: "left", durationS: 4 }, { kind: "brake", accelMps2: 3 }];
+// The k-th update's plan: none repeats, so no cache of an earlier plan serves it.
+const plan = (k) => {
+  const step = (k % 400) / 100;
+  return k % 2 === 0 ? { kind: "laneChange", direction: "left", durationS: 3 + step } : { kind: "brake", accelMps2: 2 + step };
+};
 const predictor = new Predictor();
 
 function percentile(sorted, p) {
@@ -37,13 +41,13 @@ function timed(f) {
 }
 
 for (const rangeM of ranges) {
-  const options = { configuration: "planning", ego, rangeM, maxLevel, plan: plans[0] };
+  const options = { configuration: "planning", ego, rangeM, maxLevel, plan: { kind: "laneChange", direction: "left", durationS: 4 } };
   let n = 0;
   const [full, fullP90] = timed(() => { n = predictor.predict(scene, options).length; });
   const session = predictor.prepare(scene, options);
   let recomputed = [];
   let k = 0;
-  const [update, updateP90] = timed(() => { k += 1; recomputed = session.updatePlan(plans[k % 2]).recomputed; });
+  const [update, updateP90] = timed(() => { k += 1; recomputed = session.updatePlan(plan(k)).recomputed; });
   const row = [
     `${label}: ${rangeM} m`.padEnd(34),
     String(n).padStart(6),

@@ -339,44 +339,59 @@ fn timed(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<(f64, f64)> {
     Ok((percentile(&times, 0.5), percentile(&times, 0.9)))
 }
 
-/// The plans a plan benchmark alternates between (the JS API's JSON): each update changes the plan.
-pub const BENCH_PLANS: [&str; 2] = [r#"{"kind":"laneChange","direction":"left","durationS":4}"#, r#"{"kind":"brake","accelMps2":3}"#];
+/// The plans a plan benchmark alternates between (the JS API's JSON): each update changes the
+/// plan, and none repeats (k-th update: a lane change over 3 + k/100 s, or braking at
+/// 2 + k/100 m/s^2), so that no cache of an earlier plan's predictions serves it.
+pub const BENCH_PLANS: [&str; 2] = [r#"{"kind":"laneChange","direction":"left","durationS":3+k/100}"#, r#"{"kind":"brake","accelMps2":2+k/100}"#];
+
+/// The k-th plan of a plan benchmark (see [`BENCH_PLANS`]).
+fn bench_plan(k: usize) -> Result<api::PlanInput> {
+    let step = (k % 400) as f32 / 100.0;
+    let json = if k % 2 == 0 { format!(r#"{{"kind":"laneChange","direction":"left","durationS":{}}}"#, 3.0 + step) } else { format!(r#"{{"kind":"brake","accelMps2":{}}}"#, 2.0 + step) };
+    Ok(api::PlanInput::from_json(serde_json::from_str(&json)?)?)
+}
 
 fn plan(agents: usize, runs: usize, max_level: usize, ranges: &[f32]) -> Result<()> {
     let scene = dense_scene(agents);
     let predictor = Predictor::embedded()?;
     let ego = agents as u32 / 2;
-    let plans: Vec<api::PlanInput> = BENCH_PLANS.iter().map(|p| Ok(api::PlanInput::from_json(serde_json::from_str(p)?)?)).collect::<Result<_>>()?;
     println!(
         "native (threads: RAYON_NUM_THREADS={}), planning-aware L{max_level}-MFRBP, {agents} agents, ego {ego}, {runs} runs; updates alternate {}",
         std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into()),
         BENCH_PLANS.join(" / ")
     );
     println!(
-        "{:<10} {:>8} {:>14} {:>11} {:>16} {:>13} {:>22}",
-        "range", "agents", "full median ms", "full p90 ms", "update median ms", "update p90 ms", "recomputed per level"
+        "{:<10} {:<9} {:>8} {:>14} {:>11} {:>16} {:>13} {:>22}",
+        "range", "levels", "agents", "full median ms", "full p90 ms", "update median ms", "update p90 ms", "recomputed per level"
     );
     for &range_m in ranges {
-        let options: Options = serde_json::from_str(&format!(
-            r#"{{"configuration":"planning","ego":{ego},"rangeM":{range_m},"maxLevel":{max_level},"plan":{}}}"#,
-            BENCH_PLANS[0]
-        ))?;
-        let mut n = 0;
-        let (full, full_p90) = timed(runs, || {
-            n = predictor.predict(&scene, &options)?.len();
-            Ok(())
-        })?;
-        let mut session = predictor.prepare(&scene, &options)?;
-        let mut recomputed = Vec::new();
-        let mut k = 0;
-        let (update, update_p90) = timed(runs, || {
-            k += 1;
-            recomputed = session.update_plan(&plans[k % 2])?.recomputed;
-            Ok(())
-        })?;
-        let per_level: Vec<String> = recomputed.iter().map(|l| l.len().to_string()).collect();
-        println!("{:<10} {n:>8} {full:>14.2} {full_p90:>11.2} {update:>16.2} {update_p90:>13.2} {:>22}", format!("{range_m} m"), per_level.join(" + "));
+        // The library's default (the reactive step) and FC-CSP as learned, side by side.
+        for reactive in [true, false] {
+            let options: Options = serde_json::from_str(&format!(
+                r#"{{"configuration":"planning","ego":{ego},"rangeM":{range_m},"maxLevel":{max_level},"reactive":{reactive},"plan":{{"kind":"laneChange","direction":"left","durationS":4}}}}"#
+            ))?;
+            let mut n = 0;
+            let (full, full_p90) = timed(runs, || {
+                n = predictor.predict(&scene, &options)?.len();
+                Ok(())
+            })?;
+            let mut session = predictor.prepare(&scene, &options)?;
+            let mut recomputed = Vec::new();
+            let mut k = 0;
+            let (update, update_p90) = timed(runs, || {
+                k += 1;
+                recomputed = session.update_plan(&bench_plan(k)?)?.recomputed;
+                Ok(())
+            })?;
+            let per_level: Vec<String> = recomputed.iter().map(|l| l.len().to_string()).collect();
+            let kind = if reactive { "reactive" } else { "learned" };
+            println!(
+                "{:<10} {kind:<9} {n:>8} {full:>14.2} {full_p90:>11.2} {update:>16.2} {update_p90:>13.2} {:>22}",
+                format!("{range_m} m"),
+                per_level.join(" + ")
+            );
+        }
     }
-    println!("(full: every agent in range at every level up to its own; recomputed per level: level 0 is the ego's plan)");
+    println!("(full: every agent in range at every level up to its own; recomputed per level: level 0 is the ego's plan; reactive: the library's default, learned: \"reactive\": false)");
     Ok(())
 }
