@@ -143,7 +143,8 @@ pub struct Cell {
     pub collision: Interval,
     /// The same under the recorded plan (a floor: NGSIM holds no collision).
     pub recorded_collision: f64,
-    /// Share of cases with any two predicted agents (the plan included) overlapping, pairs
+    /// Share of cases with any two predicted agents overlapping (the ego, planned, left out: its
+    /// plan's own overlaps are the collision rate's, or, speeding up, the plan's), pairs
     /// overlapping already now left out; and under the recorded plan.
     pub scene_overlap: f64,
     pub recorded_scene_overlap: f64,
@@ -210,6 +211,11 @@ fn leader(scene: &Scene, from: usize) -> Option<(usize, f32)> {
 fn meets(scene: &Scene, paths: &Paths, a: usize, b: usize) -> bool {
     let (sa, sb) = (footprint_ft(&scene.agents[a]), footprint_ft(&scene.agents[b]));
     paths[a].iter().zip(&paths[b]).any(|(p, q)| footprints_overlap(*p, sa, *q, sb))
+}
+
+/// Whether two predicted agents (the ego's plan is no prediction) meet.
+fn predicted_overlap(scene: &Scene, paths: &Paths, ego_at: usize) -> bool {
+    overlaps(scene, paths).iter().any(|&(a, b, _)| a != ego_at && b != ego_at)
 }
 
 /// The strongest deceleration (m/s^2) and jerk (m/s^3) of a path from `agent`'s position.
@@ -335,8 +341,8 @@ pub fn evaluate(scenes: &[Scene], split: Option<Split>, policies: Policies, opts
                         Outcome {
                             collided: meets(&sub, p, subject, ego_at),
                             recorded_collided: meets(&sub, r, subject, ego_at),
-                            scene_overlap: !overlaps(&sub, p).is_empty(),
-                            recorded_scene_overlap: !overlaps(&sub, r).is_empty(),
+                            scene_overlap: predicted_overlap(&sub, p, ego_at),
+                            recorded_scene_overlap: predicted_overlap(&sub, r, ego_at),
                             response_m: if iv == Intervention::SpeedUp { [None; 3] } else { [response(0), response(1), response(2)] },
                             max_decel_mps2,
                             max_jerk_mps3,
