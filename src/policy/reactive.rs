@@ -84,6 +84,9 @@ pub struct ReactionConfig {
     pub max_jerk_mps3: f32,
     /// The driver sees the vehicle ahead as it was this long ago (s); 0: at once.
     pub reaction_s: f32,
+    /// A learned path is answered only where it comes closer to a vehicle in its lane than the
+    /// minimum gap plus this time gap (s) of its speed; the others are kept as learned.
+    pub unsafe_gap_s: f32,
     /// A vehicle about to enter the corridor (its predicted footprint in it within this long,
     /// s) is answered already: a driver sees a car drifting in before it is in.
     pub anticipation_s: f32,
@@ -107,6 +110,7 @@ impl Default for ReactionConfig {
             max_jerk_mps3: 20.0,
             reaction_s: 0.0,
             anticipation_s: 2.0,
+            unsafe_gap_s: 0.0,
             own_time_gap: true,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
@@ -117,7 +121,7 @@ impl Default for ReactionConfig {
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 10] = [
+        let checks: [(&str, f32, f32, f32); 11] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -126,6 +130,7 @@ impl ReactionConfig {
             ("maxJerkMps3", self.max_jerk_mps3, 1.0, 1000.0),
             ("reactionS", self.reaction_s, 0.0, 3.0),
             ("anticipationS", self.anticipation_s, 0.0, 5.0),
+            ("unsafeGapS", self.unsafe_gap_s, 0.0, 5.0),
             ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
             ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
         ];
@@ -259,13 +264,23 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     let learned_speed = |k: usize| if k == 0 { speed0 } else { (path[k][1] - path[k - 1][1]) / DT_S };
     // The vehicles ahead of a follower at y at step k, in its corridor then or within the
     // anticipation: (index, gap bumper to bumper, speed).
-    let ahead_of = |k: usize, y: f32| {
+    let ahead_within = |k: usize, y: f32, ahead: usize| {
         others
             .iter()
             .enumerate()
             .filter(move |(_, o)| o.path[k][1] > y && (k..=(k + ahead).min(n - 1)).any(|m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0))
             .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, (o.path[k.max(1)][1] - o.path[k.max(1) - 1][1]) / DT_S))
     };
+    let ahead_of = |k: usize, y: f32| ahead_within(k, y, ahead);
+    // A learned path that keeps its distance from everything in its lane is kept: it is what
+    // the data taught. One that comes closer than the minimum gap plus `unsafe_gap_s` of
+    // its own speed is answered, from now on.
+    if let Free::Learned = free {
+        let unsafe_at = |k: usize| ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < s0 + learned_speed(k).max(0.0) * config.unsafe_gap_s);
+        if !(1..n).any(unsafe_at) {
+            return (path.iter().map(|p| p[1]).collect(), None);
+        }
+    }
     // The driver's own time gap, measured now to the vehicle ahead.
     let own_gap = ahead_of(0, path[0][1]).map(|(_, s, _)| s).min_by(f32::total_cmp).map(|s| (s - s0).max(0.0) / speed0.max(1.0));
     let t_gap = match own_gap {
@@ -482,6 +497,10 @@ mod tests {
         let (y, r) = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
         assert!(r.is_none());
         assert!(y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
+        // Following closely but never closer than the minimum gap is kept too: the data's.
+        let close = Other { id: 3, size: CAR, path: straight(3.0 / M_PER_FT + DEFAULT_LENGTH_FT, v) };
+        let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[close]);
+        assert!(r.is_none() && y.iter().zip(&straight(0.0, v)).all(|(a, b)| *a == b[1]), "a 3 m gap at an equal speed is kept");
         // A vehicle in the next lane is nobody's leader.
         let beside = Other { id: 2, size: CAR, path: straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect() };
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).1.is_none());
@@ -496,8 +515,15 @@ mod tests {
         let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[Other { id: 7, size: CAR, path: cut }]);
         let r = r.expect("it answers the cut-in");
         assert_eq!(r.to, 7);
-        // It is in the lane from step 8 (t + 1.8 s; half a lane across), seen 1 s before.
-        assert!((3..=4).contains(&r.from_step), "answered at step {}", r.from_step);
+        // It is in the lane from step 8 (t + 1.8 s; half a lane across), seen 2 s before:
+        // answered from the start.
+        assert_eq!(r.from_step, 0, "answered at step {}", r.from_step);
+        // Without the anticipation it is answered only once it is in.
+        let late = ReactionConfig { anticipation_s: 0.0, ..Default::default() };
+        let cut: Vec<[f32; 2]> =
+            (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
+        let (_, r) = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[Other { id: 7, size: CAR, path: cut }]);
+        assert!(r.unwrap().from_step >= 7);
         assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
     }
 

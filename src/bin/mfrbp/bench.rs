@@ -347,7 +347,11 @@ pub const BENCH_PLANS: [&str; 2] = [r#"{"kind":"laneChange","direction":"left","
 /// The k-th plan of a plan benchmark (see [`BENCH_PLANS`]).
 fn bench_plan(k: usize) -> Result<api::PlanInput> {
     let step = (k % 400) as f32 / 100.0;
-    let json = if k % 2 == 0 { format!(r#"{{"kind":"laneChange","direction":"left","durationS":{}}}"#, 3.0 + step) } else { format!(r#"{{"kind":"brake","accelMps2":{}}}"#, 2.0 + step) };
+    let json = if k % 2 == 0 {
+        format!(r#"{{"kind":"laneChange","direction":"left","durationS":{}}}"#, 3.0 + step)
+    } else {
+        format!(r#"{{"kind":"brake","accelMps2":{}}}"#, 2.0 + step)
+    };
     Ok(api::PlanInput::from_json(serde_json::from_str(&json)?)?)
 }
 
