@@ -58,7 +58,7 @@ window.mfrbpState = Object.freeze({
     const ch = currentChanges();
     return ch ? Object.fromEntries([...ch.moved].map(([id, m]) => [id, m.d5])) : {};
   },
-  /** What the road view's last draw placed (viewport px): level tags and paths, ghosts, the plan's handles and extension label. */
+  /** What the road view's last draw placed (viewport px): level tags and paths, ghosts, the plan's handles and extension label, the answers' arrows ({ from, to, level }), the overlaps' marks ({ a, b, tS, at }) and labels. */
   drawn() {
     const r = el.road.getBoundingClientRect();
     const at = (b) => (b ? { ...b, x: b.x + r.left, y: b.y + r.top } : null);
@@ -67,7 +67,13 @@ window.mfrbpState = Object.freeze({
       levelTags: d.levelTags.map(at), movedTags: (d.movedTags || []).map(at), levelPaths: copy(d.levelPaths), ghosts: d.ghosts.map((g) => ({ id: g.id })),
       handles: d.handles ? { end: at(d.handles.end), mid: at(d.handles.mid) } : null,
       extension: d.extension ? { from: d.extension.from, box: at(d.extension.box) } : null,
+      answers: copy(d.answers || []), overlaps: (d.overlaps || []).map((o) => ({ a: o.a, b: o.b, tS: o.tS, at: at(o.at) })), overlapTags: (d.overlapTags || []).map(at),
     };
+  },
+  /** Viewport (client) coordinates of a road point (metres: x lateral, y along the road) as drawn now. */
+  toScreen(x, y) {
+    const r = el.road.getBoundingClientRect();
+    return { x: r.left + view.sx(y), y: r.top + view.sy(x) };
   },
   /** The weights the worker runs: { key, kind ('embedded' | 'imported' | 'chosen'), label, summary, provenance }. */
   get weights() { return copy(state.weights); },

@@ -9,6 +9,7 @@ import { drawPath } from './paint.js';
 import { el, esc, fmt } from './dom.js';
 import { levelShift } from './levels.js';
 import { planText, planToken } from './plan.js';
+import { answerChains } from './reactions.js';
 
 /** A mean moved when some point of it moved more than this (metres). */
 export const MOVED_M = 0.05;
@@ -127,6 +128,13 @@ export function renderChangeLine() {
   if (sh && sh.n === 0) parts.push(`No agent is predicted at level ${k} here.`);
   else if (sh && sh.moved === 0) parts.push(`<b>Level ${k} changed nothing:</b> every level-${k} mean is within 1 cm of its level-${k - 1} mean at 5 s.`);
   else if (sh) parts.push(`<b>Level ${k} against level ${k - 1}</b> at 5 s: ${sh.moved} of ${sh.n} level-${k} agents moved, up to ${fmt(sh.max)} m (vehicle ${sh.id}).`);
+  // Who answered whom (the reactive step), per level: the longest chain of answers at each.
+  const chains = answerChains(last.predictions, k);
+  if (chains.length) {
+    const name = (id) => (id === state.ego ? `ego ${id}` : `${id}`);
+    const per = chains.map(({ level, chains: cs }) => `<span data-chain-level="${level}">L${level}: ${cs[0].map(name).join(' → ')}${cs.length > 1 ? ` (+${cs.length - 1} more)` : ''}</span>`);
+    parts.push(`<b>Who answers whom</b> (→: brakes for): ${per.join(' · ')}.`);
+  }
   const ch = currentChanges();
   if (ch) {
     const what = [];

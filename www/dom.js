@@ -17,7 +17,7 @@ export const el = {
   agentsBody: document.querySelector('#agents tbody'), agentsHead: document.querySelector('#agents thead'), agentsCount: $('agents-count'),
   planEditor: $('plan-editor'), planKinds: $('plan-kinds'), planParam: $('plan-param'), planParamLabel: $('plan-param-label'),
   weightsName: $('weights-name'), weightsFiles: $('weights-files'), weightsDir: $('weights-dir'), weightsEmbedded: $('weights-embedded'),
-  planValue: $('plan-value'), planValueOut: $('plan-value-out'), planMsg: $('plan-msg'), changeLine: $('change-line'), levels: $('levels'),
+  planValue: $('plan-value'), planValueOut: $('plan-value-out'), planMsg: $('plan-msg'), planNote: $('plan-note'), changeLine: $('change-line'), levels: $('levels'),
 };
 
 /** A number with `d` decimals, '–' where there is none. */

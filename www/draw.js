@@ -9,6 +9,7 @@ import { drawTruth, drawPrediction, drawModes, modeLabelItems, drawEndLabels } f
 import { colorOf, inkOn, drawLevels } from './levels.js';
 import { drawChanges, markMoved } from './changes.js';
 import { drawPlanExtras } from './plan-draw.js';
+import { drawOverlaps, drawAnswers } from './reactions.js';
 
 export const POLICY_LABELS = {
   CV: 'CV · level 0',
@@ -345,8 +346,9 @@ function drawScale(ctx, view) {
  * Draws the road view. `m` holds: index (ReplayIndex), cars (see cars.js: id, x, y, heading,
  * len, wid, status 'pred' | 'none' | 'out' | 'pending', pred, future, stale), egoCar,
  * rangeM, ranged (mfrbp or planning), planning, focusId, opts { showTruth, showPaths,
- * uncertainty, showModes, levels }, changes (changes.js) and planDrag. Returns what it
- * placed: { modeLabels, levelTags, levelPaths, ghosts, handles, extension }.
+ * uncertainty, showModes, levels }, changes (changes.js), planDrag and predictions (the
+ * shown prediction's agents, for their overlaps). Returns what it placed: { modeLabels,
+ * levelTags, levelPaths, ghosts, handles, extension, answers, overlaps, overlapTags }.
  */
 export function drawRoadView(ctx, view, m) {
   ctx.fillStyle = COLORS.offroad;
@@ -389,6 +391,9 @@ export function drawRoadView(ctx, view, m) {
   }
   drawAxes(ctx, view, m.index);
   for (const car of m.cars) drawCar(ctx, view, car, car.id === m.egoId, car === focus);
+  // The reactive step's answers (who answered whom) and the predicted overlaps, over the cars.
+  const answers = m.stale ? [] : drawAnswers(ctx, view, m.cars, m.opts.levels, m.focusId);
+  const overlaps = m.stale || !m.predictions ? { marks: [], labels: [] } : drawOverlaps(ctx, view, m.cars, m.predictions);
   // Tags above the ego and the focused vehicle.
   for (const car of [m.egoCar, focus]) {
     if (!car) continue;
@@ -402,12 +407,13 @@ export function drawRoadView(ctx, view, m) {
   const movedTags = m.changes && !m.stale ? markMoved(ctx, view, m.cars, m.changes, m.egoId) : [];
   // A single level (the ego's plan, a peripheral CV) needs no tag.
   const tags = levelTags.length > 1 ? levelTags : [];
-  const labels = drawEndLabels(ctx, view, [...modeLabelItems(modeEnds), ...tags, ...movedTags], GUTTER);
+  const labels = drawEndLabels(ctx, view, [...overlaps.labels, ...modeLabelItems(modeEnds), ...tags, ...movedTags], GUTTER);
   drawGutter(ctx, view, m.index, m.cars, m.egoId, focus);
   drawScale(ctx, view);
   return {
     modeLabels: labels.filter((b) => b.kind === 'mode'), levelTags: labels.filter((b) => b.kind === 'level'), movedTags: labels.filter((b) => b.kind === 'moved'),
     levelPaths, ghosts, handles: plan.handles, extension: plan.extension,
+    answers, overlaps: overlaps.marks, overlapTags: labels.filter((b) => b.kind === 'overlap'),
   };
 }
 

@@ -13,6 +13,7 @@ import { LAT_NAMES, policyBadge, highlightRows } from './table.js';
 import { levelLegend, colorOf } from './levels.js';
 import { planText } from './plan.js';
 import { renderChangeLine } from './changes.js';
+import { reactionText, overlapsText, overlapPairs, OVERLAP_COLOR } from './reactions.js';
 
 export { renderTable, highlightRows } from './table.js';
 
@@ -113,11 +114,16 @@ export function renderFocus() {
   // How far each level's 5 s point moved from the level below (the library's shiftM).
   const lv = car.pred && car.pred.levels && car.pred.levels.length > 1 ? car.pred.levels.filter((l) => l.level > 0) : null;
   const shifts = lv ? `<dt title="How far each level's 5 s point moved from the level below">Level shift</dt><dd data-shifts>${lv.map((l) => `L${l.level} ${fmt(l.shiftM, 2)} m`).join(' · ')}</dd>` : '';
+  // The reactive step: whom it answered (per level where the library gives each level) and the predicted overlaps.
+  const answered = car.pred ? (lv || [car.pred]).filter((l) => l.reaction) : [];
+  const answers = answered.length ? `<dt title="The reactive step: the vehicle ahead this prediction answered (car following), from when, how hard it brakes, how far back its 5 s point is from the learned one">Answers</dt><dd data-answers>${answered.map((l) => `${lv ? `L${l.level} ` : ''}${esc(reactionText(l.reaction, state.ego))}`).join('<br>')}</dd>` : '';
+  const ov = car.pred ? overlapsText(car.pred, state.ego) : '';
+  const overlaps = ov ? `<dt title="Predicted mean footprints (length × width) that meet this one's, and when first">Overlap</dt><dd class="overlap" data-overlaps>${esc(ov)}</dd>` : '';
   let html = `<div class="focus-head">${head.join('')}</div>
     <dl class="facts"><dt>Lane</dt><dd>${car.lane ?? '–'}</dd>
     <dt>Speed</dt><dd>${fmt(speed, 1)} m/s (${fmt(speed * 3.6, 0)} km/h)</dd>
     <dt>Size</dt><dd>${size}</dd>
-    <dt>Position</dt><dd>x ${fmt(car.x, 1)} m, y ${fmt(car.y, 1)} m</dd>${role}${shifts}</dl>`;
+    <dt>Position</dt><dd>x ${fmt(car.x, 1)} m, y ${fmt(car.y, 1)} m</dd>${role}${shifts}${answers}${overlaps}</dl>`;
   const p = car.pred;
   if (!p) {
     html += `<p class="note">${esc(statusText(car))}</p>`;
@@ -158,7 +164,10 @@ export function tooltipHtml(car) {
   } else {
     line2 = statusText(car);
   }
-  return `<b>Vehicle ${car.id}</b>${car.id === state.ego ? ' (ego)' : ''} <span class="sub">· lane ${car.lane ?? '–'} · ${speed.toFixed(1)} m/s</span><br>${esc(line2)}${car.predictable && car.id !== state.ego ? '<br><span class="sub">click: make it the ego</span>' : ''}`;
+  const more = [];
+  if (car.pred && car.pred.reaction) more.push(`<br><span class="answer">${esc(reactionText(car.pred.reaction, state.ego))}</span>`);
+  if (car.pred && car.pred.overlaps && car.pred.overlaps.length) more.push(`<br><span class="overlap">${esc(overlapsText(car.pred, state.ego))}</span>`);
+  return `<b>Vehicle ${car.id}</b>${car.id === state.ego ? ' (ego)' : ''} <span class="sub">· lane ${car.lane ?? '–'} · ${speed.toFixed(1)} m/s</span><br>${esc(line2)}${more.join('')}${car.predictable && car.id !== state.ego ? '<br><span class="sub">click: make it the ego</span>' : ''}`;
 }
 
 // ---------------------------------------------------------------- accuracy and performance
@@ -213,6 +222,14 @@ export function updatePerf() {
     const times = state.times[last.options.configuration].filter((t) => t.scene === state.sceneKey && (t.op === 'update') === (last.op === 'update')).slice(-20).map((t) => t.ms);
     const ms = last.ms < 10 ? fmt(last.ms, 1) : fmt(last.ms, 0);
     rows.push(['Time', `<strong>${ms} ms</strong> in the worker${last.op === 'update' ? ' (a plan update)' : ''}`]);
+    // The reactive step: how many answered a vehicle ahead, and every predicted overlap.
+    const answering = last.predictions.filter((p) => p.reaction).length;
+    rows.push(['Answers', answering ? `${answering} agent${answering === 1 ? '' : 's'} answer a vehicle ahead (car following; the arrows on the road)` : 'no agent answers a vehicle ahead (every learned prediction kept)']);
+    const pairs = overlapPairs(last.predictions);
+    const ego = (id) => (id === state.ego ? `ego ${id}` : `${id}`);
+    rows.push(['Overlaps', pairs.length
+      ? `<span class="overlap" data-overlaps="${pairs.length}">${pairs.length} predicted: ${pairs.slice(0, 6).map((o) => `${ego(o.a)} × ${ego(o.b)} at ${fmt(o.tS, 1)} s`).join(', ')}${pairs.length > 6 ? `, and ${pairs.length - 6} more` : ''}</span>`
+      : '<span data-overlaps="0">none predicted</span>']);
     if (last.recomputed) rows.push(['Recomputed', last.recomputed.map((ids, k) => `L${k}: ${ids.length}`).join(' · ') + ` of ${last.predictions.length} agents`]);
     rows.push(['Median', `${fmt(median(times), times.length && median(times) < 10 ? 1 : 0)} ms over the last ${times.length} ${last.op === 'update' ? 'plan update' : 'prediction'}${times.length === 1 ? '' : 's'} of this configuration and scene`]);
   } else if (last && last.notice) {
@@ -267,6 +284,8 @@ export function buildLegend() {
     ...levelLegend(),
     `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="13" y2="7" stroke="${COLORS.plan}" stroke-width="2.4"/><line x1="13" y1="7" x2="25" y2="7" stroke="${COLORS.plan}" stroke-width="2" stroke-dasharray="4 3"/></svg>plan past its record (extended)</span>`,
     `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="10" x2="25" y2="10" stroke="#777" stroke-width="1.5" stroke-dasharray="3 3"/><path d="M4 5 L22 5 M17 2 L22 5 L17 8" fill="none" stroke="#40474f" stroke-width="1.5"/></svg>before the last change, and where it moved</span>`,
+    `<span class="item"><svg viewBox="0 0 26 14"><path d="M2 11 Q13 1 23 10 M18.5 9.5 L23 10 L21.5 5.5" fill="none" stroke="#40474f" stroke-width="1.5"/></svg>answers (brakes for) the vehicle ahead</span>`,
+    `<span class="item"><svg viewBox="0 0 26 14"><rect x="1.5" y="3" width="10" height="8" fill="rgba(227,36,43,.28)" stroke="${OVERLAP_COLOR}" stroke-width="1.6"/><rect x="9" y="4" width="15" height="8" fill="rgba(227,36,43,.28)" stroke="${OVERLAP_COLOR}" stroke-width="1.6"/></svg>predicted overlap (footprints where they meet)</span>`,
     `<span class="item"><svg viewBox="0 0 26 14"><ellipse cx="13" cy="7" rx="11" ry="5.5" fill="none" stroke="#56B4E9" stroke-dasharray="2 2"/><ellipse cx="13" cy="7" rx="6" ry="3" fill="rgba(86,180,233,.35)" stroke="#56B4E9"/></svg>1σ / 2σ at 1…5 s</span>`,
     `<span class="item"><svg viewBox="0 0 26 14"><circle cx="13" cy="7" r="6" fill="none" stroke="#40474f" stroke-width="1.3"/><circle cx="13" cy="7" r="3" fill="none" stroke="#40474f" stroke-dasharray="2 1.5"/></svg>sensor range / full-fidelity region</span>`,
   ].join('');

@@ -103,7 +103,7 @@ export function endPlanDrag() {
   render();
 }
 
-/** The editor shows the state: shown in planning only, the plan's kind, its parameter, the message. */
+/** The editor shows the state: shown in planning only, the plan's kind, its parameter, the message, the library's note on the plan. */
 export function syncPlanEditor() {
   const on = state.configuration === 'planning';
   el.planEditor.hidden = !on;
@@ -121,6 +121,12 @@ export function syncPlanEditor() {
     el.planValue.value = String(plan[param.name]);
     el.planValueOut.textContent = `${plan[param.name]} ${param.unit}`;
   }
+  // The library's note on the shown plan (it brakes harder than the training data holds).
+  const last = shownPrediction();
+  const ego = last && !last.notice && last.plan ? last.byId.get(state.ego) : null;
+  const note = ego && ego.policy === 'plan' ? ego.planNote : null;
+  el.planNote.hidden = !note;
+  el.planNote.textContent = note ? note.replace(/m\/s\^2/g, 'm/s²') : '';
   const r = state.refusal;
   el.planMsg.dataset.kind = r ? 'refused' : 'hint';
   el.planMsg.innerHTML = r

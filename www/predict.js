@@ -292,6 +292,7 @@ function onRefusal(req, message) {
 }
 
 function onNewPrediction() {
+  syncPlanEditor(); // the library's note on the plan comes with its prediction
   renderTable();
   updatePanels();
   updateNotice();

@@ -3,13 +3,13 @@
 // and the tooltip. Its input handlers are wired in controls.js.
 
 import { el } from './dom.js';
-import { state, view, clamp, ranged, currentKey } from './state.js';
+import { state, view, clamp, ranged, currentKey, shownPrediction } from './state.js';
 import { refreshCars, shownCars } from './cars.js';
 import { drawRoadView, drawOverview } from './draw.js';
 import { renderFocus, highlightRows, tooltipHtml } from './panels.js';
 import { currentChanges } from './changes.js';
 
-const NOTHING_DRAWN = Object.freeze({ modeLabels: [], levelTags: [], movedTags: [], levelPaths: [], ghosts: [], handles: null, extension: null });
+const NOTHING_DRAWN = Object.freeze({ modeLabels: [], levelTags: [], movedTags: [], levelPaths: [], ghosts: [], handles: null, extension: null, answers: [], overlaps: [], overlapTags: [] });
 
 /** What the road view's input handlers share with the drawing. */
 export const pointer = {
@@ -76,6 +76,7 @@ function renderNow() {
     // lags the replay by a frame or a few).
     focusId, opts: state.opts, stale: !state.playing && !!state.last && state.last.key !== currentKey() && !state.planDrag,
     planning: state.configuration === 'planning', changes: currentChanges(), planDrag: state.planDrag, coarse: matchMedia('(pointer: coarse)').matches,
+    predictions: shownPrediction() && !shownPrediction().notice ? shownPrediction().predictions : null,
   };
   const ctx = el.road.getContext('2d');
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);

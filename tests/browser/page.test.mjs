@@ -622,6 +622,191 @@ test('planning: the extension of a short recorded plan is drawn dashed and label
   await egoWithFuture();
 });
 
+// ---------------------------------------------------------------- the reactive step on the page
+// The library answers a plan with a reactive step (IDM car following against the level below):
+// each agent's `reaction` (whom it answered) and `overlaps` (predicted footprints meeting), and
+// the ego's `planNote`. The page draws and says what it returned, no more.
+
+/** The ego (a table row, with a recorded future) whose hard braking the library has answered by the longest chain of followers at level 3. */
+async function egoWithFollowers(accel) {
+  const { scene, options, rows } = await page.evaluate(() => ({
+    scene: window.mfrbpState.lastScene, options: window.mfrbpState.lastOptions,
+    rows: [...document.querySelectorAll('#agents tbody tr[data-id]')].map((r) => ({ id: Number(r.dataset.id), left: window.mfrbpState.remainingFrames(Number(r.dataset.id)) })),
+  }));
+  let best = null;
+  for (const { id, left } of rows.filter((r) => r.left >= 50).slice(0, 40)) {
+    const want = predictor.predict(scene, { configuration: 'planning', ego: id, rangeM: options.rangeM, maxLevel: 3, allLevels: true, plan: { kind: 'brake', accelMps2: accel } });
+    const followers = want.filter((p) => p.reaction && p.reaction.to === id).length;
+    if (!followers) continue;
+    // How many vehicles back the answer travels by level 3: the longest chain of level-3 answers ending at the ego.
+    const to = new Map(want.filter((p) => p.reaction).map((p) => [p.id, p.reaction.to]));
+    const depth = (a, n = 0) => (a === id ? n : to.has(a) && n < 8 ? depth(to.get(a), n + 1) : -1);
+    const chain = Math.max(...want.map((p) => depth(p.id)));
+    if (!best || chain > best.chain || (chain === best.chain && left > best.left)) best = { id, chain, followers, left };
+  }
+  assert.ok(best, `some agent of the scene, braking at ${accel} m/s², is answered by a follower`);
+  console.log(`# brake ${accel} m/s²: ego ${best.id}, ${best.followers} follower(s) answer it, the answer travels ${best.chain} vehicle(s) back at level 3`);
+  await page.click(`#agents tbody tr[data-id="${best.id}"]`);
+  await page.waitForFunction((i) => window.mfrbpState.ego === i, best.id);
+  await settled();
+  return best;
+}
+
+const reactionLine = (r, ego) => `answers ${r.to === ego ? `ego ${r.to}` : r.to} from ${r.fromS.toFixed(1)} s, brakes ${r.maxDecelMps2.toFixed(1)} m/s², ${r.shiftM.toFixed(1)} m back`;
+
+test('planning: a hard-braking ego is answered (its followers slow, no overlap with them, the plan note); at level 3 the chain of answers is drawn', async () => {
+  await page.click('#config button[data-config="planning"]');
+  await page.waitForFunction(() => window.mfrbpState.configuration === 'planning');
+  await page.click('#plan-kinds [data-plan="recorded"]');
+  await settled();
+  const accel = 8; // the strongest braking the page offers (plan.js: 0.5 to 8 m/s²; checked below)
+  const { id: ego } = await egoWithFollowers(accel);
+  await page.selectOption('#max-level', '3');
+  await page.waitForFunction(() => window.mfrbpState.maxLevel === 3);
+  await settled();
+  await page.mouse.move(5, 5);
+  // Under the recorded plan.
+  const recorded = (await checkAgainstLibrary()).want;
+  assert.deepEqual((await page.evaluate(() => window.mfrbpState.lastOptions)).plan, { kind: 'recorded' });
+  const recNote = recorded.find((p) => p.id === ego).planNote;
+  assert.equal(await page.locator('#plan-note').isVisible(), recNote !== null, `the plan note is shown exactly when the library gives one (recorded: ${recNote})`);
+  await stageShot('29a-brake-before-road');
+
+  // Braking at 8 m/s² (the slider's maximum).
+  await page.click('#plan-kinds [data-plan="brake"]');
+  await settled();
+  assert.equal(await page.getAttribute('#plan-value', 'max'), String(accel), `the page offers braking up to ${accel} m/s²`);
+  await page.fill('#plan-value', String(accel));
+  await page.waitForFunction((a) => window.mfrbpState.plan.accelMps2 === a, accel);
+  await settled();
+  await page.mouse.move(5, 5);
+  await page.waitForTimeout(150);
+  const { options, want } = await checkAgainstLibrary();
+  assert.deepEqual(options.plan, { kind: 'brake', accelMps2: accel });
+  const egoP = want.find((p) => p.id === ego);
+  const followers = want.filter((p) => p.reaction && p.reaction.to === ego);
+  assert.ok(followers.length >= 1, 'a follower answers the braking ego');
+  const rec = new Map(recorded.map((p) => [p.id, p]));
+  for (const f of followers) {
+    const back = rec.get(f.id).mean[24][1] - f.mean[24][1];
+    assert.ok(back > 1, `follower ${f.id} slows: its 5 s point is ${back.toFixed(1)} m further back than under the recorded plan`);
+    assert.ok(f.reaction.maxDecelMps2 > 0 && f.reaction.shiftM > 0, `follower ${f.id} brakes (${f.reaction.maxDecelMps2} m/s²)`);
+  }
+  // The drawing: an arrow from each follower to the ego, the same overlaps as the library, none between the ego and a follower.
+  let d = await drawn();
+  for (const f of followers) assert.ok(d.answers.some((a) => a.from === f.id && a.to === ego), `an arrow from follower ${f.id} to the ego`);
+  const libPairs = want.flatMap((p) => p.overlaps.filter((o) => p.id < o.with).map((o) => `${p.id}×${o.with}@${o.tS.toFixed(1)}`)).sort();
+  assert.deepEqual(d.overlaps.map((o) => `${o.a}×${o.b}@${o.tS.toFixed(1)}`).sort(), libPairs, 'the overlaps drawn are the library\'s');
+  const fIds = new Set(followers.map((f) => f.id));
+  const egoFollowerMarks = d.overlaps.filter((o) => (o.a === ego && fIds.has(o.b)) || (o.b === ego && fIds.has(o.a)));
+  assert.deepEqual(egoFollowerMarks, [], 'no overlap marker between the braking ego and a follower');
+  assert.deepEqual(egoP.overlaps.filter((o) => fIds.has(o.with)), [], 'and the library predicts none');
+  // The plan note, near the plan editor.
+  assert.ok(egoP.planNote, 'the library notes a plan braking harder than the training data');
+  assert.ok(await page.locator('#plan-note').isVisible(), 'the plan note is shown');
+  assert.equal(await page.textContent('#plan-note'), egoP.planNote.replace(/m\/s\^2/g, 'm/s²'));
+  assert.ok(await page.locator('#plan-editor #plan-note').isVisible(), 'in the plan editor');
+  // The card lists the answers and the overlaps.
+  const perf = await page.textContent('#perf');
+  assert.match(perf, new RegExp(`Answers${want.filter((p) => p.reaction).length} agents? answer a vehicle ahead`), perf);
+  assert.match(perf, libPairs.length ? new RegExp(`Overlaps${libPairs.length} predicted`) : /Overlapsnone predicted/, perf);
+  // The tooltip of a follower on screen says whom it answered, how hard, how far back.
+  const onScreen = new Set(await page.evaluate(() => window.mfrbpState.visibleIds()));
+  const f0 = followers.find((f) => onScreen.has(f.id));
+  assert.ok(f0, 'a follower is on screen');
+  const at = await page.evaluate((i) => window.mfrbpState.screenOf(i), f0.id);
+  await page.mouse.move(at.x, at.y);
+  await page.waitForSelector('#tooltip:not([hidden])');
+  assert.ok((await page.textContent('#tooltip')).includes(reactionLine(f0.reaction, ego)), `the tooltip: ${await page.textContent('#tooltip')}`);
+  // Its card gives the answer per level.
+  const card = await page.textContent('#focus-body');
+  for (const lv of f0.levels.filter((l) => l.reaction)) assert.ok(card.includes(`L${lv.level} ${reactionLine(lv.reaction, ego)}`), `the card gives level ${lv.level}'s answer: ${card}`);
+  await stageShot('29b-brake-hover-follower');
+  await page.mouse.move(5, 5);
+
+  // Every level's answers on the levels view's "all": one arrow per level per answering agent, as the library says.
+  await page.selectOption('#levels', 'all');
+  await page.waitForTimeout(150);
+  d = await drawn();
+  const libAnswers = want.flatMap((p) => (p.levels || []).filter((l) => l.reaction).map((l) => `${p.id}→${l.reaction.to}@L${l.level}`)).sort();
+  assert.deepEqual(d.answers.map((a) => `${a.from}→${a.to}@L${a.level}`).sort(), libAnswers, 'an arrow per level for each answer the library gives');
+  // The line under the road: who answers whom per level, each link one of the library's answers at that level.
+  const chains = await page.$$eval('#change-line [data-chain-level]', (ss) => ss.map((s) => ({ level: Number(s.dataset.chainLevel), text: s.textContent })));
+  const levelsWithAnswers = [...new Set(want.flatMap((p) => (p.levels || []).filter((l) => l.reaction).map((l) => l.level)))].sort();
+  assert.deepEqual(chains.map((c) => c.level), levelsWithAnswers, `the line names the answers of each level: ${await page.textContent('#change-line')}`);
+  for (const { level, text } of chains) {
+    const ids = text.replace(/^L\d+: /, '').replace(/ \(\+\d+ more\)$/, '').split(' → ').map((s) => Number(s.replace('ego ', '')));
+    assert.ok(ids.length >= 2, text);
+    for (let k = 0; k + 1 < ids.length; k++) {
+      const lv = want.find((p) => p.id === ids[k]).levels.find((l) => l.level === level);
+      assert.equal(lv.reaction.to, ids[k + 1], `at level ${level}, ${ids[k]} answers ${ids[k + 1]} (${text})`);
+    }
+  }
+  console.log(`# who answers whom: ${chains.map((c) => c.text).join(' · ')}`);
+  await stageShot('29c-brake-levels-all');
+  await shot('29d-brake-page');
+  await page.locator('#plan-editor').screenshot({ path: path.join(SHOTS, '29e-plan-note.png') });
+  await page.selectOption('#levels', 'focus');
+});
+
+test('planning: a plan dragged into the vehicle ahead shows the predicted overlap, on the road and in the cards', async () => {
+  await page.selectOption('#max-level', '1');
+  await page.waitForFunction(() => window.mfrbpState.maxLevel === 1);
+  await page.click('#plan-kinds [data-plan="keepLane"]');
+  await settled();
+  await page.mouse.move(5, 5);
+  await page.waitForTimeout(150);
+  const { scene, options, want } = await checkAgainstLibrary();
+  const ego = options.ego;
+  const me = scene.agents.find((a) => a.id === ego);
+  const now = (a) => a.history[a.history.length - 1];
+  // The vehicle ahead: the nearest predicted agent in the ego's lane in front of it.
+  const ahead = scene.agents.filter((a) => a.id !== ego && a.lane === me.lane && now(a)[1] > now(me)[1] && want.some((p) => p.id === a.id))
+    .sort((a, b) => now(a)[1] - now(b)[1])[0];
+  assert.ok(ahead, `a predicted vehicle ahead of ego ${ego} in its lane`);
+  const leader = want.find((p) => p.id === ahead.id);
+  // The plan's end dragged into the middle of the leader's predicted footprint at 5 s.
+  const [lx, ly] = leader.mean[24];
+  const target = await page.evaluate(([x, y]) => window.mfrbpState.toScreen(x, y), [lx, ly - (ahead.length || 4.5) / 2]);
+  const road = await page.locator('#road').boundingBox();
+  assert.ok(target.x > road.x && target.x < road.x + road.width && target.y > road.y && target.y < road.y + road.height, 'the leader\'s 5 s point is on the canvas');
+  const h = (await drawn()).handles;
+  await page.mouse.move(h.end.x, h.end.y);
+  await page.mouse.down();
+  for (let k = 1; k <= 10; k++) await page.mouse.move(h.end.x + ((target.x - h.end.x) * k) / 10, h.end.y + ((target.y - h.end.y) * k) / 10, { steps: 2 });
+  await page.mouse.up();
+  await settled();
+  await page.mouse.move(5, 5);
+  await page.waitForTimeout(150);
+  assert.equal((await page.evaluate(() => window.mfrbpState.plan)).kind, 'drag');
+  const after = await checkAgainstLibrary();
+  const egoP = after.want.find((p) => p.id === ego);
+  const withLeader = egoP.overlaps.find((o) => o.with === ahead.id);
+  assert.ok(withLeader, `the library predicts the ego's plan to meet vehicle ${ahead.id} (ego's overlaps: ${JSON.stringify(egoP.overlaps)})`);
+  const d = await drawn();
+  const [a, b] = [ego, ahead.id].sort((x, y) => x - y);
+  const mark = d.overlaps.find((o) => o.a === a && o.b === b);
+  assert.ok(mark, `an overlap marker between the ego and ${ahead.id}`);
+  assert.ok(Math.abs(mark.tS - withLeader.tS) < 1e-6);
+  const tag = d.overlapTags.find((t) => t.text === `${a} × ${b} overlap at ${withLeader.tS.toFixed(1)} s`);
+  assert.ok(tag, `labelled with the time (${d.overlapTags.map((t) => t.text)})`);
+  assert.ok(tag.x > road.x && tag.x < road.x + road.width, 'the label is on the canvas');
+  const egoName = (i) => (i === ego ? `ego ${i}` : `${i}`);
+  assert.ok((await page.textContent('#perf')).includes(`${egoName(a)} × ${egoName(b)} at ${withLeader.tS.toFixed(1)} s`), 'the prediction card lists it');
+  assert.ok((await page.textContent('#focus-body')).includes(`${ahead.id} at ${withLeader.tS.toFixed(1)} s`), 'the ego\'s card names it');
+  await stageShot('30-overlap-road');
+  await shot('30b-overlap-page');
+  // Back to the recorded plan: the overlap goes with the plan that made it.
+  await page.click('#plan-kinds [data-plan="recorded"]');
+  await settled();
+  const back = await checkAgainstLibrary();
+  const still = back.want.find((p) => p.id === ego).overlaps.some((o) => o.with === ahead.id);
+  assert.equal((await drawn()).overlaps.some((o) => o.a === a && o.b === b), still, 'the marker follows the library\'s answer for the new plan');
+  await page.click('#config button[data-config="mfrbp"]');
+  await settled();
+  await egoWithFuture();
+});
+
 test('the timeline, the step keys and play/pause move the replay', async () => {
   const s0 = await state();
   const frames = await page.evaluate(() => window.mfrbpState.frames);
