@@ -129,7 +129,7 @@ export function renderChangeLine() {
   else if (sh && sh.moved === 0) parts.push(`<b>Level ${k} changed nothing:</b> every level-${k} mean is within 1 cm of its level-${k - 1} mean at 5 s.`);
   else if (sh) parts.push(`<b>Level ${k} against level ${k - 1}</b> at 5 s: ${sh.moved} of ${sh.n} level-${k} agents moved, up to ${fmt(sh.max)} m (vehicle ${sh.id}).`);
   // Who answered whom (the reactive step), per level: the longest chain of answers at each.
-  const chains = answerChains(last.predictions, k);
+  const chains = answerChains(last.predictions, k, state.ego);
   if (chains.length) {
     const name = (id) => (id === state.ego ? `ego ${id}` : `${id}`);
     const per = chains.map(({ level, chains: cs }) => `<span data-chain-level="${level}">L${level}: ${cs[0].map(name).join(' → ')}${cs.length > 1 ? ` (+${cs.length - 1} more)` : ''}</span>`);

@@ -117,7 +117,7 @@ export function renderFocus() {
   // The reactive step: whom it answered (per level where the library gives each level) and the predicted overlaps.
   const answered = car.pred ? (lv || [car.pred]).filter((l) => l.reaction) : [];
   const answers = answered.length ? `<dt title="The reactive step: the vehicle ahead this prediction answered (car following), from when, how hard it brakes, how far back its 5 s point is from the learned one">Answers</dt><dd data-answers>${answered.map((l) => `${lv ? `L${l.level} ` : ''}${esc(reactionText(l.reaction, state.ego))}`).join('<br>')}</dd>` : '';
-  const ov = car.pred ? overlapsText(car.pred, state.ego) : '';
+  const ov = car.pred ? overlapsText(car.pred, state.ego, 'with') : '';
   const overlaps = ov ? `<dt title="Predicted mean footprints (length × width) that meet this one's, and when first">Overlap</dt><dd class="overlap" data-overlaps>${esc(ov)}</dd>` : '';
   let html = `<div class="focus-head">${head.join('')}</div>
     <dl class="facts"><dt>Lane</dt><dd>${car.lane ?? '–'}</dd>

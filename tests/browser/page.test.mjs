@@ -627,40 +627,65 @@ test('planning: the extension of a short recorded plan is drawn dashed and label
 // each agent's `reaction` (whom it answered) and `overlaps` (predicted footprints meeting), and
 // the ego's `planNote`. The page draws and says what it returned, no more.
 
-/** The ego (a table row, with a recorded future) whose hard braking the library has answered by the longest chain of followers at level 3. */
+/**
+ * The ego (a table row, with a recorded future) whose braking at `accel` its nearest follower
+ * in the lane (within 40 m) answers, per the library at level 3; of those, the one whose answer
+ * travels furthest back (a chain of answers ending at the ego), then the longest track.
+ * Made the ego; returns { id, follower, chain }.
+ */
 async function egoWithFollowers(accel) {
   const { scene, options, rows } = await page.evaluate(() => ({
     scene: window.mfrbpState.lastScene, options: window.mfrbpState.lastOptions,
     rows: [...document.querySelectorAll('#agents tbody tr[data-id]')].map((r) => ({ id: Number(r.dataset.id), left: window.mfrbpState.remainingFrames(Number(r.dataset.id)) })),
   }));
-  let best = null;
-  for (const { id, left } of rows.filter((r) => r.left >= 50).slice(0, 40)) {
+  const now = (a) => a.history[a.history.length - 1];
+  let best = null, tried = 0;
+  for (const { id, left } of rows.filter((r) => r.left >= 50)) {
+    const me = scene.agents.find((a) => a.id === id);
+    const behind = scene.agents.filter((a) => a.id !== id && a.lane === me.lane && now(a)[1] < now(me)[1]).sort((a, b) => now(b)[1] - now(a)[1])[0];
+    if (!behind || now(me)[1] - now(behind)[1] > 40 || tried >= 30) continue;
+    tried += 1;
     const want = predictor.predict(scene, { configuration: 'planning', ego: id, rangeM: options.rangeM, maxLevel: 3, allLevels: true, plan: { kind: 'brake', accelMps2: accel } });
-    const followers = want.filter((p) => p.reaction && p.reaction.to === id).length;
-    if (!followers) continue;
-    // How many vehicles back the answer travels by level 3: the longest chain of level-3 answers ending at the ego.
+    const f = want.find((p) => p.id === behind.id);
+    if (!f || !f.reaction || f.reaction.to !== id) continue;
     const to = new Map(want.filter((p) => p.reaction).map((p) => [p.id, p.reaction.to]));
     const depth = (a, n = 0) => (a === id ? n : to.has(a) && n < 8 ? depth(to.get(a), n + 1) : -1);
     const chain = Math.max(...want.map((p) => depth(p.id)));
-    if (!best || chain > best.chain || (chain === best.chain && left > best.left)) best = { id, chain, followers, left };
+    if (!best || chain > best.chain || (chain === best.chain && left > best.left)) best = { id, follower: behind.id, chain, left };
   }
-  assert.ok(best, `some agent of the scene, braking at ${accel} m/s², is answered by a follower`);
-  console.log(`# brake ${accel} m/s²: ego ${best.id}, ${best.followers} follower(s) answer it, the answer travels ${best.chain} vehicle(s) back at level 3`);
+  assert.ok(best, `some agent of the scene, braking at ${accel} m/s², is answered by its nearest follower (${tried} tried)`);
+  console.log(`# brake ${accel} m/s² (range ${options.rangeM} m): ego ${best.id}, its follower ${best.follower} answers it; the answer travels ${best.chain} vehicle(s) back at level 3 (${tried} egos tried)`);
   await page.click(`#agents tbody tr[data-id="${best.id}"]`);
   await page.waitForFunction((i) => window.mfrbpState.ego === i, best.id);
   await settled();
   return best;
 }
 
+let range0 = null; // the sensor range before the reaction tests (restored after them)
+/** The page draws an answer strong from this shift of the 5 s point (www/reactions.js). */
+const STRONG_ANSWER_M = 0.5;
+
+/** A close-up of the road around vehicle `at` (an id) or viewport point `at` ({ x, y }), 1:1. */
+async function closeShot(name, at) {
+  await page.waitForTimeout(120);
+  const c = typeof at === 'number' ? await page.evaluate((i) => window.mfrbpState.screenOf(i), at) : at;
+  const r = await page.locator('#road').boundingBox();
+  const w = 720, h = Math.min(260, r.height);
+  const x = Math.max(r.x, Math.min(c.x - w / 2, r.x + r.width - w)), y = Math.max(r.y, Math.min(c.y - h / 2, r.y + r.height - h));
+  await page.screenshot({ path: path.join(SHOTS, `${name}.png`), clip: { x, y, width: w, height: h } });
+}
 const reactionLine = (r, ego) => `answers ${r.to === ego ? `ego ${r.to}` : r.to} from ${r.fromS.toFixed(1)} s, brakes ${r.maxDecelMps2.toFixed(1)} m/s², ${r.shiftM.toFixed(1)} m back`;
 
 test('planning: a hard-braking ego is answered (its followers slow, no overlap with them, the plan note); at level 3 the chain of answers is drawn', async () => {
   await page.click('#config button[data-config="planning"]');
   await page.waitForFunction(() => window.mfrbpState.configuration === 'planning');
   await page.click('#plan-kinds [data-plan="recorded"]');
+  range0 = (await state()).rangeM;
+  await setRangeNumber(100); // as in issue 23: the followers 27-60 m back are in the full region
+  await page.waitForFunction(() => window.mfrbpState.rangeM === 100);
   await settled();
   const accel = 8; // the strongest braking the page offers (plan.js: 0.5 to 8 m/s²; checked below)
-  const { id: ego } = await egoWithFollowers(accel);
+  const { id: ego, follower } = await egoWithFollowers(accel);
   await page.selectOption('#max-level', '3');
   await page.waitForFunction(() => window.mfrbpState.maxLevel === 3);
   await settled();
@@ -685,7 +710,7 @@ test('planning: a hard-braking ego is answered (its followers slow, no overlap w
   assert.deepEqual(options.plan, { kind: 'brake', accelMps2: accel });
   const egoP = want.find((p) => p.id === ego);
   const followers = want.filter((p) => p.reaction && p.reaction.to === ego);
-  assert.ok(followers.length >= 1, 'a follower answers the braking ego');
+  assert.ok(followers.some((f) => f.id === follower), `the ego's follower ${follower} answers the braking ego`);
   const rec = new Map(recorded.map((p) => [p.id, p]));
   for (const f of followers) {
     const back = rec.get(f.id).mean[24][1] - f.mean[24][1];
@@ -694,7 +719,8 @@ test('planning: a hard-braking ego is answered (its followers slow, no overlap w
   }
   // The drawing: an arrow from each follower to the ego, the same overlaps as the library, none between the ego and a follower.
   let d = await drawn();
-  for (const f of followers) assert.ok(d.answers.some((a) => a.from === f.id && a.to === ego), `an arrow from follower ${f.id} to the ego`);
+  for (const f of followers) assert.ok(d.answers.some((a) => a.from === f.id && a.to === ego && a.strong === (f.reaction.shiftM >= STRONG_ANSWER_M)), `an arrow from follower ${f.id} to the ego`);
+  assert.ok(d.answers.some((a) => a.from === follower && a.to === ego && a.strong), `a strong arrow from the follower ${follower} to the ego`);
   const libPairs = want.flatMap((p) => p.overlaps.filter((o) => p.id < o.with).map((o) => `${p.id}×${o.with}@${o.tS.toFixed(1)}`)).sort();
   assert.deepEqual(d.overlaps.map((o) => `${o.a}×${o.b}@${o.tS.toFixed(1)}`).sort(), libPairs, 'the overlaps drawn are the library\'s');
   const fIds = new Set(followers.map((f) => f.id));
@@ -723,13 +749,15 @@ test('planning: a hard-braking ego is answered (its followers slow, no overlap w
   for (const lv of f0.levels.filter((l) => l.reaction)) assert.ok(card.includes(`L${lv.level} ${reactionLine(lv.reaction, ego)}`), `the card gives level ${lv.level}'s answer: ${card}`);
   await stageShot('29b-brake-hover-follower');
   await page.mouse.move(5, 5);
+  await closeShot('29b2-brake-close', ego);
+  await page.mouse.move(5, 5);
 
   // Every level's answers on the levels view's "all": one arrow per level per answering agent, as the library says.
   await page.selectOption('#levels', 'all');
   await page.waitForTimeout(150);
   d = await drawn();
-  const libAnswers = want.flatMap((p) => (p.levels || []).filter((l) => l.reaction).map((l) => `${p.id}→${l.reaction.to}@L${l.level}`)).sort();
-  assert.deepEqual(d.answers.map((a) => `${a.from}→${a.to}@L${a.level}`).sort(), libAnswers, 'an arrow per level for each answer the library gives');
+  const libAnswers = want.flatMap((p) => (p.levels || []).filter((l) => l.reaction).map((l) => `${p.id}→${l.reaction.to}@L${l.level}${l.reaction.shiftM >= STRONG_ANSWER_M ? ' strong' : ''}`)).sort();
+  assert.deepEqual(d.answers.map((a) => `${a.from}→${a.to}@L${a.level}${a.strong ? ' strong' : ''}`).sort(), libAnswers, 'an arrow per level for each answer the library gives (strong where it moved the 5 s point 0.5 m or more)');
   // The line under the road: who answers whom per level, each link one of the library's answers at that level.
   const chains = await page.$$eval('#change-line [data-chain-level]', (ss) => ss.map((s) => ({ level: Number(s.dataset.chainLevel), text: s.textContent })));
   const levelsWithAnswers = [...new Set(want.flatMap((p) => (p.levels || []).filter((l) => l.reaction).map((l) => l.level)))].sort();
@@ -744,6 +772,7 @@ test('planning: a hard-braking ego is answered (its followers slow, no overlap w
   }
   console.log(`# who answers whom: ${chains.map((c) => c.text).join(' · ')}`);
   await stageShot('29c-brake-levels-all');
+  await closeShot('29c2-brake-levels-all-close', ego);
   await shot('29d-brake-page');
   await page.locator('#plan-editor').screenshot({ path: path.join(SHOTS, '29e-plan-note.png') });
   await page.selectOption('#levels', 'focus');
@@ -795,6 +824,7 @@ test('planning: a plan dragged into the vehicle ahead shows the predicted overla
   assert.ok((await page.textContent('#perf')).includes(`${egoName(a)} × ${egoName(b)} at ${withLeader.tS.toFixed(1)} s`), 'the prediction card lists it');
   assert.ok((await page.textContent('#focus-body')).includes(`${ahead.id} at ${withLeader.tS.toFixed(1)} s`), 'the ego\'s card names it');
   await stageShot('30-overlap-road');
+  await closeShot('30a-overlap-close', mark.at);
   await shot('30b-overlap-page');
   // Back to the recorded plan: the overlap goes with the plan that made it.
   await page.click('#plan-kinds [data-plan="recorded"]');
@@ -803,6 +833,8 @@ test('planning: a plan dragged into the vehicle ahead shows the predicted overla
   const still = back.want.find((p) => p.id === ego).overlaps.some((o) => o.with === ahead.id);
   assert.equal((await drawn()).overlaps.some((o) => o.a === a && o.b === b), still, 'the marker follows the library\'s answer for the new plan');
   await page.click('#config button[data-config="mfrbp"]');
+  await setRangeNumber(range0);
+  await page.waitForFunction((r) => window.mfrbpState.rangeM === r, range0);
   await settled();
   await egoWithFuture();
 });
