@@ -779,6 +779,9 @@ test('planning: a hard-braking ego is answered (its followers slow, no overlap w
 });
 
 test('planning: a plan dragged into the vehicle ahead shows the predicted overlap, on the road and in the cards', async () => {
+  range0 ??= (await state()).rangeM;
+  await page.click('#config button[data-config="planning"]');
+  await page.waitForFunction(() => window.mfrbpState.configuration === 'planning');
   await page.selectOption('#max-level', '1');
   await page.waitForFunction(() => window.mfrbpState.maxLevel === 1);
   await page.click('#plan-kinds [data-plan="keepLane"]');
