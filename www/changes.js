@@ -128,7 +128,7 @@ export function renderChangeLine() {
   if (sh && sh.n === 0) parts.push(`No agent is predicted at level ${k} here.`);
   else if (sh && sh.moved === 0) parts.push(`<b>Level ${k} changed nothing:</b> every level-${k} mean is within 1 cm of its level-${k - 1} mean at 5 s.`);
   else if (sh) parts.push(`<b>Level ${k} against level ${k - 1}</b> at 5 s: ${sh.moved} of ${sh.n} level-${k} agents moved, up to ${fmt(sh.max)} m (vehicle ${sh.id}).`);
-  // Who answered whom (the reactive step), per level: the longest chain of answers at each.
+  // Who answered whom (the reactive step), per level: the chain ending at the ego, else the longest.
   const chains = answerChains(last.predictions, k, state.ego);
   if (chains.length) {
     const name = (id) => (id === state.ego ? `ego ${id}` : `${id}`);
