@@ -273,10 +273,14 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     };
     let ahead_of = |k: usize, y: f32| ahead_within(k, y, ahead);
     // A learned path that keeps its distance from everything in its lane is kept: it is what
-    // the data taught. One that comes closer than the minimum gap plus `unsafe_gap_s` of
-    // its own speed is answered, from now on.
+    // the data taught. One that comes closer than the minimum gap plus `unsafe_gap_s` of its
+    // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
+    // from now on.
     if let Free::Learned = free {
-        let unsafe_at = |k: usize| ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < s0 + learned_speed(k).max(0.0) * config.unsafe_gap_s);
+        let unsafe_at = |k: usize| {
+            ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < s0 + learned_speed(k).max(0.0) * config.unsafe_gap_s)
+                || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
+        };
         if !(1..n).any(unsafe_at) {
             return (path.iter().map(|p| p[1]).collect(), None);
         }
