@@ -64,11 +64,11 @@ pub struct EvalArgs {
     /// Highest level of the RBP and MFRBP columns (the weights as trained, FC-CSP at every level above 0): every level 1..=K gets a column, with each level's RMSE over the level below's
     #[arg(long, default_value_t = 1)]
     max_level: usize,
-    /// FC-CSP's learned predictions alone at the levels above 0, without the reactive step the library runs by default
+    /// Run the reactive step at the levels above 0, as the library does by default (without it: FC-CSP as learned, the paper's Table 1)
     #[arg(long)]
-    learned: bool,
+    reactive: bool,
     /// The reactive step's parameters as JSON over the defaults (see `mfrbp eval-reactions --help`)
-    #[arg(long, value_name = "JSON", conflicts_with = "learned")]
+    #[arg(long, value_name = "JSON", requires = "reactive")]
     reaction: Option<String>,
     /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
     #[arg(long, value_name = "FILE")]
@@ -102,7 +102,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if args.max_level == 0 || args.max_level > mfrbp::scheduler::MAX_LEVEL {
         anyhow::bail!("--max-level {} must be 1 to {}", args.max_level, mfrbp::scheduler::MAX_LEVEL);
     }
-    let reaction = if args.learned { None } else { Some(crate::reactions::reaction_config(args.reaction.as_deref())?) };
+    let reaction = if args.reactive { Some(crate::reactions::reaction_config(args.reaction.as_deref())?) } else { None };
     let opts = TableOptions {
         passes: args.passes,
         range_ft: args.range_m / M_PER_FT,
