@@ -89,16 +89,22 @@ impl Progress for Bar {
     }
 }
 
-pub fn eval(args: &EvalArgs) -> Result<()> {
-    let split = args.split.split();
-    let files = selected_files(&args.data, &args.only)?;
-    let loaded = load(&files, &args.data)?;
-    let scenes: Vec<ngsim::Scene> = loaded
+/// The files selected by `only` and every scene of theirs with a target on `split`.
+pub fn split_scenes(data: &DataArgs, only: &[String], split: Option<Split>) -> Result<(Vec<PathBuf>, Vec<ngsim::Scene>)> {
+    let files = selected_files(data, only)?;
+    let loaded = load(&files, data)?;
+    let scenes = loaded
         .iter()
         .flat_map(|f| f.recordings.iter())
         .flat_map(|p| (0..p.scenes.len()).map(move |k| p.scene(k)))
         .filter(|s| !mfrbp::eval::targets(s, split).is_empty())
         .collect();
+    Ok((files, scenes))
+}
+
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    let split = args.split.split();
+    let (files, scenes) = split_scenes(&args.data, &args.only, split)?;
     if args.max_level == 0 || args.max_level > mfrbp::scheduler::MAX_LEVEL {
         anyhow::bail!("--max-level {} must be 1 to {}", args.max_level, mfrbp::scheduler::MAX_LEVEL);
     }

@@ -5,10 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
-use crate::data::{count_bar, load, selected_files, DataArgs};
+use crate::data::{count_bar, DataArgs};
 use crate::eval::SplitArg;
 use mfrbp::eval::reactions::{evaluate, ReactionOptions};
-use mfrbp::ngsim;
 use mfrbp::policy::nn::WeightSet;
 use mfrbp::policy::{Cv, ReactionConfig};
 use mfrbp::scheduler::Policies;
@@ -73,14 +72,7 @@ pub fn reaction_config(json: Option<&str>) -> Result<ReactionConfig> {
 pub fn eval_reactions(args: &ReactionArgs) -> Result<()> {
     let split = args.split.split();
     anyhow::ensure!((1..=mfrbp::scheduler::MAX_LEVEL).contains(&args.max_level), "--max-level {} must be 1 to {}", args.max_level, mfrbp::scheduler::MAX_LEVEL);
-    let files = selected_files(&args.data, &args.only)?;
-    let loaded = load(&files, &args.data)?;
-    let scenes: Vec<ngsim::Scene> = loaded
-        .iter()
-        .flat_map(|f| f.recordings.iter())
-        .flat_map(|p| (0..p.scenes.len()).map(move |k| p.scene(k)))
-        .filter(|s| !mfrbp::eval::targets(s, split).is_empty())
-        .collect();
+    let (files, scenes) = crate::eval::split_scenes(&args.data, &args.only, split)?;
     let set = WeightSet::load(&args.weights)?;
     let dev = candle_core::Device::Cpu;
     let (cv, csp) = (Cv::default(), set.csp(&dev)?);
