@@ -64,6 +64,8 @@ export interface PredictOptions {
   allModes?: boolean;
   /** Include every level's prediction of each agent (`levels`). */
   allLevels?: boolean;
+  /** The networks' raw sigma, without the calibration the weights carry (default false: calibrated). */
+  uncalibrated?: boolean;
 }
 export interface ModePrediction {
   /** 0 keep lane, 1 left, 2 right. */

@@ -112,6 +112,9 @@ pub struct Options {
     /// Include every level's prediction of each agent (`levels`), not only the last.
     #[serde(default)]
     pub all_levels: bool,
+    /// The networks' raw σ, without the calibration the weights carry (see the model card).
+    #[serde(default)]
+    pub uncalibrated: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -61,7 +61,11 @@ impl Predictor {
         let ms = self.models(options.configuration);
         // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
         let modes = if options.all_modes { Modes::All } else { Modes::MostLikely };
-        (self.cv.clone(), ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes))
+        let (mut csp, mut fccsp) = (ms.csp.clone().with_modes(modes), ms.fccsp.clone().with_modes(modes));
+        if options.uncalibrated {
+            (csp, fccsp) = (csp.with_calibration(None), fccsp.with_calibration(None));
+        }
+        (self.cv.clone(), csp, fccsp)
     }
 
     /// Predicts a JS scene under `options` with the weights of its configuration: one output

@@ -1,13 +1,17 @@
-//! Evaluation: RMSE and NLL per horizon, as the reference evaluate.py, the paper's protocol
-//! for the ego-centric experiments, and paired bootstrap intervals; [`table`] assembles
-//! Table 1 from them.
+//! Evaluation: RMSE and NLL per horizon, as the reference evaluate.py, the coverage of the
+//! predicted Gaussians and the multi-modal displacement metrics ([`uncertainty`]), the
+//! paper's protocol for the ego-centric experiments, and bootstrap intervals; [`table`]
+//! assembles Table 1 from them, [`calibration`] fits the σ calibration on validation.
 
 use std::collections::{BTreeMap, BTreeSet};
 
 use serde::Serialize;
 
 #[cfg(not(target_arch = "wasm32"))]
+pub mod calibration;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod table;
+pub mod uncertainty;
 
 use crate::error::Result;
 use crate::ngsim::{Agent, Scene, Split};
@@ -15,6 +19,7 @@ use crate::policy::{Policy, Prediction};
 use crate::rng::Rng;
 use crate::scheduler::{is_peripheral, AgentPrediction, Configuration, Policies};
 use crate::units::{FUT_LEN, M_PER_FT};
+use uncertainty::{regions, MISS_M, REGIONS};
 
 /// 0-based future steps of 1, 2, 3, 4 and 5 s.
 pub const HORIZON_STEPS: [usize; 5] = [4, 9, 14, 19, 24];
@@ -27,6 +32,17 @@ pub struct Errors {
     /// Sum of the Gaussian negative log-likelihood (nats, positions in metres).
     pub nll: Vec<f64>,
     pub count: Vec<u64>,
+    /// Per step, how many truths lay in each of [`uncertainty::regions`].
+    pub within: Vec<[u64; REGIONS]>,
+    /// Per step, each sample's offset in σ units (what a calibration is fitted to).
+    #[serde(skip)]
+    pub standardized: Vec<Vec<[f32; 3]>>,
+    /// Sum of the NLL of the mixture of the modes (nats, metres).
+    pub nll_mixture: Vec<f64>,
+    /// Sums (metres) of ADE, FDE, minADE and minFDE up to / at each step.
+    pub displacement: Vec<[f64; 4]>,
+    /// Samples whose minFDE at the step is above [`MISS_M`].
+    pub misses: Vec<u64>,
     /// The same squared errors and counts per vehicle id, for `bootstrap_ratio`. Vehicles of
     /// different recordings that share an id fall into one cluster, which only widens the
     /// intervals (Table 1 is evaluated on one recording).
@@ -43,11 +59,24 @@ pub struct Errors {
 pub struct VehicleErrors {
     pub sq: [f64; FUT_LEN],
     pub count: [u64; FUT_LEN],
+    pub within: [[u64; REGIONS]; FUT_LEN],
 }
 
 impl Default for Errors {
     fn default() -> Self {
-        Errors { sq: vec![0.0; FUT_LEN], nll: vec![0.0; FUT_LEN], count: vec![0; FUT_LEN], by_vehicle: BTreeMap::new(), shift_m: 0.0, shifts: 0 }
+        Errors {
+            sq: vec![0.0; FUT_LEN],
+            nll: vec![0.0; FUT_LEN],
+            count: vec![0; FUT_LEN],
+            within: vec![[0; REGIONS]; FUT_LEN],
+            standardized: vec![Vec::new(); FUT_LEN],
+            nll_mixture: vec![0.0; FUT_LEN],
+            displacement: vec![[0.0; 4]; FUT_LEN],
+            misses: vec![0; FUT_LEN],
+            by_vehicle: BTreeMap::new(),
+            shift_m: 0.0,
+            shifts: 0,
+        }
     }
 }
 
@@ -55,18 +84,27 @@ impl Errors {
     /// Adds the error of `pred` against `agent`'s ground-truth future (where it reaches).
     pub fn add(&mut self, agent: &Agent, pred: &Prediction) {
         let vehicle = self.by_vehicle.entry(agent.id).or_default();
-        for (k, (truth, g)) in agent.fut.iter().zip(&pred.steps).enumerate() {
+        let regions = regions();
+        let displacements = uncertainty::displacements(pred, &agent.fut);
+        for (k, ((truth, g), d)) in agent.fut.iter().zip(&pred.steps).zip(displacements).enumerate() {
             let (dx, dy) = ((truth[0] - g.mean[0]) as f64, (truth[1] - g.mean[1]) as f64);
             self.sq[k] += dx * dx + dy * dy;
             self.count[k] += 1;
             vehicle.sq[k] += dx * dx + dy * dy;
             vehicle.count[k] += 1;
             // NLL in metres, so that it does not depend on the unit of the data.
-            let m = M_PER_FT as f64;
-            let (sx, sy, r) = (g.sigma_x as f64 * m, g.sigma_y as f64 * m, (g.rho as f64).clamp(-1.0 + 1e-6, 1.0 - 1e-6));
-            let (zx, zy) = (dx * m / sx, dy * m / sy);
-            let q = (zx * zx + zy * zy - 2.0 * r * zx * zy) / (1.0 - r * r);
-            self.nll[k] += 0.5 * q + (sx * sy * (1.0 - r * r).sqrt()).ln() + (2.0 * std::f64::consts::PI).ln();
+            let z = uncertainty::standardized(g, *truth);
+            let d2 = uncertainty::scaled_mahalanobis_sq(z, [1.0, 1.0]);
+            self.nll[k] += 0.5 * d2 + uncertainty::log_norm_m(g);
+            self.nll_mixture[k] += uncertainty::mixture_nll_m(pred, k, *truth);
+            self.standardized[k].push(z);
+            for (j, region) in regions.iter().enumerate() {
+                let inside = u64::from(d2 <= region.d2);
+                self.within[k][j] += inside;
+                vehicle.within[k][j] += inside;
+            }
+            self.displacement[k].iter_mut().zip(d).for_each(|(s, x)| *s += x);
+            self.misses[k] += u64::from(d[3] > MISS_M);
         }
     }
 
@@ -90,12 +128,18 @@ impl Errors {
             self.sq[k] += o.sq[k];
             self.nll[k] += o.nll[k];
             self.count[k] += o.count[k];
+            (0..REGIONS).for_each(|j| self.within[k][j] += o.within[k][j]);
+            self.standardized[k].extend_from_slice(&o.standardized[k]);
+            self.nll_mixture[k] += o.nll_mixture[k];
+            (0..4).for_each(|j| self.displacement[k][j] += o.displacement[k][j]);
+            self.misses[k] += o.misses[k];
         }
         for (id, v) in &o.by_vehicle {
             let mine = self.by_vehicle.entry(*id).or_default();
             for k in 0..FUT_LEN {
                 mine.sq[k] += v.sq[k];
                 mine.count[k] += v.count[k];
+                (0..REGIONS).for_each(|j| mine.within[k][j] += v.within[k][j]);
             }
         }
     }
@@ -108,6 +152,53 @@ impl Errors {
     pub fn mean_nll(&self, k: usize) -> f64 {
         self.nll[k] / self.count[k].max(1) as f64
     }
+
+    /// Mean NLL of the mixture of the modes at step k.
+    pub fn mean_nll_mixture(&self, k: usize) -> f64 {
+        self.nll_mixture[k] / self.count[k].max(1) as f64
+    }
+
+    /// The fraction of truths at step k inside region j of [`uncertainty::regions`].
+    pub fn coverage(&self, k: usize, region: usize) -> f64 {
+        self.within[k][region] as f64 / self.count[k].max(1) as f64
+    }
+
+    /// Mean (metres) at step k of ADE, FDE, minADE, minFDE (index 0..4).
+    pub fn mean_displacement(&self, k: usize, which: usize) -> f64 {
+        self.displacement[k][which] / self.count[k].max(1) as f64
+    }
+
+    /// The fraction of samples at step k whose minFDE is above [`MISS_M`].
+    pub fn miss_rate(&self, k: usize) -> f64 {
+        self.misses[k] as f64 / self.count[k].max(1) as f64
+    }
+}
+
+/// The coverage of region `region` at step k with a 95% interval from a bootstrap over
+/// vehicles (as [`bootstrap_ratio`]); None without samples there.
+pub fn bootstrap_coverage(e: &Errors, k: usize, region: usize, resamples: usize, rng: &mut Rng) -> Option<Interval> {
+    let cells: Vec<[f64; 2]> = e.by_vehicle.values().filter(|v| v.count[k] > 0).map(|v| [v.within[k][region] as f64, v.count[k] as f64]).collect();
+    bootstrap_sums(&cells, resamples, rng, |s| s[0] / s[1])
+}
+
+/// RMSE (metres) at step k with a 95% interval from a bootstrap over vehicles.
+pub fn bootstrap_rmse(e: &Errors, k: usize, resamples: usize, rng: &mut Rng) -> Option<Interval> {
+    let cells: Vec<[f64; 2]> = e.by_vehicle.values().filter(|v| v.count[k] > 0).map(|v| [v.sq[k], v.count[k] as f64]).collect();
+    bootstrap_sums(&cells, resamples, rng, |s| (s[0] / s[1]).sqrt() * M_PER_FT as f64)
+}
+
+/// `figure` of the summed cells (one per vehicle) with the 2.5 and 97.5 % quantiles of
+/// `resamples` draws of as many cells, with replacement.
+fn bootstrap_sums(cells: &[[f64; 2]], resamples: usize, rng: &mut Rng, figure: impl Fn([f64; 2]) -> f64) -> Option<Interval> {
+    if cells.is_empty() {
+        return None;
+    }
+    let sum = |it: &mut dyn Iterator<Item = [f64; 2]>| it.fold([0.0; 2], |s, c| [s[0] + c[0], s[1] + c[1]]);
+    let value = figure(sum(&mut cells.iter().copied()));
+    let mut draws: Vec<f64> = (0..resamples).map(|_| figure(sum(&mut (0..cells.len()).map(|_| cells[rng.below(cells.len())])))).collect();
+    draws.sort_by(f64::total_cmp);
+    let at = |q: f64| draws.get(((draws.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(value);
+    Some(Interval { value, low: at(0.025), high: at(0.975), clusters: cells.len() })
 }
 
 /// The agents of `scene` that are evaluated on `split`: that split, with a known future.

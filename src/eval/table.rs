@@ -1,6 +1,7 @@
 //! The paper's Table 1 for a weights directory: the columns CV, CSP, L1-RBP, L1-MFRBP and
 //! planning-aware L1-MFRBP (those whose weights exist), RMSE and NLL per horizon, the
-//! goals' RMSE ratios with bootstrap intervals, and the JSON document of `mfrbp eval --json`.
+//! goals' RMSE ratios with bootstrap intervals, the uncertainty block (coverage, NLL,
+//! ADE/FDE, minADE/minFDE, miss rate), and the JSON document of `mfrbp eval --json`.
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -8,11 +9,12 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::{bootstrap_ratio, eval_ego_pass, eval_policy, eval_rbp, mean_std, Errors, Interval, HORIZON_STEPS};
+use super::uncertainty::{regions, MISS_M, REGIONS};
+use super::{bootstrap_coverage, bootstrap_ratio, eval_ego_pass, eval_policy, eval_rbp, mean_std, Errors, Interval, HORIZON_STEPS};
 use crate::error::Result;
 use crate::ngsim::{Scene, Split};
 use crate::policy::nn::{Experiment, WeightSet};
-use crate::policy::Cv;
+use crate::policy::{Cv, Modes};
 use crate::rng::Rng;
 use crate::scheduler::Policies;
 
@@ -38,6 +40,8 @@ pub struct TableOptions {
     /// The highest level of the RBP and MFRBP columns: each of levels 1..=it gets a column
     /// (L1-RBP, L2-RBP, ...), evaluated in one run on the same egos.
     pub max_level: usize,
+    /// The networks' raw Gaussians, without the weights' calibration.
+    pub raw: bool,
 }
 
 /// The column of `name` (an L1 column of [`COLUMNS`]) at `level`: "L1-RBP" -> "L2-RBP".
@@ -117,8 +121,15 @@ impl Table {
             }
             let set = WeightSet::load(&dir)?;
             table.hashes.insert(experiment.name().into(), set.hash());
-            let csp = set.csp(&dev)?;
-            let Some(fc) = set.fccsp(&dev)? else {
+            // All 6 modes for minADE / minFDE and the mixture (the most likely one is the same).
+            let raw = |c: Option<crate::policy::nn::Calibration>| if opts.raw { None } else { c };
+            let csp = set.csp(&dev)?.with_modes(Modes::All);
+            let csp = csp.clone().with_calibration(raw(csp.calibration().cloned()));
+            let fc = set.fccsp(&dev)?.map(|fc| {
+                let fc = fc.with_modes(Modes::All);
+                fc.clone().with_calibration(raw(fc.calibration().cloned()))
+            });
+            let Some(fc) = fc else {
                 run(&mut table, vec![name.into()], 1, &mut |_| Ok(vec![eval_policy(scenes, split, &csp, &tick)?]))?;
                 continue;
             };
@@ -178,6 +189,45 @@ impl Table {
         s
     }
 
+    /// The uncertainty block of `mfrbp eval`: per column and horizon (passes pooled) the
+    /// coverage of each region against its nominal value, the NLL of the most likely mode and
+    /// of the mixture, ADE, FDE, minADE and minFDE (metres) and the miss rate.
+    pub fn uncertainty_text(&self) -> String {
+        let mut s = String::from("Coverage of the predicted Gaussian (most likely mode; % of truths inside, nominal in brackets), NLL (nats, metres), displacements (m; min over the 6 modes), passes pooled:\n");
+        let _ = write!(s, "{:>20} {:>3}", "column", "h");
+        for r in regions() {
+            let _ = write!(s, " {:>12}", format!("{} ({:.1})", r.name, 100.0 * r.nominal));
+        }
+        let _ = writeln!(s, " {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>6}", "NLL", "NLLmix", "ADE", "FDE", "minADE", "minFDE", format!("miss{MISS_M:.0}m"));
+        for c in &self.columns {
+            let e = c.pooled();
+            for (h, &k) in HORIZON_STEPS.iter().enumerate() {
+                let _ = write!(s, "{:>20} {:>2}s", c.name, h + 1);
+                for j in 0..REGIONS {
+                    let _ = write!(s, " {:>12.1}", 100.0 * e.coverage(k, j));
+                }
+                let _ = write!(s, " {:>7.3} {:>7.3}", e.mean_nll(k), e.mean_nll_mixture(k));
+                for which in 0..4 {
+                    let _ = write!(s, " {:>6.3}", e.mean_displacement(k, which));
+                }
+                let _ = writeln!(s, " {:>6.3}", e.miss_rate(k));
+            }
+        }
+        s
+    }
+
+    /// Per column, the coverage of each region at 5 s with its 95% interval (bootstrap over vehicles).
+    pub fn coverage_intervals(&self, resamples: usize, seed: u64) -> Vec<(String, Vec<Option<Interval>>)> {
+        self.columns
+            .iter()
+            .map(|c| {
+                let e = c.pooled();
+                let mut rng = Rng::new(seed);
+                (c.name.clone(), (0..REGIONS).map(|j| bootstrap_coverage(&e, HORIZON_STEPS[4], j, resamples, &mut rng)).collect())
+            })
+            .collect()
+    }
+
     /// Per horizon, each column's RMSE (mean and std over passes), mean NLL and count.
     pub fn rows_json(&self) -> Vec<serde_json::Value> {
         HORIZON_STEPS
@@ -190,8 +240,20 @@ impl Table {
                     .map(|c| {
                         let (m, sd) = mean_std(&c.passes.iter().map(|e| e.rmse_m(k)).collect::<Vec<_>>());
                         let nll = mean_std(&c.passes.iter().map(|e| e.mean_nll(k)).collect::<Vec<_>>()).0;
-                        let shift = c.pooled().mean_shift_m();
-                        (c.name.clone(), serde_json::json!({"rmse_m": m, "rmse_std": sd, "nll": nll, "count": c.passes[0].count[k], "shift_5s_m": shift}))
+                        let e = c.pooled();
+                        let shift = e.mean_shift_m();
+                        let coverage: serde_json::Map<String, serde_json::Value> = regions()
+                            .iter()
+                            .enumerate()
+                            .map(|(j, r)| (r.name.to_string(), serde_json::json!({"observed": e.coverage(k, j), "nominal": r.nominal})))
+                            .collect();
+                        let [ade, fde, min_ade, min_fde] = std::array::from_fn(|w| e.mean_displacement(k, w));
+                        (
+                            c.name.clone(),
+                            serde_json::json!({"rmse_m": m, "rmse_std": sd, "nll": nll, "count": c.passes[0].count[k], "shift_5s_m": shift,
+                                "coverage": coverage, "nll_pooled": e.mean_nll(k), "nll_mixture": e.mean_nll_mixture(k),
+                                "ade_m": ade, "fde_m": fde, "min_ade_m": min_ade, "min_fde_m": min_fde, "miss_rate": e.miss_rate(k)}),
+                        )
                     })
                     .collect();
                 serde_json::json!({"horizon_s": h + 1, "columns": row})
@@ -246,6 +308,29 @@ pub fn ratios(pairs: &[(String, String, Errors, Errors)], resamples: usize, seed
             Ratio { numerator: num.clone(), denominator: den.clone(), by_horizon }
         })
         .collect()
+}
+
+/// The coverage intervals at 5 s as `mfrbp eval` prints them.
+pub fn coverage_intervals_text(rows: &[(String, Vec<Option<Interval>>)], resamples: usize) -> String {
+    let mut s = String::new();
+    let Some(n) = rows.iter().flat_map(|r| r.1.iter().flatten()).map(|i| i.clusters).max() else { return s };
+    let _ = writeln!(s, "Coverage at 5 s (%) with 95% intervals (bootstrap over the {n} vehicles, {resamples} resamples; passes pooled):");
+    let _ = write!(s, "{:>20}", "column");
+    for r in regions() {
+        let _ = write!(s, " {:>19}", format!("{} ({:.1})", r.name, 100.0 * r.nominal));
+    }
+    s.push('\n');
+    for (name, intervals) in rows {
+        let _ = write!(s, "{name:>20}");
+        for i in intervals {
+            let _ = match i {
+                Some(i) => write!(s, " {:>19}", format!("{:.1} [{:.1}, {:.1}]", 100.0 * i.value, 100.0 * i.low, 100.0 * i.high)),
+                None => write!(s, " {:>19}", "-"),
+            };
+        }
+        s.push('\n');
+    }
+    s
 }
 
 /// Ratios as `mfrbp eval` prints them under `title`: value [low, high] per horizon.

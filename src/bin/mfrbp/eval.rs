@@ -7,7 +7,7 @@ use anyhow::Result;
 use indicatif::ProgressBar;
 
 use crate::data::{count_bar, load, selected_files, DataArgs};
-use mfrbp::eval::table::{ratios_text, Progress, Table, TableOptions, COLUMNS};
+use mfrbp::eval::table::{coverage_intervals_text, ratios_text, Progress, Table, TableOptions, COLUMNS};
 use mfrbp::ngsim::{self, Split};
 use mfrbp::units::M_PER_FT;
 
@@ -67,6 +67,12 @@ pub struct EvalArgs {
     /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+    /// The networks' raw Gaussians: leave out the calibration the weights' config.json holds
+    #[arg(long)]
+    raw: bool,
+    /// Write SVG figures into this directory: rmse.svg (RMSE against horizon with bootstrap intervals) and reliability.svg (observed against nominal coverage)
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
 }
 
 /// A progress bar over each column's scenes.
@@ -96,7 +102,14 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if args.max_level == 0 || args.max_level > mfrbp::scheduler::MAX_LEVEL {
         anyhow::bail!("--max-level {} must be 1 to {}", args.max_level, mfrbp::scheduler::MAX_LEVEL);
     }
-    let opts = TableOptions { passes: args.passes, range_ft: args.range_m / M_PER_FT, seed: args.seed, bootstrap: args.bootstrap, max_level: args.max_level };
+    let opts = TableOptions {
+        passes: args.passes,
+        range_ft: args.range_m / M_PER_FT,
+        seed: args.seed,
+        bootstrap: args.bootstrap,
+        max_level: args.max_level,
+        raw: args.raw,
+    };
     let evaluate = |weights: &std::path::Path, with_cv: bool| -> Result<Table> {
         let bar = Bar(count_bar(0, "{msg} [{bar:30}] {pos}/{len} scenes eta {eta}"));
         let table = Table::evaluate(weights, &scenes, split, &opts, with_cv, &bar)?;
@@ -114,6 +127,13 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         args.range_m
     );
     print!("{}", table.text());
+    print!("{}", table.uncertainty_text());
+    let coverage = if args.bootstrap > 0 { table.coverage_intervals(args.bootstrap, args.seed) } else { Vec::new() };
+    print!("{}", coverage_intervals_text(&coverage, args.bootstrap));
+    println!(
+        "(the networks' Gaussians {})",
+        if args.raw { "raw (--raw)" } else { "as calibrated by each weight set's config.json, where it has a calibration" }
+    );
     // The goals' ratios with intervals: is a difference more than which vehicles the split drew?
     let (mut ratios, mut levels, mut against) = (Vec::new(), Vec::new(), Vec::new());
     if args.bootstrap > 0 {
@@ -140,15 +160,41 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     for (exp, column) in COLUMNS.iter().filter(|(e, _)| table.missing.contains(e)) {
         println!("({column} left out: no trained weights in {}/{}; run mfrbp train --experiment {})", args.weights.display(), exp.name(), exp.name());
     }
+    if let Some(dir) = &args.plot {
+        let caption = format!("{} split ({} scenes{})", args.split.name(), scenes.len(), if args.raw { ", raw" } else { "" });
+        for path in crate::plot::write_plots(&table, dir, &caption, args.bootstrap.max(1), args.seed)? {
+            println!("(wrote {})", path.display());
+        }
+    }
     if let Some(path) = &args.json {
+        let coverage_5s: serde_json::Map<String, serde_json::Value> = coverage
+            .iter()
+            .map(|(name, intervals)| {
+                let by_region = mfrbp::eval::uncertainty::regions().iter().zip(intervals).map(|(r, i)| (r.name.to_string(), serde_json::json!(i))).collect();
+                (name.clone(), serde_json::Value::Object(by_region))
+            })
+            .collect();
         let notes: Vec<_> = std::iter::once(&args.weights)
             .chain(&args.against)
             .flat_map(|d| weight_notes(d).into_iter().map(move |(e, n)| serde_json::json!({"weights": d.join(e.name()), "note": n})))
             .collect();
-        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "max_level": args.max_level, "level_ratios": levels, "against_weights": args.against, "against": against, "notes": notes});
+        let doc = serde_json::json!({"split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "max_level": args.max_level, "level_ratios": levels, "against_weights": args.against, "against": against, "notes": notes, "raw": args.raw, "coverage_5s": coverage_5s, "calibrations": calibrations(&args.weights)});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())
+}
+
+/// Per weight set evaluated, the calibration its config.json holds (what it was fitted on and its factors).
+fn calibrations(dir: &std::path::Path) -> serde_json::Value {
+    COLUMNS
+        .iter()
+        .filter_map(|&(exp, _)| {
+            let set = mfrbp::policy::nn::WeightSet::load(&dir.join(exp.name())).ok()?;
+            let c = set.calibration?;
+            Some((exp.name().to_string(), serde_json::json!({"fitted_on": c.fitted_on, "csp": c.csp, "fccsp": c.fccsp})))
+        })
+        .collect::<serde_json::Map<_, _>>()
+        .into()
 }
 
 /// The caveats weight sets record in their config.json (`note`, as imported weights do).

@@ -1,11 +1,14 @@
 //! The `mfrbp` command line: clap definitions and dispatch. The work lives in the library;
 //! each command family has a file here: data (stats, fit-cv, export-scenes, synth), train,
-//! eval, predict, weights (store), import (import-torch), bench, serve, simulate.
+//! eval (and its plots), calibrate, predict, weights (store), import (import-torch), bench,
+//! serve, simulate.
 
 mod bench;
+mod calibrate;
 mod data;
 mod eval;
 mod import;
+mod plot;
 mod predict;
 mod serve;
 mod simulate;
@@ -55,6 +58,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Print the paper's Table 1 (RMSE in metres at 1..5 s, NLL, counts) on a split
     Eval(eval::EvalArgs),
+    /// Fit each weight set's σ calibration on the validation split and record it in its config.json
+    Calibrate(calibrate::CalibrateArgs),
     /// Predict a scene given as JSON (the JS API's types, metres) with the embedded weights; prints JSON
     Predict {
         /// Scene JSON file: { "agents": [{ "id", "history": [[x, y], ...], "lane"?, ... }] }
@@ -123,6 +128,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::FitCv { data, out } => data::fit_cv(&data, &out),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => eval::eval(&args),
+        Command::Calibrate(args) => calibrate::calibrate(&args),
         Command::Store { input, out, storage } => weights::store(&input, &out, storage),
         Command::Predict { scene, options } => predict::predict(&scene, &options),
         Command::ImportTorch(args) => import::import_torch(&args),

@@ -10,6 +10,7 @@ use candle_nn::{linear, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
 use super::batch::{Inputs, NeighbourFrame, Part};
+use super::calibration::Calibration;
 use super::decode::{self, Output};
 use super::lstm::Lstm;
 use super::social::{leaky, SocialPooling, TrackEncoder, POOLED_ROWS};
@@ -166,6 +167,8 @@ pub struct Csp {
     cfg: CspConfig,
     device: Device,
     modes: Modes,
+    /// Applied to every prediction; None gives the network's raw Gaussians.
+    calibration: Option<Calibration>,
 }
 
 impl Csp {
@@ -192,6 +195,7 @@ impl Csp {
             cfg: cfg.clone(),
             device: vb.device().clone(),
             modes: Modes::default(),
+            calibration: None,
         })
     }
 
@@ -199,6 +203,16 @@ impl Csp {
     pub fn with_modes(mut self, modes: Modes) -> Self {
         self.modes = modes;
         self
+    }
+
+    /// The same model with its predicted σ calibrated by `calibration` (None: raw output).
+    pub fn with_calibration(mut self, calibration: Option<Calibration>) -> Self {
+        self.calibration = calibration;
+        self
+    }
+
+    pub fn calibration(&self) -> Option<&Calibration> {
+        self.calibration.as_ref()
     }
 
     /// The same model with its LSTMs' recurrences fused (the default) or computed with plain
@@ -264,8 +278,17 @@ impl Csp {
         Ok(Output { lat_logits, lon_logits, traj, most_likely: None })
     }
 
-    /// The targets' predictions from their context, decoding the modes this model is set to.
+    /// The targets' predictions from their context, decoding the modes this model is set to,
+    /// calibrated if it has a calibration.
     pub(crate) fn predict_context(&self, inp: &Inputs, parts: &[Part], ctx: &Tensor) -> Result<Vec<Prediction>> {
+        let mut preds = self.predict_context_raw(inp, parts, ctx)?;
+        if let Some(c) = &self.calibration {
+            preds.iter_mut().for_each(|p| c.apply(p));
+        }
+        Ok(preds)
+    }
+
+    fn predict_context_raw(&self, inp: &Inputs, parts: &[Part], ctx: &Tensor) -> Result<Vec<Prediction>> {
         if !self.cfg.maneuvers {
             // One trajectory: no maneuver probabilities, no modes (as CV).
             let mut out = self.decode(inp, ctx, Some(&decode::onehot(&vec![0; inp.n_targets()], ctx.device())?))?;

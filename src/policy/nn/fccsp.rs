@@ -71,6 +71,16 @@ impl FcCsp {
         self
     }
 
+    /// As [`Csp::with_calibration`].
+    pub fn with_calibration(mut self, calibration: Option<super::calibration::Calibration>) -> Self {
+        self.base = self.base.with_calibration(calibration);
+        self
+    }
+
+    pub fn calibration(&self) -> Option<&super::calibration::Calibration> {
+        self.base.calibration()
+    }
+
     /// As [`Csp::with_fused_recurrence`].
     pub fn with_fused_recurrence(mut self, fused: bool) -> Self {
         self.base = self.base.with_fused_recurrence(fused);

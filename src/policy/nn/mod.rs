@@ -7,10 +7,12 @@
 //! - [`batch`]: scenes -> input tensors, each agent encoded once;
 //! - [`csp`], [`fccsp`]: the two networks (one file each, a config, a plain `forward`);
 //! - [`decode`]: network output -> predictions (the most likely mode, one-hot encodings);
+//! - [`calibration`]: per-step σ factors fitted on validation, applied to every prediction;
 //! - [`weights`]: storage of tensors (f32, f16, q8); [`weight_set`]: a trained set of them;
 //! - [`torch_import`]: the reference's PyTorch checkpoints as CSP weights.
 
 pub mod batch;
+pub mod calibration;
 pub mod csp;
 pub mod decode;
 pub mod fccsp;
@@ -21,6 +23,7 @@ pub mod weight_set;
 pub mod weights;
 
 pub use batch::NeighbourFrame;
+pub use calibration::{Calibration, SetCalibration};
 pub use csp::{Csp, CspConfig, Modes};
 pub use fccsp::FcCsp;
 pub use weight_set::{Experiment, WeightSet};

@@ -9,7 +9,7 @@ use candle_core::{DType, Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::weights::{self, Storage};
-use super::{Csp, CspConfig, FcCsp};
+use super::{Csp, CspConfig, FcCsp, SetCalibration};
 
 use crate::error::{Error, Result};
 
@@ -57,6 +57,8 @@ impl Experiment {
 struct Header {
     experiment: Experiment,
     model: CspConfig,
+    #[serde(default)]
+    calibration: Option<SetCalibration>,
 }
 
 /// One experiment's weights, kept as the stored bytes (so that hashes name the files).
@@ -64,6 +66,8 @@ struct Header {
 pub struct WeightSet {
     pub experiment: Experiment,
     pub model: CspConfig,
+    /// The σ calibration the networks apply (`mfrbp calibrate`); None: raw output.
+    pub calibration: Option<SetCalibration>,
     /// `config.json` as stored (for a trained set, the training configuration).
     config_json: String,
     csp: Vec<u8>,
@@ -80,7 +84,13 @@ impl WeightSet {
             (false, true) => return Err(Error::invalid(format!("weights of experiment csp have no {FCCSP_FILE}"))),
             _ => {}
         }
-        Ok(WeightSet { experiment: header.experiment, model: header.model, config_json: config_json.to_string(), csp, fccsp })
+        let calibration = header.calibration.map(SetCalibration::checked).transpose()?;
+        if let Some(c) = &calibration {
+            if c.fccsp.is_some() != header.experiment.has_fccsp() {
+                return Err(Error::invalid(format!("weights {CONFIG_FILE}: the calibration's networks are not experiment {}'s", header.experiment.name())));
+            }
+        }
+        Ok(WeightSet { experiment: header.experiment, model: header.model, calibration, config_json: config_json.to_string(), csp, fccsp })
     }
 
     /// `config.json` read as `T` (e.g. the training configuration).
@@ -114,14 +124,27 @@ impl WeightSet {
         }
     }
 
-    /// The CSP network.
+    /// The CSP network, calibrated where the set has a calibration.
     pub fn csp(&self, device: &Device) -> Result<Csp> {
-        Csp::from_safetensors(&self.model, &self.csp, device)
+        Ok(Csp::from_safetensors(&self.model, &self.csp, device)?.with_calibration(self.calibration.as_ref().map(|c| c.csp.clone())))
     }
 
-    /// The FC-CSP network (None for the csp experiment).
+    /// The FC-CSP network (None for the csp experiment), calibrated as [`WeightSet::csp`].
     pub fn fccsp(&self, device: &Device) -> Result<Option<FcCsp>> {
-        self.fccsp.as_ref().map(|b| FcCsp::from_safetensors(&self.model, b, device)).transpose()
+        let calibration = self.calibration.as_ref().and_then(|c| c.fccsp.clone());
+        self.fccsp.as_ref().map(|b| Ok(FcCsp::from_safetensors(&self.model, b, device)?.with_calibration(calibration.clone()))).transpose()
+    }
+
+    /// The same set with `calibration` (None: none) recorded in its `config.json`.
+    pub fn with_calibration(&self, calibration: Option<SetCalibration>) -> Result<Self> {
+        let invalid = |e: serde_json::Error| Error::invalid(format!("weights {CONFIG_FILE}: {e}"));
+        let mut config: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&self.config_json).map_err(invalid)?;
+        match &calibration {
+            Some(c) => config.insert("calibration".into(), serde_json::to_value(c).map_err(invalid)?),
+            None => config.remove("calibration"),
+        };
+        let json = serde_json::to_string_pretty(&config).map_err(invalid)? + "\n";
+        Self::from_bytes(&json, self.csp.clone(), self.fccsp.clone())
     }
 
     /// CSP's and FC-CSP's tensors as f32, whatever their storage.

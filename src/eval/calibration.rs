@@ -1,0 +1,261 @@
+//! Fitting the σ calibration ([`crate::policy::nn::Calibration`]) of a weight set on the
+//! validation split, and nothing else: every agent not on it loses its future before any
+//! network runs, so no test (or training) truth can reach the fit, not even as a planning
+//! ego's plan.
+//!
+//! Each network is fitted on its own predictions: CSP on level 0 (every target), FC-CSP on
+//! level 1 under its experiment's protocol (all agents for rbp, the ego-centric passes for
+//! mfrbp and planning).
+
+use serde::Serialize;
+
+use super::uncertainty::{regions, scaled_mahalanobis_sq, Region};
+use super::{eval_ego_pass, eval_policy, eval_rbp, Errors, HORIZON_STEPS};
+use crate::error::Result;
+use crate::ngsim::{Scene, Split};
+use crate::policy::nn::{Calibration, Experiment, SetCalibration, WeightSet};
+use crate::policy::Cv;
+use crate::rng::Rng;
+use crate::scheduler::Policies;
+use crate::units::FUT_LEN;
+
+/// How the factors of a step are chosen from the validation samples' offsets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// One factor on both σ: the one that brings the 1σ and 2σ ellipses' coverage closest to
+    /// 39.3 % and 86.5 % (the larger of the two misses least).
+    Coverage,
+    /// A factor per axis (lateral, longitudinal), chosen as `coverage`: two numbers for two
+    /// targets, which bends the radial profile one factor cannot.
+    Axes,
+    /// One factor, the Gaussian's maximum-likelihood one: s² = mean d² / 2.
+    Nll,
+}
+
+/// The fraction of `z` (standardized offsets) inside `region` once σ is scaled by `scale`.
+pub fn coverage_of(z: &[[f32; 3]], region: &Region, scale: [f64; 2]) -> f64 {
+    z.iter().filter(|&&z| scaled_mahalanobis_sq(z, scale) <= region.d2).count() as f64 / z.len().max(1) as f64
+}
+
+/// The larger miss of the 1σ and 2σ ellipses' coverage from nominal under `scale`.
+fn ellipse_miss(z: &[[f32; 3]], scale: [f64; 2]) -> f64 {
+    let [one, two] = [regions()[0], regions()[1]];
+    (coverage_of(z, &one, scale) - one.nominal).abs().max((coverage_of(z, &two, scale) - two.nominal).abs())
+}
+
+/// The factors [σx, σy] of one step by `method` ([1, 1] without samples).
+pub fn fit_scale(z: &[[f32; 3]], method: Method) -> [f32; 2] {
+    if z.is_empty() {
+        return [1.0, 1.0];
+    }
+    let best = |candidates: &mut dyn Iterator<Item = [f64; 2]>| {
+        // Ties (coverage moves in steps of 1/n) go to the more nearly isotropic pair.
+        candidates
+            .map(|c| (c, ellipse_miss(z, c) + 1e-4 * (c[0] / c[1]).ln().abs()))
+            .fold(([1.0, 1.0], f64::INFINITY), |b, (c, m)| if m < b.1 { (c, m) } else { b })
+            .0
+    };
+    // Log grids over 0.25..8 (coarse), then around the best (fine).
+    let grid = |centre: f64, half: f64, n: usize| (0..=n).map(move |i| centre * (half * (2.0 * i as f64 / n as f64 - 1.0)).exp());
+    let (centre, half) = (2f64.sqrt(), 32f64.sqrt().ln());
+    let s = match method {
+        Method::Nll => {
+            let d2 = z.iter().map(|&z| scaled_mahalanobis_sq(z, [1.0, 1.0])).sum::<f64>() / z.len() as f64;
+            [(d2 / 2.0).sqrt(); 2]
+        }
+        Method::Coverage => {
+            let coarse = best(&mut grid(centre, half, 400).map(|s| [s, s]));
+            best(&mut grid(coarse[0], 0.02, 200).map(|s| [s, s]))
+        }
+        Method::Axes => {
+            let coarse = best(&mut grid(centre, half, 60).flat_map(|a| grid(centre, half, 60).map(move |b| [a, b])));
+            let step = 2.0 * half / 60.0;
+            best(&mut grid(coarse[0], step, 24).flat_map(|a| grid(coarse[1], step, 24).map(move |b| [a, b])))
+        }
+    };
+    [s[0] as f32, s[1] as f32]
+}
+
+/// One network's calibration from its validation errors.
+pub fn fit(errors: &Errors, method: Method) -> Calibration {
+    Calibration { sigma_scale: (0..FUT_LEN).map(|k| fit_scale(&errors.standardized[k], method)).collect() }
+}
+
+/// `scenes` with the future of every agent not on the validation split removed.
+pub fn validation_only(scenes: &[Scene]) -> Vec<Scene> {
+    scenes
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            s.agents.iter_mut().filter(|a| a.split != Some(Split::Val)).for_each(|a| a.fut.clear());
+            s
+        })
+        .collect()
+}
+
+/// The ego-centric protocol of the fit (mfrbp and planning).
+#[derive(Debug, Clone)]
+pub struct FitOptions {
+    pub passes: usize,
+    pub range_ft: f32,
+    pub seed: u64,
+}
+
+/// What was fitted, per network: the factors at each horizon and the coverage of every
+/// region there before and after, on the validation samples.
+#[derive(Debug, Clone, Serialize)]
+pub struct NetworkReport {
+    pub network: String,
+    pub samples_5s: u64,
+    /// Per horizon 1..5 s.
+    pub horizons: Vec<HorizonReport>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct HorizonReport {
+    pub horizon_s: usize,
+    pub sigma_scale: [f32; 2],
+    /// Per region (1σ, 2σ, 50 %, 90 %, 95 %): raw and calibrated.
+    pub raw: Vec<f64>,
+    pub calibrated: Vec<f64>,
+    /// The radii (in raw σ) that hold 39.3 % and 86.5 % of the samples: a Gaussian's are 1
+    /// and 2, so their ratio against 2 says how far one factor can make both hold.
+    pub radius_1s: f64,
+    pub radius_2s: f64,
+    pub nll_raw: f64,
+    pub nll_calibrated: f64,
+}
+
+fn report(network: &str, e: &Errors, c: &Calibration) -> NetworkReport {
+    let horizons = HORIZON_STEPS
+        .iter()
+        .enumerate()
+        .map(|(h, &k)| {
+            let z = &e.standardized[k];
+            let scale = c.sigma_scale[k].map(f64::from);
+            let mut d2: Vec<f64> = z.iter().map(|&z| scaled_mahalanobis_sq(z, [1.0, 1.0])).collect();
+            d2.sort_by(f64::total_cmp);
+            let quantile = |p: f64| d2.get(((d2.len().max(1) - 1) as f64 * p).round() as usize).map_or(f64::NAN, |x| x.sqrt());
+            // Scaling σx, σy by a, b adds (d'² - d²)/2 + ln ab to each sample's NLL.
+            let nll_shift = z.iter().map(|&z| 0.5 * (scaled_mahalanobis_sq(z, scale) - scaled_mahalanobis_sq(z, [1.0, 1.0]))).sum::<f64>()
+                / z.len().max(1) as f64
+                + (scale[0] * scale[1]).ln();
+            HorizonReport {
+                horizon_s: h + 1,
+                sigma_scale: c.sigma_scale[k],
+                raw: regions().iter().map(|r| coverage_of(z, r, [1.0, 1.0])).collect(),
+                calibrated: regions().iter().map(|r| coverage_of(z, r, scale)).collect(),
+                radius_1s: quantile(regions()[0].nominal),
+                radius_2s: quantile(regions()[1].nominal),
+                nll_raw: e.mean_nll(k),
+                nll_calibrated: e.mean_nll(k) + nll_shift,
+            }
+        })
+        .collect();
+    NetworkReport { network: network.into(), samples_5s: e.count[FUT_LEN - 1], horizons }
+}
+
+/// Fits `set`'s calibration on the validation split of `scenes` (`data` names them in the
+/// record) by `method`: its raw networks' predictions, CSP at level 0, FC-CSP at level 1.
+pub fn fit_set(set: &WeightSet, scenes: &[Scene], data: &str, method: Method, opts: &FitOptions) -> Result<(SetCalibration, Vec<NetworkReport>)> {
+    let scenes = validation_only(scenes);
+    let split = Some(Split::Val);
+    let dev = candle_core::Device::Cpu;
+    let cv = Cv::default();
+    let csp = set.csp(&dev)?.with_calibration(None);
+    let csp_errors = eval_policy(&scenes, split, &csp, &|| {})?;
+    let csp_fit = fit(&csp_errors, method);
+    let mut reports = vec![report("csp", &csp_errors, &csp_fit)];
+    let mut protocol = "CSP on every target".to_string();
+    let fccsp_fit = match set.fccsp(&dev)? {
+        None => None,
+        Some(fc) => {
+            let fc = fc.with_calibration(None);
+            let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+            let errors = match set.experiment {
+                Experiment::Mfrbp | Experiment::Planning => {
+                    let mut pooled = Errors::default();
+                    for pass in 0..opts.passes {
+                        let mut rng = Rng::new(opts.seed + pass as u64);
+                        let planning = set.experiment == Experiment::Planning;
+                        pooled.merge(&eval_ego_pass(&scenes, split, p, opts.range_ft, planning, 1, &mut rng, &|| {})?.errors[0]);
+                    }
+                    protocol += &format!(
+                        "; FC-CSP at level 1, ego-centric, {} passes (seeds {}..), range {:.1} m",
+                        opts.passes,
+                        opts.seed,
+                        opts.range_ft * crate::units::M_PER_FT
+                    );
+                    pooled
+                }
+                _ => {
+                    protocol += "; FC-CSP at level 1 on every target";
+                    eval_rbp(&scenes, split, p, 1, &|| {})?.remove(0)
+                }
+            };
+            let c = fit(&errors, method);
+            reports.push(report("fccsp", &errors, &c));
+            Some(c)
+        }
+    };
+    let method_name = match method {
+        Method::Coverage => "coverage (per step, the factor on σ that brings the 1σ and 2σ ellipses closest to 39.3 % and 86.5 %)",
+        Method::Axes => "axes (per step, the factors on σx and σy that bring the 1σ and 2σ ellipses closest to 39.3 % and 86.5 %)",
+        Method::Nll => "nll (per step, the maximum-likelihood factor on σ)",
+    };
+    let fitted_on = format!(
+        "validation split of {data} ({} CSP samples at 5 s), raw {} weights; {protocol}; method {method_name}",
+        csp_errors.count[FUT_LEN - 1],
+        set.experiment.name()
+    );
+    let report_json = serde_json::to_value(&reports).ok();
+    Ok((SetCalibration { fitted_on, csp: csp_fit, fccsp: fccsp_fit, report: report_json }.checked()?, reports))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Standardized offsets of n draws from a Gaussian whose σx, σy are `too_narrow` times
+    /// the predicted ones (ρ 0).
+    fn draws(n: usize, too_narrow: [f64; 2]) -> Vec<[f32; 3]> {
+        let mut rng = Rng::new(5);
+        let mut normal = || {
+            let (u, v) = (1.0 - rng.uniform() as f64, rng.uniform() as f64);
+            (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+        };
+        (0..n).map(|_| [(normal() * too_narrow[0]) as f32, (normal() * too_narrow[1]) as f32, 0.0]).collect()
+    }
+
+    #[test]
+    fn each_method_finds_the_factor_a_gaussian_too_narrow_needs() {
+        for method in [Method::Coverage, Method::Axes, Method::Nll] {
+            for truth in [2.0, 1.0] {
+                let s = fit_scale(&draws(20_000, [truth; 2]), method);
+                assert!(s.iter().all(|s| (*s as f64 - truth).abs() < 0.05 * truth), "{method:?}: {s:?} against {truth}");
+            }
+        }
+        // Only a factor per axis fits a Gaussian too narrow along one axis alone.
+        let s = fit_scale(&draws(20_000, [3.0, 1.0]), Method::Axes);
+        assert!((s[0] - 3.0).abs() < 0.3 && (s[1] - 1.0).abs() < 0.1, "{s:?}");
+        let z = draws(20_000, [3.0, 1.0]);
+        assert!(ellipse_miss(&z, s.map(f64::from)) < 0.01 && ellipse_miss(&z, fit_scale(&z, Method::Coverage).map(f64::from)) > 0.03);
+        assert_eq!(fit_scale(&[], Method::Coverage), [1.0, 1.0]);
+    }
+
+    #[test]
+    fn validation_only_keeps_the_validation_futures_alone() {
+        let bytes = crate::synth::csv_bytes(&crate::synth::SynthConfig { lanes: 3, rows: 6_000, ..Default::default() });
+        let (recs, _) = crate::ngsim::read_recordings(&bytes[..], "synth.csv", &Default::default()).unwrap();
+        let p = crate::ngsim::prepare(recs.into_iter().next().unwrap());
+        let scenes: Vec<Scene> = (0..p.scenes.len()).step_by(40).map(|k| p.scene(k)).collect();
+        let kept = validation_only(&scenes);
+        let with_future = |s: &[Scene], split| s.iter().flat_map(|s| &s.agents).filter(|a| a.split == split && !a.fut.is_empty()).count();
+        assert!(with_future(&scenes, Some(Split::Test)) > 0 && with_future(&scenes, Some(Split::Val)) > 0);
+        assert_eq!(with_future(&kept, Some(Split::Test)) + with_future(&kept, Some(Split::Train)), 0);
+        assert_eq!(with_future(&kept, Some(Split::Val)), with_future(&scenes, Some(Split::Val)));
+    }
+}
