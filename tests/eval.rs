@@ -127,3 +127,42 @@ fn the_eval_command_prints_and_writes_the_table_and_the_ratios() {
         }
     }
 }
+
+#[test]
+fn eval_prints_the_uncertainty_block_and_plots_parse_as_svg() {
+    use mfrbp::synth::{csv_bytes, SynthConfig};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = SynthConfig { lanes: 3, road_ft: 300.0, rows: 4_000, location: "us-101".into(), ..Default::default() };
+    std::fs::write(dir.path().join("synth.csv"), csv_bytes(&cfg)).unwrap();
+    let (json, plots) = (dir.path().join("eval.json"), dir.path().join("plots"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mfrbp"))
+        .args(["eval", "--split", "all", "--passes", "1", "--bootstrap", "50", "--data"])
+        .arg(dir.path().join("synth.csv"))
+        .arg("--json")
+        .arg(&json)
+        .arg("--plot")
+        .arg(&plots)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("1σ (39.3)") && text.contains("2σ (86.5)") && text.contains("Coverage at 5 s (%) with 95% intervals"), "{text}");
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let csp_5s = &doc["table"][4]["columns"]["CSP"];
+    assert!((csp_5s["coverage"]["2σ"]["nominal"].as_f64().unwrap() - 0.8647).abs() < 1e-4, "{csp_5s}");
+    for key in ["ade_m", "fde_m", "min_ade_m", "min_fde_m", "miss_rate", "nll_mixture"] {
+        assert!(csp_5s[key].as_f64().is_some(), "{key}: {csp_5s}");
+    }
+    assert!(csp_5s["min_fde_m"].as_f64() <= csp_5s["fde_m"].as_f64(), "the best of 6 modes is at least as close as the most likely");
+    assert!(doc["coverage_5s"]["L1-RBP"]["1σ"]["low"].as_f64().is_some(), "{}", doc["coverage_5s"]);
+    assert!(doc["calibrations"]["rbp"]["fitted_on"].as_str().unwrap().contains("validation split"), "the shipped weights are calibrated");
+    for (name, needle) in [("rmse.svg", "RMSE (m)"), ("reliability.svg", "nominal")] {
+        let svg = std::fs::read_to_string(plots.join(name)).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+        let texts: String = doc.descendants().filter(|n| n.is_text()).filter_map(|n| n.text()).collect();
+        assert!(texts.contains(needle) && texts.contains("L1-MFRBP (planning)"), "{name}: {texts}");
+        assert!(doc.descendants().filter(|n| n.has_tag_name("polyline")).count() >= 5, "{name}: a line per column or horizon");
+    }
+}

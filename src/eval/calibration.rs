@@ -13,6 +13,7 @@ use super::uncertainty::{regions, scaled_mahalanobis_sq, Region};
 use super::{eval_ego_pass, eval_policy, eval_rbp, Errors, HORIZON_STEPS};
 use crate::error::Result;
 use crate::ngsim::{Scene, Split};
+use crate::policy::nn::calibration::confidence_factor;
 use crate::policy::nn::{Calibration, Experiment, SetCalibration, WeightSet};
 use crate::policy::Cv;
 use crate::rng::Rng;
@@ -32,55 +33,97 @@ pub enum Method {
     Axes,
     /// One factor, the Gaussian's maximum-likelihood one: s² = mean d² / 2.
     Nll,
+    /// One factor c and a power β of the most likely mode's probability p per step (σ times
+    /// c p^β), chosen as `coverage`: a prediction's own confidence sets how much wider it gets.
+    Confidence,
 }
 
-/// The fraction of `z` (standardized offsets) inside `region` once σ is scaled by `scale`.
-pub fn coverage_of(z: &[[f32; 3]], region: &Region, scale: [f64; 2]) -> f64 {
-    z.iter().filter(|&&z| scaled_mahalanobis_sq(z, scale) <= region.d2).count() as f64 / z.len().max(1) as f64
+/// One step's fitted factors: [σx, σy] and the confidence power β (0: none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepFit {
+    pub scale: [f64; 2],
+    pub beta: f64,
 }
 
-/// The larger miss of the 1σ and 2σ ellipses' coverage from nominal under `scale`.
-fn ellipse_miss(z: &[[f32; 3]], scale: [f64; 2]) -> f64 {
-    let [one, two] = [regions()[0], regions()[1]];
-    (coverage_of(z, &one, scale) - one.nominal).abs().max((coverage_of(z, &two, scale) - two.nominal).abs())
-}
-
-/// The factors [σx, σy] of one step by `method` ([1, 1] without samples).
-pub fn fit_scale(z: &[[f32; 3]], method: Method) -> [f32; 2] {
-    if z.is_empty() {
-        return [1.0, 1.0];
+impl StepFit {
+    fn of(scale: [f64; 2]) -> Self {
+        StepFit { scale, beta: 0.0 }
     }
-    let best = |candidates: &mut dyn Iterator<Item = [f64; 2]>| {
-        // Ties (coverage moves in steps of 1/n) go to the more nearly isotropic pair.
+
+    /// The squared Mahalanobis distance of a sample once calibrated.
+    fn d2(&self, z: &[f32; 4]) -> f64 {
+        let t = if self.beta == 0.0 { 1.0 } else { confidence_factor(z[3], self.beta as f32) as f64 };
+        scaled_mahalanobis_sq([z[0], z[1], z[2]], self.scale.map(|s| s * t))
+    }
+}
+
+/// The fraction of `z` (standardized offsets) inside `region` once calibrated by `fit`.
+pub fn coverage_of(z: &[[f32; 4]], region: &Region, fit: StepFit) -> f64 {
+    z.iter().filter(|z| fit.d2(z) <= region.d2).count() as f64 / z.len().max(1) as f64
+}
+
+/// The larger miss of the 1σ and 2σ ellipses' coverage from nominal under `fit`.
+fn ellipse_miss(z: &[[f32; 4]], fit: StepFit) -> f64 {
+    let [one, two] = [regions()[0], regions()[1]];
+    (coverage_of(z, &one, fit) - one.nominal).abs().max((coverage_of(z, &two, fit) - two.nominal).abs())
+}
+
+/// The factors of one step by `method` (none without samples).
+pub fn fit_step(z: &[[f32; 4]], method: Method) -> StepFit {
+    if z.is_empty() {
+        return StepFit::of([1.0, 1.0]);
+    }
+    let best = |candidates: &mut dyn Iterator<Item = StepFit>| {
+        // Ties (coverage moves in steps of 1/n) go to the more nearly isotropic, less confidence-driven fit.
         candidates
-            .map(|c| (c, ellipse_miss(z, c) + 1e-4 * (c[0] / c[1]).ln().abs()))
-            .fold(([1.0, 1.0], f64::INFINITY), |b, (c, m)| if m < b.1 { (c, m) } else { b })
+            .map(|c| (c, ellipse_miss(z, c) + 1e-4 * ((c.scale[0] / c.scale[1]).ln().abs() + c.beta.abs())))
+            .fold((StepFit::of([1.0, 1.0]), f64::INFINITY), |b, (c, m)| if m < b.1 { (c, m) } else { b })
             .0
     };
     // Log grids over 0.25..8 (coarse), then around the best (fine).
     let grid = |centre: f64, half: f64, n: usize| (0..=n).map(move |i| centre * (half * (2.0 * i as f64 / n as f64 - 1.0)).exp());
     let (centre, half) = (2f64.sqrt(), 32f64.sqrt().ln());
-    let s = match method {
+    let step = 2.0 * half / 60.0;
+    match method {
         Method::Nll => {
-            let d2 = z.iter().map(|&z| scaled_mahalanobis_sq(z, [1.0, 1.0])).sum::<f64>() / z.len() as f64;
-            [(d2 / 2.0).sqrt(); 2]
+            let d2 = z.iter().map(|z| StepFit::of([1.0, 1.0]).d2(z)).sum::<f64>() / z.len() as f64;
+            StepFit::of([(d2 / 2.0).sqrt(); 2])
         }
         Method::Coverage => {
-            let coarse = best(&mut grid(centre, half, 400).map(|s| [s, s]));
-            best(&mut grid(coarse[0], 0.02, 200).map(|s| [s, s]))
+            let coarse = best(&mut grid(centre, half, 400).map(|s| StepFit::of([s, s])));
+            best(&mut grid(coarse.scale[0], 0.02, 200).map(|s| StepFit::of([s, s])))
         }
         Method::Axes => {
-            let coarse = best(&mut grid(centre, half, 60).flat_map(|a| grid(centre, half, 60).map(move |b| [a, b])));
-            let step = 2.0 * half / 60.0;
-            best(&mut grid(coarse[0], step, 24).flat_map(|a| grid(coarse[1], step, 24).map(move |b| [a, b])))
+            let coarse = best(&mut grid(centre, half, 60).flat_map(|a| grid(centre, half, 60).map(move |b| StepFit::of([a, b]))));
+            best(&mut grid(coarse.scale[0], step, 24).flat_map(|a| grid(coarse.scale[1], step, 24).map(move |b| StepFit::of([a, b]))))
         }
-    };
-    [s[0] as f32, s[1] as f32]
+        Method::Confidence => {
+            let betas = |centre: f64, half: f64, n: usize| (0..=n).map(move |i| centre + half * (2.0 * i as f64 / n as f64 - 1.0));
+            let coarse = best(&mut grid(centre, half, 60).flat_map(|s| betas(0.0, 2.0, 40).map(move |beta| StepFit { scale: [s, s], beta })));
+            best(&mut grid(coarse.scale[0], step, 24).flat_map(|s| betas(coarse.beta, 0.1, 20).map(move |beta| StepFit { scale: [s, s], beta })))
+        }
+    }
+}
+
+/// The factors [σx, σy] of one step by `method`, as stored.
+pub fn fit_scale(z: &[[f32; 4]], method: Method) -> [f32; 2] {
+    fit_step(z, method).scale.map(|s| s as f32)
 }
 
 /// One network's calibration from its validation errors.
 pub fn fit(errors: &Errors, method: Method) -> Calibration {
-    Calibration { sigma_scale: (0..FUT_LEN).map(|k| fit_scale(&errors.standardized[k], method)).collect() }
+    let steps: Vec<StepFit> = (0..FUT_LEN).map(|k| fit_step(&errors.standardized[k], method)).collect();
+    Calibration {
+        sigma_scale: steps.iter().map(|f| f.scale.map(|s| s as f32)).collect(),
+        confidence_power: (method == Method::Confidence).then(|| steps.iter().map(|f| f.beta as f32).collect()),
+    }
+}
+
+impl StepFit {
+    /// Step k of a stored calibration.
+    pub fn of_calibration(c: &Calibration, k: usize) -> Self {
+        StepFit { scale: c.sigma_scale[k].map(f64::from), beta: c.confidence_power.as_ref().map_or(0.0, |b| b[k] as f64) }
+    }
 }
 
 /// `scenes` with the future of every agent not on the validation split removed.
@@ -117,6 +160,7 @@ pub struct NetworkReport {
 pub struct HorizonReport {
     pub horizon_s: usize,
     pub sigma_scale: [f32; 2],
+    pub confidence_power: f32,
     /// Per region (1σ, 2σ, 50 %, 90 %, 95 %): raw and calibrated.
     pub raw: Vec<f64>,
     pub calibrated: Vec<f64>,
@@ -134,19 +178,25 @@ fn report(network: &str, e: &Errors, c: &Calibration) -> NetworkReport {
         .enumerate()
         .map(|(h, &k)| {
             let z = &e.standardized[k];
-            let scale = c.sigma_scale[k].map(f64::from);
-            let mut d2: Vec<f64> = z.iter().map(|&z| scaled_mahalanobis_sq(z, [1.0, 1.0])).collect();
+            let (fit, raw) = (StepFit::of_calibration(c, k), StepFit::of([1.0, 1.0]));
+            let mut d2: Vec<f64> = z.iter().map(|z| raw.d2(z)).collect();
             d2.sort_by(f64::total_cmp);
             let quantile = |p: f64| d2.get(((d2.len().max(1) - 1) as f64 * p).round() as usize).map_or(f64::NAN, |x| x.sqrt());
-            // Scaling σx, σy by a, b adds (d'² - d²)/2 + ln ab to each sample's NLL.
-            let nll_shift = z.iter().map(|&z| 0.5 * (scaled_mahalanobis_sq(z, scale) - scaled_mahalanobis_sq(z, [1.0, 1.0]))).sum::<f64>()
-                / z.len().max(1) as f64
-                + (scale[0] * scale[1]).ln();
+            // Scaling σx, σy by a t, b t adds (d'² - d²)/2 + ln(a b t²) to a sample's NLL.
+            let nll_shift = z
+                .iter()
+                .map(|z| {
+                    let t = if fit.beta == 0.0 { 1.0 } else { confidence_factor(z[3], fit.beta as f32) as f64 };
+                    0.5 * (fit.d2(z) - raw.d2(z)) + (fit.scale[0] * fit.scale[1] * t * t).ln()
+                })
+                .sum::<f64>()
+                / z.len().max(1) as f64;
             HorizonReport {
                 horizon_s: h + 1,
                 sigma_scale: c.sigma_scale[k],
-                raw: regions().iter().map(|r| coverage_of(z, r, [1.0, 1.0])).collect(),
-                calibrated: regions().iter().map(|r| coverage_of(z, r, scale)).collect(),
+                confidence_power: fit.beta as f32,
+                raw: regions().iter().map(|r| coverage_of(z, r, raw)).collect(),
+                calibrated: regions().iter().map(|r| coverage_of(z, r, fit)).collect(),
                 radius_1s: quantile(regions()[0].nominal),
                 radius_2s: quantile(regions()[1].nominal),
                 nll_raw: e.mean_nll(k),
@@ -203,6 +253,9 @@ pub fn fit_set(set: &WeightSet, scenes: &[Scene], data: &str, method: Method, op
     let method_name = match method {
         Method::Coverage => "coverage (per step, the factor on σ that brings the 1σ and 2σ ellipses closest to 39.3 % and 86.5 %)",
         Method::Axes => "axes (per step, the factors on σx and σy that bring the 1σ and 2σ ellipses closest to 39.3 % and 86.5 %)",
+        Method::Confidence => {
+            "confidence (per step, σ times c p^β, p the most likely mode's probability, c and β bringing the 1σ and 2σ ellipses closest to 39.3 % and 86.5 %)"
+        }
         Method::Nll => "nll (per step, the maximum-likelihood factor on σ)",
     };
     let fitted_on = format!(
@@ -221,13 +274,13 @@ mod tests {
 
     /// Standardized offsets of n draws from a Gaussian whose σx, σy are `too_narrow` times
     /// the predicted ones (ρ 0).
-    fn draws(n: usize, too_narrow: [f64; 2]) -> Vec<[f32; 3]> {
+    fn draws(n: usize, too_narrow: [f64; 2]) -> Vec<[f32; 4]> {
         let mut rng = Rng::new(5);
         let mut normal = || {
             let (u, v) = (1.0 - rng.uniform() as f64, rng.uniform() as f64);
             (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
         };
-        (0..n).map(|_| [(normal() * too_narrow[0]) as f32, (normal() * too_narrow[1]) as f32, 0.0]).collect()
+        (0..n).map(|_| [(normal() * too_narrow[0]) as f32, (normal() * too_narrow[1]) as f32, 0.0, 1.0]).collect()
     }
 
     #[test]
@@ -242,16 +295,50 @@ mod tests {
         let s = fit_scale(&draws(20_000, [3.0, 1.0]), Method::Axes);
         assert!((s[0] - 3.0).abs() < 0.3 && (s[1] - 1.0).abs() < 0.1, "{s:?}");
         let z = draws(20_000, [3.0, 1.0]);
-        assert!(ellipse_miss(&z, s.map(f64::from)) < 0.01 && ellipse_miss(&z, fit_scale(&z, Method::Coverage).map(f64::from)) > 0.03);
+        assert!(ellipse_miss(&z, StepFit::of(s.map(f64::from))) < 0.01 && ellipse_miss(&z, fit_step(&z, Method::Coverage)) > 0.03);
+        // Samples whose error is 3 times the predicted σ when the mode's probability is 0.1,
+        // right when it is 1: only the confidence power finds it (β = ln 3 / ln 0.1).
+        let mut z = draws(20_000, [1.0, 1.0]);
+        z.iter_mut().step_by(3).for_each(|z| *z = [z[0] * 3.0, z[1] * 3.0, 0.0, 0.1]);
+        let f = fit_step(&z, Method::Confidence);
+        assert!((f.beta - 3f64.ln() / 0.1f64.ln()).abs() < 0.1 && (f.scale[0] - 1.0).abs() < 0.05, "{f:?}");
+        assert!(ellipse_miss(&z, f) < 0.01 && ellipse_miss(&z, fit_step(&z, Method::Coverage)) > 0.03);
         assert_eq!(fit_scale(&[], Method::Coverage), [1.0, 1.0]);
+    }
+
+    fn synth_scenes() -> Vec<Scene> {
+        let bytes = crate::synth::csv_bytes(&crate::synth::SynthConfig { lanes: 3, rows: 6_000, ..Default::default() });
+        let (recs, _) = crate::ngsim::read_recordings(&bytes[..], "synth.csv", &Default::default()).unwrap();
+        let p = crate::ngsim::prepare(recs.into_iter().next().unwrap());
+        (0..p.scenes.len()).step_by(40).map(|k| p.scene(k)).collect()
+    }
+
+    /// `scenes` with the futures of the agents `pick` chooses moved 100 ft sideways.
+    fn moved(scenes: &[Scene], pick: impl Fn(Option<Split>) -> bool) -> Vec<Scene> {
+        let mut out = scenes.to_vec();
+        out.iter_mut().flat_map(|s| s.agents.iter_mut()).filter(|a| pick(a.split)).for_each(|a| a.fut.iter_mut().for_each(|p| p[0] += 100.0));
+        out
+    }
+
+    #[test]
+    fn the_fit_reads_no_future_off_the_validation_split() {
+        // Planning: an ego's future is its plan, so a test vehicle's future could reach the fit
+        // through the ego-centric protocol were it not removed first.
+        let set = WeightSet::embedded(Experiment::Planning).unwrap();
+        let scenes = synth_scenes();
+        let opts = FitOptions { passes: 1, range_ft: 200.0, seed: 1 };
+        let fit = |scenes: &[Scene]| fit_set(&set, scenes, "synth", Method::Coverage, &opts).unwrap().0;
+        let base = fit(&scenes);
+        let others = fit(&moved(&scenes, |s| s != Some(Split::Val)));
+        assert_eq!((&base.csp, &base.fccsp), (&others.csp, &others.fccsp), "test and training futures changed the fit");
+        let val = fit(&moved(&scenes, |s| s == Some(Split::Val)));
+        assert_ne!(base.csp, val.csp, "the validation futures are what it is fitted to");
+        assert!(base.fitted_on.starts_with("validation split of synth"), "{}", base.fitted_on);
     }
 
     #[test]
     fn validation_only_keeps_the_validation_futures_alone() {
-        let bytes = crate::synth::csv_bytes(&crate::synth::SynthConfig { lanes: 3, rows: 6_000, ..Default::default() });
-        let (recs, _) = crate::ngsim::read_recordings(&bytes[..], "synth.csv", &Default::default()).unwrap();
-        let p = crate::ngsim::prepare(recs.into_iter().next().unwrap());
-        let scenes: Vec<Scene> = (0..p.scenes.len()).step_by(40).map(|k| p.scene(k)).collect();
+        let scenes = synth_scenes();
         let kept = validation_only(&scenes);
         let with_future = |s: &[Scene], split| s.iter().flat_map(|s| &s.agents).filter(|a| a.split == split && !a.fut.is_empty()).count();
         assert!(with_future(&scenes, Some(Split::Test)) > 0 && with_future(&scenes, Some(Split::Val)) > 0);

@@ -34,9 +34,10 @@ pub struct Errors {
     pub count: Vec<u64>,
     /// Per step, how many truths lay in each of [`uncertainty::regions`].
     pub within: Vec<[u64; REGIONS]>,
-    /// Per step, each sample's offset in σ units (what a calibration is fitted to).
+    /// Per step, each sample's offset in σ units with ρ and the probability of its most
+    /// likely mode: (dx/σx, dy/σy, ρ, p), what a calibration is fitted to.
     #[serde(skip)]
-    pub standardized: Vec<Vec<[f32; 3]>>,
+    pub standardized: Vec<Vec<[f32; 4]>>,
     /// Sum of the NLL of the mixture of the modes (nats, metres).
     pub nll_mixture: Vec<f64>,
     /// Sums (metres) of ADE, FDE, minADE and minFDE up to / at each step.
@@ -86,6 +87,7 @@ impl Errors {
         let vehicle = self.by_vehicle.entry(agent.id).or_default();
         let regions = regions();
         let displacements = uncertainty::displacements(pred, &agent.fut);
+        let p_best = uncertainty::best_mode_probability(pred);
         for (k, ((truth, g), d)) in agent.fut.iter().zip(&pred.steps).zip(displacements).enumerate() {
             let (dx, dy) = ((truth[0] - g.mean[0]) as f64, (truth[1] - g.mean[1]) as f64);
             self.sq[k] += dx * dx + dy * dy;
@@ -97,7 +99,7 @@ impl Errors {
             let d2 = uncertainty::scaled_mahalanobis_sq(z, [1.0, 1.0]);
             self.nll[k] += 0.5 * d2 + uncertainty::log_norm_m(g);
             self.nll_mixture[k] += uncertainty::mixture_nll_m(pred, k, *truth);
-            self.standardized[k].push(z);
+            self.standardized[k].push([z[0], z[1], z[2], p_best]);
             for (j, region) in regions.iter().enumerate() {
                 let inside = u64::from(d2 <= region.d2);
                 self.within[k][j] += inside;

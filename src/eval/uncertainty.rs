@@ -58,6 +58,8 @@ pub fn standardized(g: &Gaussian, truth: [f32; 2]) -> [f32; 3] {
     [(dx / g.sigma_x as f64) as f32, (dy / g.sigma_y as f64) as f32, clamped_rho(g) as f32]
 }
 
+pub use crate::policy::nn::calibration::best_mode_probability;
+
 /// Squared Mahalanobis distance of a [`standardized`] offset once σx and σy are multiplied by `scale`.
 pub fn scaled_mahalanobis_sq(z: [f32; 3], scale: [f64; 2]) -> f64 {
     let (zx, zy, r) = (z[0] as f64 / scale[0], z[1] as f64 / scale[1], z[2] as f64);

@@ -11,10 +11,23 @@ use crate::policy::Prediction;
 use crate::units::FUT_LEN;
 
 /// One network's calibration: `sigma_scale[k]` = [a, b] multiplies σx by a and σy by b at
-/// future step k (0-based, 5 Hz); ρ is left as it is.
+/// future step k (0-based, 5 Hz); with `confidence_power`, both are further multiplied by
+/// p^β[k], p the probability of the prediction's most likely maneuver mode (β < 0 widens
+/// the predictions the network is least sure of, which gives the mixture over samples the
+/// heavier tail one factor cannot). ρ is left as it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
     pub sigma_scale: Vec<[f32; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence_power: Option<Vec<f32>>,
+}
+
+/// The least mode probability `confidence_power` is applied with (a floor against p^β blowing up).
+pub const MIN_CONFIDENCE: f32 = 0.05;
+
+/// The factor p^β of a prediction whose most likely mode has probability p.
+pub fn confidence_factor(p: f32, beta: f32) -> f32 {
+    p.clamp(MIN_CONFIDENCE, 1.0).powf(beta)
 }
 
 impl Calibration {
@@ -26,18 +39,40 @@ impl Calibration {
         if let Some(s) = self.sigma_scale.iter().flatten().find(|s| !(s.is_finite() && **s > 0.0)) {
             return Err(Error::invalid(format!("calibration sigma_scale {s} is not a positive number")));
         }
+        if let Some(b) = &self.confidence_power {
+            if b.len() != FUT_LEN || b.iter().any(|b| !b.is_finite() || b.abs() > 10.0) {
+                return Err(Error::invalid(format!("calibration confidence_power needs {FUT_LEN} finite numbers within +-10")));
+            }
+        }
         Ok(self)
     }
 
     /// Scales every step's σ of the prediction and of each of its modes.
     pub fn apply(&self, p: &mut Prediction) {
+        let confidence = best_mode_probability(p);
+        let factors: Vec<[f32; 2]> = (0..FUT_LEN)
+            .map(|k| {
+                let t = self.confidence_power.as_ref().map_or(1.0, |b| confidence_factor(confidence, b[k]));
+                self.sigma_scale[k].map(|s| s * t)
+            })
+            .collect();
         let modes = p.modes.iter_mut().map(|m| &mut m.steps);
         for steps in std::iter::once(&mut p.steps).chain(modes) {
-            for (g, &[a, b]) in steps.iter_mut().zip(&self.sigma_scale) {
+            for (g, &[a, b]) in steps.iter_mut().zip(&factors) {
                 g.sigma_x *= a;
                 g.sigma_y *= b;
             }
         }
+    }
+}
+
+/// The probability of the prediction's most likely maneuver mode (P(lat) P(lon)); 1 for
+/// policies without maneuvers.
+pub fn best_mode_probability(pred: &Prediction) -> f32 {
+    let max = |p: &[f32]| p.iter().copied().fold(0.0, f32::max);
+    match (&pred.lat_probs, &pred.lon_probs) {
+        (Some(lat), Some(lon)) => max(lat) * max(lon),
+        _ => 1.0,
     }
 }
 
@@ -72,13 +107,18 @@ mod tests {
         let g = Gaussian { mean: [1.0, 2.0], sigma_x: 1.0, sigma_y: 2.0, rho: 0.3 };
         let steps = vec![g; FUT_LEN];
         let mut p = Prediction { steps: steps.clone(), lat_probs: None, lon_probs: None, modes: vec![Mode { lat: 0, lon: 0, probability: 1.0, steps }] };
-        let c = Calibration { sigma_scale: (0..FUT_LEN).map(|k| [1.0 + k as f32, 1.0 + k as f32]).collect() }.checked().unwrap();
+        let c = Calibration { sigma_scale: (0..FUT_LEN).map(|k| [1.0 + k as f32, 2.0 + 2.0 * k as f32]).collect(), confidence_power: None }.checked().unwrap();
         c.apply(&mut p);
         for steps in [&p.steps, &p.modes[0].steps] {
-            assert_eq!(steps[0], g);
-            assert_eq!(steps[24], Gaussian { sigma_x: 25.0, sigma_y: 50.0, ..g });
+            assert_eq!(steps[0], Gaussian { sigma_x: 1.0, sigma_y: 4.0, ..g });
+            assert_eq!(steps[24], Gaussian { sigma_x: 25.0, sigma_y: 100.0, ..g });
         }
-        assert!(Calibration { sigma_scale: vec![[1.0; 2]; 3] }.checked().is_err());
-        assert!(Calibration { sigma_scale: vec![[1.0, 0.0]; FUT_LEN] }.checked().is_err());
+        // With a confidence power: the most likely mode at probability 0.5 * 0.5, β = -1: x 4.
+        let (mut q, steps) = (p.clone(), vec![g; FUT_LEN]);
+        (q.steps, q.modes[0].steps, q.lat_probs, q.lon_probs) = (steps.clone(), steps, Some([0.5, 0.3, 0.2]), Some([0.5, 0.5]));
+        Calibration { sigma_scale: vec![[1.0; 2]; FUT_LEN], confidence_power: Some(vec![-1.0; FUT_LEN]) }.apply(&mut q);
+        assert_eq!((q.steps[3].sigma_x, q.modes[0].steps[3].sigma_y), (4.0, 8.0));
+        assert!(Calibration { sigma_scale: vec![[1.0; 2]; 3], confidence_power: None }.checked().is_err());
+        assert!(Calibration { sigma_scale: vec![[1.0, 0.0]; FUT_LEN], confidence_power: None }.checked().is_err());
     }
 }
