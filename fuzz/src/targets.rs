@@ -231,7 +231,8 @@ fn options(b: &mut Bytes, scene: &SceneInput) -> (Options, bool) {
     let max_level = b.pick(&[None, Some(1), Some(0), Some(2), Some(3), Some(8), Some(9), Some(usize::MAX)]);
     let all_modes = b.bit();
     let ordinary = range_m.is_some_and(|r| (30.0..=100.0).contains(&r)) && max_level.is_none_or(|l| l <= 2);
-    (Options { configuration, ego, range_m, plan, max_level, all_modes, all_levels: b.bit() }, ordinary)
+    // uncalibrated only rescales σ after the networks: not drawn, so the corpus' inputs keep their meaning.
+    (Options { configuration, ego, range_m, plan, max_level, all_modes, all_levels: b.bit(), uncalibrated: false }, ordinary)
 }
 
 /// What `predict` promises of a result: outputs for agents of the scene, 25 points each,

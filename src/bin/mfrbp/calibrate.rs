@@ -40,6 +40,9 @@ pub struct CalibrateArgs {
     /// Remove the calibration from each set's config.json instead
     #[arg(long)]
     remove: bool,
+    /// Copy each set's calibration from the same experiment's set under this directory instead of fitting (e.g. weights/embedded, 8-bit copies, from weights)
+    #[arg(long, value_name = "DIR")]
+    from: Option<PathBuf>,
 }
 
 pub fn calibrate(args: &CalibrateArgs) -> Result<()> {
@@ -56,6 +59,16 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<()> {
         for (dir, set) in &sets {
             set.with_calibration(None)?.save(dir)?;
             println!("{}: calibration removed", dir.display());
+        }
+        return Ok(());
+    }
+    if let Some(from) = &args.from {
+        for (dir, set) in &sets {
+            let source = from.join(set.experiment.name());
+            let mut c = WeightSet::load(&source)?.calibration.with_context(|| format!("{} has no calibration", source.display()))?;
+            c.fitted_on = format!("copied from {} (the same networks in another storage), there fitted on: {}", source.display(), c.fitted_on);
+            set.with_calibration(Some(c))?.save(dir)?;
+            println!("{}: calibration copied from {}", dir.display(), source.display());
         }
         return Ok(());
     }

@@ -34,9 +34,12 @@ pub fn write_plots(table: &Table, dir: &Path, caption: &str, resamples: usize, s
     Ok(vec![rmse, reliability])
 }
 
+/// One column's RMSE per horizon: (horizon s, RMSE, low, high), metres.
+type RmseSeries = (String, Vec<(f64, f64, f64, f64)>);
+
 /// RMSE (m) against horizon, one line per column, bars: 95% bootstrap intervals over vehicles.
 fn rmse_plot(table: &Table, path: &Path, caption: &str, resamples: usize, seed: u64) -> Result<()> {
-    let series: Vec<(String, Vec<(f64, f64, f64, f64)>)> = table
+    let series: Vec<RmseSeries> = table
         .columns
         .iter()
         .map(|c| {
