@@ -64,6 +64,8 @@ export interface PredictOptions {
   allModes?: boolean;
   /** Include every level's prediction of each agent (`levels`). */
   allLevels?: boolean;
+  /** The networks' raw sigma, without the calibration the weights carry (default false: calibrated). */
+  uncalibrated?: boolean;
   /** Levels above 0 answer the vehicles ahead as drivers do (IDM, bounded braking); false: FC-CSP as learned. Default true. */
   reactive?: boolean;
 }

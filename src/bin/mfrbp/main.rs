@@ -1,11 +1,14 @@
 //! The `mfrbp` command line: clap definitions and dispatch. The work lives in the library;
 //! each command family has a file here: data (stats, fit-cv, export-scenes, synth), train,
-//! eval, predict, weights (store), import (import-torch), bench, serve, simulate.
+//! eval (and its plots), calibrate, predict, weights (store), import (import-torch), bench,
+//! serve, simulate.
 
 mod bench;
+mod calibrate;
 mod data;
 mod eval;
 mod import;
+mod plot;
 mod predict;
 mod reactions;
 mod serve;
@@ -59,6 +62,8 @@ enum Command {
     /// The reaction benchmark: the others' predicted answers to scripted plans of the ego
     /// (brake, lane change, speed up): collisions, responses, decelerations, propagation by level
     EvalReactions(reactions::ReactionArgs),
+    /// Fit each weight set's σ calibration on the validation split and record it in its config.json
+    Calibrate(calibrate::CalibrateArgs),
     /// Predict a scene given as JSON (the JS API's types, metres) with the embedded weights; prints JSON
     Predict {
         /// Scene JSON file: { "agents": [{ "id", "history": [[x, y], ...], "lane"?, ... }] }
@@ -128,6 +133,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => eval::eval(&args),
         Command::EvalReactions(args) => reactions::eval_reactions(&args),
+        Command::Calibrate(args) => calibrate::calibrate(&args),
         Command::Store { input, out, storage } => weights::store(&input, &out, storage),
         Command::Predict { scene, options } => predict::predict(&scene, &options),
         Command::ImportTorch(args) => import::import_torch(&args),
