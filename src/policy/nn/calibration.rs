@@ -106,7 +106,13 @@ mod tests {
     fn apply_scales_sigma_of_every_mode_and_leaves_means_and_rho() {
         let g = Gaussian { mean: [1.0, 2.0], sigma_x: 1.0, sigma_y: 2.0, rho: 0.3 };
         let steps = vec![g; FUT_LEN];
-        let mut p = Prediction { steps: steps.clone(), lat_probs: None, lon_probs: None, modes: vec![Mode { lat: 0, lon: 0, probability: 1.0, steps }], reaction: None };
+        let mut p = Prediction {
+            steps: steps.clone(),
+            lat_probs: None,
+            lon_probs: None,
+            modes: vec![Mode { lat: 0, lon: 0, probability: 1.0, steps }],
+            reaction: None,
+        };
         let c = Calibration { sigma_scale: (0..FUT_LEN).map(|k| [1.0 + k as f32, 2.0 + 2.0 * k as f32]).collect(), confidence_power: None }.checked().unwrap();
         c.apply(&mut p);
         for steps in [&p.steps, &p.modes[0].steps] {
