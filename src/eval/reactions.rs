@@ -231,7 +231,7 @@ pub fn decel_and_jerk(agent: &Agent, path: &[[f32; 2]]) -> (f32, f32) {
 /// The constant deceleration (m/s^2, from now, down to a stop) that keeps `agent` behind
 /// `ahead` (its footprint `ahead_len` ft long) at every step; 30 where none up to 30 does.
 pub fn required_decel(agent: &Agent, ahead: &[[f32; 2]], ahead_len: f32) -> f32 {
-    let v0 = cv::velocity_per_step(&agent.hist)[1] / DT_S * M_PER_FT;
+    let v0 = cv::speed_ft_s(agent) * M_PER_FT;
     let y0 = agent.position()[1] * M_PER_FT;
     let behind = |d: f32| {
         ahead.iter().enumerate().all(|(k, q)| {

@@ -31,12 +31,12 @@ pub struct Stats {
 const DECEL_BINS: usize = 150;
 const DECEL_BIN_MPS2: f64 = 0.1;
 
-/// The decelerations (m/s^2, positive when braking) averaged over 1 s of a track: the mean
-/// speed of one second against the next, at every frame.
-pub fn decelerations_1s(y_ft: &[f32]) -> impl Iterator<Item = f64> + '_ {
-    let n = (1.0 / FRAME_S).round() as usize;
-    (0..y_ft.len().saturating_sub(2 * n)).map(move |i| {
-        let (a, b, c) = (f64::from(y_ft[i]), f64::from(y_ft[i + n]), f64::from(y_ft[i + 2 * n]));
+/// The decelerations (m/s^2, positive when braking) averaged over 1 s of a path of positions
+/// along the road (feet) sampled `per_s` times a second: the mean speed of one second against
+/// the next, at every sample. Stats measure the data with it, plan notes a plan.
+pub fn decelerations_1s(y_ft: &[f32], per_s: usize) -> impl Iterator<Item = f64> + '_ {
+    (0..y_ft.len().saturating_sub(2 * per_s)).map(move |i| {
+        let (a, b, c) = (f64::from(y_ft[i]), f64::from(y_ft[i + per_s]), f64::from(y_ft[i + 2 * per_s]));
         ((b - a) - (c - b)) * f64::from(M_PER_FT)
     })
 }
@@ -54,7 +54,7 @@ impl Stats {
             decel_1s: vec![0; DECEL_BINS + 1],
             ..Default::default()
         };
-        for d in r.tracks.iter().flat_map(|t| decelerations_1s(&t.y)) {
+        for d in r.tracks.iter().flat_map(|t| decelerations_1s(&t.y, (1.0 / FRAME_S).round() as usize)) {
             s.decel_1s[((d.max(0.0) / DECEL_BIN_MPS2) as usize).min(DECEL_BINS)] += 1;
         }
         for (i, sample) in p.samples.iter().enumerate().filter(|(_, s)| s.fut_len > 0) {

@@ -18,6 +18,11 @@ pub fn velocity_per_step(hist: &[[f32; 2]; HIST_LEN]) -> [f32; 2] {
     [(b[0] - a[0]) / STEPS_PER_S as f32, (b[1] - a[1]) / STEPS_PER_S as f32]
 }
 
+/// An agent's current longitudinal speed (ft/s): CV's, the mean of its last second.
+pub fn speed_ft_s(agent: &Agent) -> f32 {
+    velocity_per_step(&agent.hist)[1] / crate::units::DT_S
+}
+
 /// CV's mean trajectory for one agent: FUT_LEN points at t + 0.2 s, ..., t + 5 s.
 pub fn extrapolate(agent: &Agent) -> [[f32; 2]; FUT_LEN] {
     let p = agent.position();

@@ -30,10 +30,7 @@ pub const DATA_DECEL_P99_MPS2: f32 = 2.0;
 /// than the training data's 99th percentile; None otherwise.
 pub fn plan_note(ego: &Agent, points: &[[f32; 2]]) -> Option<String> {
     let ys: Vec<f32> = std::iter::once(ego.position()[1]).chain(points.iter().map(|p| p[1])).collect();
-    let per_s = (1.0 / DT_S).round() as usize;
-    // Mean speed of one second against the next, at every step (the same measure as stats').
-    let strongest =
-        (0..ys.len().saturating_sub(2 * per_s)).map(|i| ((ys[i + per_s] - ys[i]) - (ys[i + 2 * per_s] - ys[i + per_s])) * M_PER_FT).fold(0.0f32, f32::max);
+    let strongest = crate::ngsim::stats::decelerations_1s(&ys, (1.0 / DT_S).round() as usize).fold(0.0f64, f64::max) as f32;
     (strongest > DATA_DECEL_P99_MPS2).then(|| {
         format!(
             "This plan brakes at {strongest:.1} m/s^2 (over 1 s); 99% of the training data brakes at most {DATA_DECEL_P99_MPS2:.1}: the others' answers there come from the reactive step's car following, not from anything the networks saw."

@@ -91,6 +91,6 @@ pub trait Policy {
     /// path recomputes `i` when one of them changed. The default, a social policy's, is `i`'s
     /// neighbour grid (a history-only policy reads nobody, which the grid over-covers safely).
     fn reads(&self, scene: &Scene, i: usize) -> Vec<usize> {
-        reactive::grid_neighbours(scene, i)
+        scene.grid(i).iter().filter(|&&n| n != crate::ngsim::samples::EMPTY).map(|&n| n as usize).collect()
     }
 }

@@ -22,7 +22,6 @@ use serde::{Deserialize, Serialize};
 
 use super::{Gaussian, Policy, Prediction};
 use crate::error::{Error, Result};
-use crate::ngsim::samples::EMPTY;
 use crate::ngsim::{Agent, Scene};
 use crate::units::{DT_S, FUT_LEN, LANE_WIDTH_FT, M_PER_FT};
 
@@ -366,7 +365,7 @@ fn leaders_of(scene: &Scene, i: usize, config: &ReactionConfig, others: &[Option
 /// `others`), its lane kept. 25 positions from t + 0.2 s (feet).
 pub fn idm_reference(config: &ReactionConfig, scene: &Scene, i: usize, others: &[Option<&Prediction>], desired_mps: f32) -> Vec<[f32; 2]> {
     let agent = &scene.agents[i];
-    let speed0 = super::cv::velocity_per_step(&agent.hist)[1] / DT_S;
+    let speed0 = super::cv::speed_ft_s(agent);
     let p = agent.position();
     let lane: Vec<[f32; 2]> = vec![p; FUT_LEN + 1];
     let free = Free::Idm { desired: desired_mps / M_PER_FT };
@@ -383,7 +382,7 @@ impl Reactive<'_> {
         if leaders.is_empty() || pred.steps.len() != FUT_LEN {
             return;
         }
-        let speed0 = super::cv::velocity_per_step(&agent.hist)[1] / DT_S;
+        let speed0 = super::cv::speed_ft_s(agent);
         let size = footprint_ft(agent);
         let apply = |steps: &mut Vec<Gaussian>| {
             let (y, r) = drive(&self.config, size, &path(agent, steps), speed0, Free::Learned, &leaders);
@@ -421,11 +420,6 @@ impl Policy for Reactive<'_> {
         r.dedup();
         r
     }
-}
-
-/// The neighbour grid of agent `i`: the agents a social policy reads.
-pub fn grid_neighbours(scene: &Scene, i: usize) -> Vec<usize> {
-    scene.grid(i).iter().filter(|&&n| n != EMPTY).map(|&n| n as usize).collect()
 }
 
 #[cfg(test)]
