@@ -142,26 +142,99 @@ fn weights_of(dir: &std::path::Path) -> Vec<u8> {
     [std::fs::read(dir.join("csp.safetensors")).unwrap(), std::fs::read(dir.join("fccsp.safetensors")).unwrap()].concat()
 }
 
+/// A trainer of `cfg` on `threads` threads.
+fn trainer(cfg: TrainConfig, threads: usize) -> Trainer {
+    let mut t = Trainer::new(cfg).unwrap();
+    t.set_threads(threads).unwrap();
+    t
+}
+
 #[test]
 fn resuming_equals_uninterrupted_training() {
     let train = vec![training_scene(12), training_scene(7)];
     let val = as_validation(&train);
     let regularised = TrainConfig { experiment: Experiment::Rbp, dropout: 0.3, weight_decay: 0.05, ..tiny() };
     let frozen = TrainConfig { experiment: Experiment::Rbp, freeze_csp: true, ..tiny() };
-    for cfg in [TrainConfig { experiment: Experiment::Rbp, ..tiny() }, TrainConfig { experiment: Experiment::Mfrbp, ..tiny() }, regularised, frozen] {
+    let configs = [TrainConfig { experiment: Experiment::Rbp, ..tiny() }, TrainConfig { experiment: Experiment::Mfrbp, ..tiny() }, regularised, frozen];
+    for (cfg, threads) in configs.into_iter().flat_map(|c| [(c.clone(), 1), (c, 2)]) {
         let experiment = cfg.experiment;
         let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-        let mut whole = Trainer::new(cfg.clone()).unwrap();
+        let mut whole = trainer(cfg.clone(), threads);
         whole.fit(&train, &val, a.path(), None, &mut |_, _, _, _, _| {}).unwrap();
-        let mut first = Trainer::new(cfg).unwrap();
+        let mut first = trainer(cfg, threads);
         first.fit(&train, &val, b.path(), Some(1), &mut |_, _, _, _, _| {}).unwrap();
         assert!(!first.state.finished);
         let mut rest = Trainer::resume(&b.path().join("checkpoint")).unwrap();
+        rest.set_threads(threads).unwrap();
         rest.fit(&train, &val, b.path(), None, &mut |_, _, _, _, _| {}).unwrap();
         assert_eq!(whole.state.log.len(), 3, "2 MSE epochs and 1 NLL epoch");
-        assert_eq!(losses(&whole.state.log), losses(&rest.state.log));
-        assert_eq!(weights_of(a.path()), weights_of(b.path()), "{experiment:?}: final weights differ");
+        assert_eq!(losses(&whole.state.log), losses(&rest.state.log), "{experiment:?} on {threads} threads");
+        assert_eq!(weights_of(a.path()), weights_of(b.path()), "{experiment:?} on {threads} threads: final weights differ");
+        assert!(whole.state.log.iter().all(|l| l.threads == threads));
     }
+}
+
+/// The largest difference between two sets of named tensors, relative to the largest value.
+fn relative_difference(a: &[(String, Tensor)], b: &[(String, Tensor)]) -> f32 {
+    assert_eq!(a.iter().map(|x| &x.0).collect::<Vec<_>>(), b.iter().map(|x| &x.0).collect::<Vec<_>>());
+    let (mut diff, mut scale) = (0f32, 0f32);
+    for ((_, x), (_, y)) in a.iter().zip(b) {
+        diff = diff.max(max_abs((x - y).unwrap()));
+        scale = scale.max(max_abs(x.clone()));
+    }
+    diff / scale
+}
+
+#[test]
+fn data_parallel_steps_follow_one_thread_within_f32_error() {
+    // Scenes of several sizes, so that the shards cut through a scene and the neighbours
+    // of one shard's targets are another's.
+    let train = vec![training_scene(9), training_scene(4), training_scene(12)];
+    let configs = [
+        TrainConfig { experiment: Experiment::Csp, ..tiny() },
+        TrainConfig { experiment: Experiment::Rbp, dropout: 0.3, ..tiny() },
+        TrainConfig { experiment: Experiment::Mfrbp, ..tiny() },
+        TrainConfig { experiment: Experiment::Rbp, detach_futures: false, ..tiny() },
+    ];
+    for cfg in configs {
+        for phase in [Phase::Mse, Phase::Nll] {
+            let what = format!("{:?}, detach {}, dropout {}, {phase:?}", cfg.experiment, cfg.detach_futures, cfg.dropout);
+            let (mut one, mut two, mut three) = (trainer(cfg.clone(), 1), trainer(cfg.clone(), 2), trainer(cfg.clone(), 3));
+            let g1 = one.gradients(&train, phase).unwrap();
+            let g2 = two.gradients(&train, phase).unwrap();
+            let g3 = three.gradients(&train, phase).unwrap();
+            assert!(g1.len() > 10, "{what}: {} gradients", g1.len());
+            for (g, n) in [(&g2, 2), (&g3, 3)] {
+                let d = relative_difference(&g1, g);
+                assert!(d < 1e-4, "{what}: gradients on {n} threads differ from one thread's by {d} (relative)");
+            }
+            // The first steps' losses, one thread against two.
+            for step in 0..3 {
+                let (l1, n1) = one.step(&train, phase).unwrap();
+                let (l2, n2) = two.step(&train, phase).unwrap();
+                assert_eq!(n1, n2);
+                assert!((l1 - l2).abs() <= 1e-4 * l1.abs().max(1.0), "{what}: step {step}: loss {l1} on one thread, {l2} on two");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_run_on_two_threads_repeats_itself() {
+    let train = vec![training_scene(9), training_scene(4)];
+    let val = as_validation(&train);
+    let cfg = TrainConfig { experiment: Experiment::Rbp, dropout: 0.2, mirror: true, ..tiny() };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    trainer(cfg.clone(), 2).fit(&train, &val, a.path(), None, &mut |_, _, _, _, _| {}).unwrap();
+    trainer(cfg, 2).fit(&train, &val, b.path(), None, &mut |_, _, _, _, _| {}).unwrap();
+    assert_eq!(weights_of(a.path()), weights_of(b.path()));
+}
+
+#[test]
+fn a_trainer_refuses_zero_threads() {
+    let mut t = Trainer::new(tiny()).unwrap();
+    assert!(t.set_threads(0).unwrap_err().to_string().contains("at least 1 thread"));
+    assert_eq!(t.threads(), 1);
 }
 
 #[test]

@@ -27,11 +27,12 @@ impl Adam {
         Ok(Adam { vars, m, v, step: 0, lr, weight_decay: 0.0, beta1: 0.9, beta2: 0.999, eps: 1e-8 })
     }
 
-    /// One update; gradients are scaled so that their global norm is at most `clip`.
-    /// Returns the norm before clipping.
-    pub fn step(&mut self, grads: &GradStore, clip: f64) -> Result<f64> {
+    /// One update from the gradients of a step's shards (summed in their order: the
+    /// gradient of the shards' summed loss); they are scaled so that their global norm is at
+    /// most `clip`. Returns the norm before clipping.
+    pub fn step(&mut self, shards: &[GradStore], clip: f64) -> Result<f64> {
         let mut sq = 0.0f64;
-        let gs: Vec<Option<&Tensor>> = self.vars.iter().map(|(_, v)| grads.get(v.as_tensor())).collect();
+        let gs: Vec<Option<Tensor>> = self.vars.iter().map(|(_, v)| summed(shards, v)).collect::<Result<_>>()?;
         for g in gs.iter().flatten() {
             sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
         }
@@ -59,6 +60,17 @@ impl Adam {
         Ok(norm)
     }
 
+    /// The shards' gradients summed, by variable, for the variables that have one.
+    pub fn gradients(&self, shards: &[GradStore]) -> Result<Vec<(String, Tensor)>> {
+        let mut out = Vec::new();
+        for (name, var) in &self.vars {
+            if let Some(g) = summed(shards, var)? {
+                out.push((name.clone(), g));
+            }
+        }
+        Ok(out)
+    }
+
     /// The moments, named `m.{var}` / `v.{var}`.
     pub fn state(&self) -> HashMap<String, Tensor> {
         let mut out = HashMap::new();
@@ -78,4 +90,16 @@ impl Adam {
         self.step = step;
         Ok(())
     }
+}
+
+/// `var`'s gradient summed over the shards' stores in order (None: no shard has one).
+fn summed(shards: &[GradStore], var: &Var) -> Result<Option<Tensor>> {
+    let mut sum: Option<Tensor> = None;
+    for g in shards.iter().filter_map(|s| s.get(var.as_tensor())) {
+        sum = Some(match sum {
+            None => g.clone(),
+            Some(s) => (s + g)?,
+        });
+    }
+    Ok(sum)
 }

@@ -33,10 +33,17 @@ pub fn mirror(scene: &Scene) -> Result<Scene> {
     Scene::new(scene.frame, agents)
 }
 
-/// Inverted dropout: each value kept with probability 1 - p and scaled by 1 / (1 - p), the
-/// mask drawn from the run's seeded generator so that a resumed run repeats it.
-pub(super) fn dropout_mask(xs: &Tensor, p: f64, rng: &mut Rng) -> Result<Tensor> {
+/// Inverted dropout of a shard's rows (B, D): each value kept with probability 1 - p and
+/// scaled by 1 / (1 - p). Row r's mask comes from a generator seeded by `seed` and its index
+/// in the batch (`first_row + r`), so the masks do not depend on how the batch is cut into
+/// shards, and a resumed run (the seed drawn from the run's generator) repeats them.
+pub(super) fn dropout_mask(xs: &Tensor, p: f64, seed: u64, first_row: usize) -> Result<Tensor> {
     let keep = 1.0 / (1.0 - p) as f32;
-    let mask: Vec<f32> = (0..xs.elem_count()).map(|_| if (rng.uniform() as f64) < p { 0.0 } else { keep }).collect();
-    Ok((xs * Tensor::from_vec(mask, xs.dims(), xs.device())?)?)
+    let (rows, width) = xs.dims2()?;
+    let mut mask = Vec::with_capacity(rows * width);
+    for r in 0..rows {
+        let mut rng = Rng::new(seed ^ ((first_row + r) as u64).wrapping_mul(0xd6e8_feb8_6659_fd93));
+        mask.extend((0..width).map(|_| if (rng.uniform() as f64) < p { 0.0 } else { keep }));
+    }
+    Ok((xs * Tensor::from_vec(mask, (rows, width), xs.device())?)?)
 }

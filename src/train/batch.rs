@@ -16,6 +16,7 @@ use crate::scheduler::{ego_roles, within_range, EgoRole};
 use crate::units::FUT_LEN;
 
 use super::loss;
+use super::shard::{map_in_order, BatchCount, Shard};
 
 /// Per agent of a scene: its fixed level-0 prediction (absolute means), if it has one.
 pub(super) type Fixed = Vec<Option<Vec<[f32; 2]>>>;
@@ -84,19 +85,21 @@ impl Trainer {
         Ok(Some(PartData { scene, level1, fixed, counts: c }))
     }
 
-    /// Batches of scenes holding about `batch_size` loss targets, in `order`.
+    /// Batches of scenes holding about `batch_size` loss targets, in `order`. Each scene
+    /// draws from a generator of its own, seeded in order from `rng`, so the scenes are
+    /// prepared in parallel and the batches are the same on any number of threads.
     pub(super) fn batches(&self, scenes: &[Scene], order: &[usize], split: Split, rng: &mut Rng) -> Result<Vec<Vec<PartData>>> {
+        let seeded: Vec<(usize, u64)> = order.iter().map(|&k| (k, rng.next_u64())).collect();
+        let parts = map_in_order(&self.pool, &seeded, |&(k, seed)| self.part(&scenes[k], split, &mut Rng::new(seed)))?;
         let mut out = Vec::new();
         let mut cur: Vec<PartData> = Vec::new();
         let mut count = 0;
-        for &k in order {
-            if let Some(p) = self.part(&scenes[k], split, rng)? {
-                count += p.counts.iter().filter(|&&c| c).count();
-                cur.push(p);
-                if count >= self.cfg.batch_size {
-                    out.push(std::mem::take(&mut cur));
-                    count = 0;
-                }
+        for p in parts.into_iter().flatten() {
+            count += p.counts.iter().filter(|&&c| c).count();
+            cur.push(p);
+            if count >= self.cfg.batch_size {
+                out.push(std::mem::take(&mut cur));
+                count = 0;
             }
         }
         if !cur.is_empty() {
@@ -106,7 +109,7 @@ impl Trainer {
     }
 }
 
-/// The loss targets of a batch: ground truth relative to each target's position, masks and
+/// The loss targets of a shard: ground truth relative to each target's position, masks and
 /// maneuver labels, in the order of `Inputs::target_agents`.
 pub(super) struct Truth {
     fut: Tensor,
@@ -118,31 +121,26 @@ pub(super) struct Truth {
     weight: Tensor,
     /// (B, 5): each target's true maneuver, one-hot.
     pub onehot: Tensor,
-    /// The number of targets that count.
-    pub n: usize,
-    /// Per part and agent: its index among the targets, if it is one.
-    pub target_of: Vec<Vec<Option<usize>>>,
+    /// The whole batch's counts the loss sums are divided by.
+    count: BatchCount,
 }
 
 impl Truth {
-    pub fn new(parts: &[PartData], inp: &Inputs, dev: &Device) -> Result<Self> {
+    /// The truth of `shard`'s targets (`inp` built from `shard.parts(parts)`).
+    pub fn new(parts: &[PartData], shard: &Shard, inp: &Inputs, count: BatchCount, dev: &Device) -> Result<Self> {
         let b = inp.n_targets();
         let (mut fut, mut mask, mut lat, mut lon, mut weight, mut modes) =
             (vec![0f32; b * FUT_LEN * 2], vec![0f32; b * FUT_LEN], vec![0u32; b], vec![0u32; b], vec![0f32; b], vec![0usize; b]);
-        let mut n = 0;
-        let mut target_of: Vec<Vec<Option<usize>>> = parts.iter().map(|p| vec![None; p.scene.len()]).collect();
-        for (t, &(p, a)) in inp.target_agents.iter().enumerate() {
-            let part = &parts[p];
+        for (t, &(piece, a)) in inp.target_agents.iter().enumerate() {
+            let part = &parts[shard.0[piece].0];
             let agent = &part.scene.agents[a];
-            target_of[p][a] = Some(t);
             let o = agent.position();
             let k = part.level1.iter().position(|&x| x == a).ok_or_else(|| Error::invalid(format!("target {} is not level 1", agent.id)))?;
             let m = agent.maneuver.unwrap_or_default();
             (lat[t], lon[t], modes[t]) = (m.lat as u32, m.lon as u32, decode::mode_index(m));
             if part.counts[k] {
                 weight[t] = 1.0;
-                n += 1;
-                for (s, q) in agent.fut.iter().enumerate() {
+                for (s, q) in agent.fut.iter().take(FUT_LEN).enumerate() {
                     fut[(t * FUT_LEN + s) * 2] = q[0] - o[0];
                     fut[(t * FUT_LEN + s) * 2 + 1] = q[1] - o[1];
                     mask[t * FUT_LEN + s] = 1.0;
@@ -158,62 +156,64 @@ impl Truth {
             lon: Tensor::from_vec(lon, b, dev)?,
             weight,
             onehot: decode::onehot(&modes, dev)?,
-            n,
-            target_of,
+            count,
         })
     }
 
-    /// One head's loss: masked MSE, or masked NLL plus the maneuver cross-entropies.
+    /// One head's loss over the shard, as its share of the batch's mean: masked MSE, or
+    /// masked NLL plus the maneuver cross-entropies.
     pub fn loss(&self, phase: Phase, traj: &Tensor, lat_logits: &Tensor, lon_logits: &Tensor) -> Result<Tensor> {
+        let steps = self.count.steps;
         Ok(match phase {
-            Phase::Mse => loss::masked_mse(traj, &self.fut, &self.mask)?,
+            Phase::Mse => (loss::squared_error_sum(traj, &self.fut, &self.mask)? / steps)?,
             Phase::Nll => {
-                let ce =
-                    (loss::weighted_cross_entropy(lat_logits, &self.lat, &self.weight)? + loss::weighted_cross_entropy(lon_logits, &self.lon, &self.weight)?)?;
-                (loss::masked_nll(traj, &self.fut, &self.mask)? + ce)?
+                let ce = (loss::cross_entropy_sum(lat_logits, &self.lat, &self.weight)? + loss::cross_entropy_sum(lon_logits, &self.lon, &self.weight)?)?;
+                ((loss::nll_sum(traj, &self.fut, &self.mask)? / steps)? + (ce / self.count.targets.max(1) as f64)?)?
             }
         })
     }
+}
 
-    /// Every encoded row's level-0 future relative to its row's origin, (M, 25, 2): CSP's
-    /// most likely mode (`csp_best`, (B, 25, 2), relative to each target's position) for the
-    /// level-1 agents, else the fixed one (CV or the ego's plan). In the `Target` frame a
-    /// neighbour row's origin is its target's position, so CSP's future is shifted there.
-    pub fn level0_futures(&self, parts: &[PartData], inp: &Inputs, csp_best: Tensor) -> Result<Tensor> {
-        let (dev, b) = (csp_best.device().clone(), inp.n_targets());
-        let mut fixed = Vec::new();
-        let mut index = Vec::with_capacity(inp.rows.len());
-        let mut shift = Vec::with_capacity(inp.rows.len() * 2);
-        for (&(p, a), o) in inp.rows.iter().zip(&inp.origins) {
-            let agent = &parts[p].scene.agents[a];
-            match self.target_of[p][a] {
-                Some(t) => {
-                    index.push(t as u32);
-                    let q = agent.position();
-                    shift.extend([q[0] - o[0], q[1] - o[1]]);
-                }
-                None => {
-                    let f = parts[p].fixed[a].as_ref().ok_or_else(|| Error::invalid(format!("agent {} has no level-0 prediction", agent.id)))?;
-                    index.push((b + fixed.len() / (FUT_LEN * 2)) as u32);
-                    fixed.extend(f.iter().flat_map(|q| [q[0] - o[0], q[1] - o[1]]));
-                    shift.extend([0.0, 0.0]);
-                }
+/// Every encoded row's level-0 future relative to its row's origin, (M, 25, 2), for the
+/// shard `inp` was built from: CSP's most likely mode for the level-1 agents (`table`,
+/// (targets of the batch, 25, 2), relative to each target's position, in the order of
+/// `target_of`), else the fixed one (CV or the ego's plan). In the `Target` frame a
+/// neighbour row's origin is its target's position, so CSP's future is shifted there.
+pub(super) fn level0_futures(parts: &[PartData], shard: &Shard, inp: &Inputs, table: Tensor, target_of: &[Vec<Option<usize>>]) -> Result<Tensor> {
+    let (dev, b) = (table.device().clone(), table.dim(0)?);
+    let mut fixed = Vec::new();
+    let mut index = Vec::with_capacity(inp.rows.len());
+    let mut shift = Vec::with_capacity(inp.rows.len() * 2);
+    for (&(piece, a), o) in inp.rows.iter().zip(&inp.origins) {
+        let p = shard.0[piece].0;
+        let agent = &parts[p].scene.agents[a];
+        match target_of[p][a] {
+            Some(t) => {
+                index.push(t as u32);
+                let q = agent.position();
+                shift.extend([q[0] - o[0], q[1] - o[1]]);
+            }
+            None => {
+                let f = parts[p].fixed[a].as_ref().ok_or_else(|| Error::invalid(format!("agent {} has no level-0 prediction", agent.id)))?;
+                index.push((b + fixed.len() / (FUT_LEN * 2)) as u32);
+                fixed.extend(f.iter().flat_map(|q| [q[0] - o[0], q[1] - o[1]]));
+                shift.extend([0.0, 0.0]);
             }
         }
-        let table = if fixed.is_empty() {
-            csp_best
-        } else {
-            let rows = fixed.len() / (FUT_LEN * 2);
-            Tensor::cat(&[csp_best, Tensor::from_vec(fixed, (rows, FUT_LEN, 2), &dev)?], 0)?
-        };
-        let n_rows = index.len();
-        let futures = table.index_select(&Tensor::from_vec(index, n_rows, &dev)?, 0)?;
-        Ok(match inp.frame {
-            // Every row's origin is its own agent's position: nothing to shift.
-            NeighbourFrame::Own => futures,
-            NeighbourFrame::Target => futures.broadcast_add(&Tensor::from_vec(shift, (n_rows, 1, 2), &dev)?)?,
-        })
     }
+    let table = if fixed.is_empty() {
+        table
+    } else {
+        let rows = fixed.len() / (FUT_LEN * 2);
+        Tensor::cat(&[table, Tensor::from_vec(fixed, (rows, FUT_LEN, 2), &dev)?], 0)?
+    };
+    let n_rows = index.len();
+    let futures = table.index_select(&Tensor::from_vec(index, n_rows, &dev)?, 0)?;
+    Ok(match inp.frame {
+        // Every row's origin is its own agent's position: nothing to shift.
+        NeighbourFrame::Own => futures,
+        NeighbourFrame::Target => futures.broadcast_add(&Tensor::from_vec(shift, (n_rows, 1, 2), &dev)?)?,
+    })
 }
 
 /// Scenes of `recordings` in which at least one agent of `split` has a future.
@@ -259,12 +259,12 @@ mod tests {
             let parts = [PartData { scene: scene.clone(), level1: level1.clone(), fixed: vec![None; n], counts: vec![true; n] }];
             let ps = [Part { scene: &scene, targets: &level1 }];
             let inp = Inputs::in_frame(&ps, frame, &dev).unwrap();
-            let truth = Truth::new(&parts, &inp, &dev).unwrap();
             let ctx = t.csp.context(&inp).unwrap();
             let (lat, lon) = t.csp.maneuver_logits(&ctx).unwrap();
             let best = decode::onehot(&decode::most_likely(&lat, &lon).unwrap(), &dev).unwrap();
             let csp_best = t.csp.decode(&inp, &ctx, Some(&best)).unwrap().traj.get(0).unwrap().narrow(2, 0, 2).unwrap().contiguous().unwrap();
-            let trained = truth.level0_futures(&parts, &inp, csp_best).unwrap();
+            let shard = Shard(vec![(0, 0..n)]);
+            let trained = level0_futures(&parts, &shard, &inp, csp_best, &super::super::shard::target_index(&parts)).unwrap();
 
             let preds = t.csp.predict(&scene, &level1, &[]).unwrap();
             let others: Vec<Option<&Prediction>> = preds.iter().map(Some).collect();

@@ -21,6 +21,9 @@ pub struct EpochLog {
     pub val_loss: f64,
     pub samples_per_s: f64,
     pub seconds: f64,
+    /// Threads the epoch trained on (logs from before data-parallel steps: 0, unknown).
+    #[serde(default)]
+    pub threads: usize,
 }
 
 /// Everything needed to resume: saved beside the weights in `checkpoint/`.

@@ -14,16 +14,18 @@ mod batch;
 mod checkpoint;
 mod config;
 pub mod loss;
+mod shard;
 
 use std::path::Path;
 use std::time::Instant;
 
+use candle_core::backprop::GradStore;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
 
 use crate::error::{Error, Result};
 use crate::ngsim::{Scene, Split};
-use crate::policy::nn::batch::{Inputs, Part};
+use crate::policy::nn::batch::Inputs;
 use crate::policy::nn::decode;
 use crate::policy::{Csp, FcCsp};
 use crate::rng::Rng;
@@ -31,13 +33,16 @@ use adam::Adam;
 use augment::dropout_mask;
 pub use augment::mirror;
 pub use batch::scenes_for;
-use batch::{PartData, Truth};
+use batch::{level0_futures, PartData, Truth};
 use checkpoint::append_log;
 pub use checkpoint::{EpochLog, TrainState};
 pub use config::{default_out, Experiment, Phase, Provenance, TrainConfig};
+pub use shard::thread_count;
+use shard::{map_in_order, shards, target_index, BatchCount, Shard};
 
 /// A training run of one experiment: CSP and (but for the csp baseline) FC-CSP, their
 /// optimiser and the run's state. `fit` trains to the end, checkpointing every epoch.
+/// Steps are data-parallel over [`Trainer::set_threads`] threads (1 unless set).
 pub struct Trainer {
     pub cfg: TrainConfig,
     csp_vars: VarMap,
@@ -47,6 +52,29 @@ pub struct Trainer {
     adam: Adam,
     pub state: TrainState,
     device: Device,
+    threads: usize,
+    pool: rayon::ThreadPool,
+}
+
+/// The seeds of one step's dropout masks (see [`augment::dropout_mask`]).
+#[derive(Debug, Clone, Copy)]
+struct DropoutSeeds {
+    csp: u64,
+    fccsp: u64,
+}
+
+/// A shard's CSP half of a step: its inputs and truth, CSP's loss (unless frozen or not
+/// trained) and its most likely mode for FC-CSP's input.
+struct CspShard {
+    inp: Inputs,
+    truth: Truth,
+    loss: Option<Tensor>,
+    best: Option<Tensor>,
+}
+
+/// The sum of scalar losses, in order.
+fn scalar_sum(losses: &[Tensor]) -> Result<f64> {
+    losses.iter().try_fold(0.0, |sum, l| Ok(sum + l.to_scalar::<f32>()? as f64))
 }
 
 fn sorted_vars(vm: &VarMap, prefix: &str) -> Vec<(String, Var)> {
@@ -102,7 +130,22 @@ impl Trainer {
             log: Vec::new(),
             finished: false,
         };
-        Ok(Trainer { cfg, csp_vars, fc_vars, csp, fc, adam, state, device })
+        Ok(Trainer { cfg, csp_vars, fc_vars, csp, fc, adam, state, device, threads: 1, pool: shard::pool(1)? })
+    }
+
+    /// Trains, evaluates and prepares samples on `threads` threads (see [`thread_count`]
+    /// for what a command line should accept). Each batch is cut into that many shards.
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        if threads == 0 {
+            return Err(Error::invalid("a training run needs at least 1 thread"));
+        }
+        self.pool = shard::pool(threads)?;
+        self.threads = threads;
+        Ok(())
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 
     pub fn csp(&self) -> &Csp {
@@ -119,26 +162,56 @@ impl Trainer {
         self.fc = self.fc.clone().with_fused_recurrence(fused);
     }
 
-    /// The joint loss of CSP and FC-CSP on a batch, and the number of loss targets.
-    /// `dropout`: the generator of the dropout masks while training (None: no dropout).
-    fn loss(&self, parts: &[PartData], phase: Phase, mut dropout: Option<&mut Rng>) -> Result<(Tensor, usize)> {
-        let ps: Vec<Part> = parts.iter().map(|p| Part { scene: &p.scene, targets: &p.level1 }).collect();
-        let mut inp = Inputs::in_frame(&ps, self.cfg.model.neighbour_frame, &self.device)?;
-        let truth = Truth::new(parts, &inp, &self.device)?;
-        let p = self.cfg.dropout;
-        let mut drop = |ctx: Tensor| -> Result<Tensor> {
-            match dropout.as_deref_mut() {
-                Some(rng) if p > 0.0 => dropout_mask(&ctx, p, rng),
-                _ => Ok(ctx),
-            }
-        };
-        // CSP: the true mode for its loss and the most likely mode for FC-CSP's input.
+    /// The joint loss of CSP and FC-CSP on a batch as one loss per shard, `n_shards` at
+    /// most (they add up to the batch's mean), and the number of loss targets. `dropout`:
+    /// the seeds of the dropout masks while training (None: no dropout).
+    fn shard_losses(&self, parts: &[PartData], phase: Phase, dropout: Option<DropoutSeeds>, n_shards: usize) -> Result<(Vec<Tensor>, usize)> {
+        let count = BatchCount::of(parts);
+        let cut = shards(parts, n_shards);
+        let csp = map_in_order(&self.pool, &cut, |shard| self.csp_shard(parts, shard, count, phase, dropout))?;
+        if self.cfg.experiment == Experiment::Csp {
+            return Ok((csp.into_iter().filter_map(|c| c.loss).collect(), count.targets));
+        }
+        // FC-CSP's neighbours may be another shard's targets: it reads CSP's most likely
+        // mode of every target of the batch.
+        let best: Vec<Tensor> = csp.iter().filter_map(|c| c.best.clone()).collect();
+        let table = Tensor::cat(&best, 0)?;
+        let target_of = target_index(parts);
+        let halves: Vec<(&Shard, CspShard)> = cut.iter().zip(csp).collect();
+        let losses = map_in_order(&self.pool, &halves, |(shard, c)| {
+            let mut inp = c.inp.clone();
+            inp.fut = Some(level0_futures(parts, shard, &inp, table.clone(), &target_of)?);
+            let ctx = self.dropout(self.fc.context(&inp)?, dropout.map(|d| d.fccsp), shard.first_target(parts))?;
+            let (lat, lon) = self.fc.maneuver_logits(&ctx)?;
+            let traj = self.fc.decode(&inp, &ctx, Some(&c.truth.onehot))?.traj.get(0)?;
+            let fc_loss = c.truth.loss(phase, &traj, &lat, &lon)?;
+            Ok(match &c.loss {
+                Some(csp_loss) => (csp_loss + fc_loss)?,
+                None => fc_loss,
+            })
+        })?;
+        Ok((losses, count.targets))
+    }
+
+    /// `ctx` with dropout when training (a seed given) and the run has it.
+    fn dropout(&self, ctx: Tensor, seed: Option<u64>, first_row: usize) -> Result<Tensor> {
+        match seed {
+            Some(seed) if self.cfg.dropout > 0.0 => dropout_mask(&ctx, self.cfg.dropout, seed, first_row),
+            _ => Ok(ctx),
+        }
+    }
+
+    /// CSP on one shard: the true mode for its loss and the most likely mode for FC-CSP's input.
+    fn csp_shard(&self, parts: &[PartData], shard: &Shard, count: BatchCount, phase: Phase, dropout: Option<DropoutSeeds>) -> Result<CspShard> {
+        let inp = Inputs::in_frame(&shard.parts(parts), self.cfg.model.neighbour_frame, &self.device)?;
+        let truth = Truth::new(parts, shard, &inp, count, &self.device)?;
         let ctx = self.csp.context(&inp)?;
-        let ctx = if self.cfg.freeze_csp { ctx.detach() } else { drop(ctx)? };
+        let ctx = if self.cfg.freeze_csp { ctx.detach() } else { self.dropout(ctx, dropout.map(|d| d.csp), shard.first_target(parts))? };
         let (lat_l, lon_l) = self.csp.maneuver_logits(&ctx)?;
         if self.cfg.experiment == Experiment::Csp {
             let traj = self.csp.decode(&inp, &ctx, Some(&truth.onehot))?.traj.get(0)?;
-            return Ok((truth.loss(phase, &traj, &lat_l, &lon_l)?, truth.n));
+            let loss = truth.loss(phase, &traj, &lat_l, &lon_l)?;
+            return Ok(CspShard { inp, truth, loss: Some(loss), best: None });
         }
         let best = decode::onehot(&decode::most_likely(&lat_l, &lon_l)?, &self.device)?;
         let (csp_true, csp_best) = if self.cfg.freeze_csp {
@@ -148,19 +221,13 @@ impl Trainer {
             let best = self.csp.decode(&inp, &ctx.detach(), Some(&best))?.traj.get(0)?;
             (Some(self.csp.decode(&inp, &ctx, Some(&truth.onehot))?.traj.get(0)?), best.detach())
         } else {
+            // FC-CSP's gradient reaches CSP through these futures, across shards too: each
+            // shard's backward runs through the others' CSP graphs (correct, more work).
             let out = self.csp.decode(&inp, &ctx, Some(&Tensor::cat(&[&truth.onehot, &best], 0)?))?;
             (Some(out.traj.get(0)?), out.traj.get(1)?)
         };
-        inp.fut = Some(truth.level0_futures(parts, &inp, csp_best.narrow(2, 0, 2)?.contiguous()?)?);
-        let ctx_fc = drop(self.fc.context(&inp)?)?;
-        let (fc_lat, fc_lon) = self.fc.maneuver_logits(&ctx_fc)?;
-        let fc_true = self.fc.decode(&inp, &ctx_fc, Some(&truth.onehot))?.traj.get(0)?;
-        let fc_loss = truth.loss(phase, &fc_true, &fc_lat, &fc_lon)?;
-        let loss = match csp_true {
-            Some(csp_true) => (truth.loss(phase, &csp_true, &lat_l, &lon_l)? + fc_loss)?,
-            None => fc_loss,
-        };
-        Ok((loss, truth.n))
+        let loss = csp_true.map(|t| truth.loss(phase, &t, &lat_l, &lon_l)).transpose()?;
+        Ok(CspShard { inp, truth, loss, best: Some(csp_best.narrow(2, 0, 2)?.contiguous()?) })
     }
 
     /// Mean loss over a split (no update); ego sampling from a fixed seed.
@@ -170,10 +237,15 @@ impl Trainer {
         }
         let mut rng = Rng::new(self.cfg.seed ^ 0x5eed);
         let order: Vec<usize> = (0..scenes.len()).collect();
+        let batches = self.batches(scenes, &order, split, &mut rng)?;
+        // Batches in parallel (each as one shard), summed in order.
+        let per_batch = map_in_order(&self.pool, &batches, |batch| {
+            let (losses, k) = self.shard_losses(batch, phase, None, 1)?;
+            Ok((scalar_sum(&losses)?, k))
+        })?;
         let (mut sum, mut n) = (0.0, 0usize);
-        for batch in self.batches(scenes, &order, split, &mut rng)? {
-            let (l, k) = self.loss(&batch, phase, None)?;
-            sum += l.to_scalar::<f32>()? as f64 * k as f64;
+        for (l, k) in per_batch {
+            sum += l * k as f64;
             n += k;
         }
         Ok(sum / n.max(1) as f64)
@@ -181,21 +253,42 @@ impl Trainer {
 
     /// One optimisation step on the given scenes; returns (loss, loss targets).
     pub fn step(&mut self, scenes: &[Scene], phase: Phase) -> Result<(f64, usize)> {
+        let parts = self.step_parts(scenes)?;
+        self.update(&parts, phase)
+    }
+
+    /// The gradient [`Trainer::step`] would apply to the given scenes, by variable name
+    /// (`csp.` and `fccsp.` prefixes), summed over the shards, before clipping; the weights
+    /// stay as they are (the run's generator advances as in a step).
+    pub fn gradients(&mut self, scenes: &[Scene], phase: Phase) -> Result<Vec<(String, Tensor)>> {
+        let parts = self.step_parts(scenes)?;
+        let (grads, _, _) = self.backward(&parts, phase)?;
+        Ok(self.adam.gradients(&grads)?)
+    }
+
+    /// The scenes of one step, in their order, as the experiment sees them.
+    fn step_parts(&mut self, scenes: &[Scene]) -> Result<Vec<PartData>> {
         let mut rng = self.state.rng.clone();
         let order: Vec<usize> = (0..scenes.len()).collect();
         let parts: Vec<PartData> = self.batches(scenes, &order, Split::Train, &mut rng)?.into_iter().flatten().collect();
         self.state.rng = rng;
-        self.update(&parts, phase)
+        Ok(parts)
+    }
+
+    /// Each shard's forward and backward on the pool: the shards' gradients, the batch's
+    /// loss and its number of loss targets.
+    fn backward(&mut self, parts: &[PartData], phase: Phase) -> Result<(Vec<GradStore>, f64, usize)> {
+        let dropout = (self.cfg.dropout > 0.0).then(|| DropoutSeeds { csp: self.state.rng.next_u64(), fccsp: self.state.rng.next_u64() });
+        let (losses, n) = self.shard_losses(parts, phase, dropout, self.threads)?;
+        let grads = map_in_order(&self.pool, &losses, |l| Ok(l.backward()?))?;
+        Ok((grads, scalar_sum(&losses)?, n))
     }
 
     fn update(&mut self, parts: &[PartData], phase: Phase) -> Result<(f64, usize)> {
-        let mut rng = self.state.rng.clone();
-        let (loss, n) = self.loss(parts, phase, Some(&mut rng))?;
-        self.state.rng = rng;
-        let grads = loss.backward()?;
+        let (grads, loss, n) = self.backward(parts, phase)?;
         self.adam.step(&grads, self.cfg.clip)?;
         self.state.adam_step = self.adam.step;
-        Ok((loss.to_scalar::<f32>()? as f64, n))
+        Ok((loss, n))
     }
 
     /// One epoch over `train` (shuffled), then the validation loss. `progress(done, total,
@@ -231,6 +324,7 @@ impl Trainer {
             val_loss,
             samples_per_s: n as f64 / train_secs,
             seconds: start.elapsed().as_secs_f64(),
+            threads: self.threads,
         })
     }
 

@@ -13,21 +13,29 @@ use indicatif::ProgressBar;
 use mfrbp::api::{self, AgentInput, Options, Predictor, SceneInput};
 use mfrbp::ngsim::samples::EMPTY;
 use mfrbp::ngsim::{self, ReadOptions, Split, Stats};
+use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
 use mfrbp::units::{DT_S, FUT_LEN, HIST_LEN};
 
 #[derive(clap::Subcommand)]
 pub enum Bench {
-    /// Training samples/s of CSP and of CSP + FC-CSP (L1-RBP), fused LSTM vs plain candle ops, on 1 and 2 threads
+    /// Training samples/s of CSP and of CSP + FC-CSP (L1-RBP) at each thread count (data-parallel
+    /// steps), with each count's peak memory, and the scaling over one thread
     Train {
         /// Loss targets per batch
         #[arg(long, default_value_t = 128)]
         batch: usize,
         /// Timed steps per measurement (after one warm-up step)
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 10)]
         steps: usize,
+        /// Thread counts to measure, each in a process of its own (for its peak memory)
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Also time the LSTMs as plain per-step candle ops (the fused recurrence's baseline)
+        #[arg(long)]
+        plain: bool,
         /// Run one measurement in this process with this many threads (used by the benchmark itself)
         #[arg(long, hide = true)]
-        threads: Option<usize>,
+        child: Option<usize>,
     },
     /// Sample preparation on input the size of the full NGSIM data, synthetic or simulated by SUMO (rows/s, samples/s, peak memory)
     Prepare {
@@ -107,7 +115,7 @@ impl Source {
 
 pub fn run(bench: Bench) -> Result<()> {
     match bench {
-        Bench::Train { batch, steps, threads } => train(batch, steps, threads),
+        Bench::Train { batch, steps, threads, plain, child } => train(batch, steps, &threads, plain, child),
         Bench::Prepare { rows, files, dir, source } => prepare(rows, files, &dir, source),
         Bench::Predict { agents, runs, range_m, scene_out } => predict(agents, runs, range_m, scene_out.as_deref()),
         Bench::Convention { agents, runs, weights } => convention(agents, runs, &weights),
@@ -130,29 +138,66 @@ fn bench_scenes(n: usize) -> Result<Vec<ngsim::Scene>> {
     }
     Ok(vec![ngsim::Scene::new(scene.frame, agents)?])
 }
-fn train(batch: usize, steps: usize, threads: Option<usize>) -> Result<()> {
-    use mfrbp::train::{Experiment, Phase, TrainConfig, Trainer};
-    let Some(threads) = threads else {
-        println!("training benchmark: batch {batch}, {steps} timed steps, NLL phase (the costlier), samples/s");
-        for t in [1, 2] {
-            let out = std::process::Command::new(std::env::current_exe()?)
-                .args(["bench", "train", "--batch", &batch.to_string(), "--steps", &steps.to_string(), "--threads", &t.to_string()])
-                .env("RAYON_NUM_THREADS", t.to_string())
-                .output()?;
+/// What one thread count measured: samples/s of CSP and of L1-RBP (fused LSTM).
+const TRAIN_FIGURES: &str = "figures:";
+
+fn train(batch: usize, steps: usize, threads: &[usize], plain: bool, child: Option<usize>) -> Result<()> {
+    let Some(threads) = child else {
+        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+        println!(
+            "training benchmark: batch {batch}, {steps} timed steps, NLL phase (the costlier), samples/s; load average {}",
+            load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+        );
+        let mut rates: Vec<(usize, f64, f64)> = Vec::new();
+        for &t in threads {
+            let (t, note) = mfrbp::train::thread_count(t)?;
+            if let Some(note) = note {
+                println!("  {note}");
+            }
+            let mut args = vec![
+                "bench".to_string(),
+                "train".into(),
+                "--batch".into(),
+                batch.to_string(),
+                "--steps".into(),
+                steps.to_string(),
+                "--child".into(),
+                t.to_string(),
+            ];
+            if plain {
+                args.push("--plain".into());
+            }
+            let out = std::process::Command::new(std::env::current_exe()?).args(&args).output()?;
             if !out.status.success() {
                 bail!("benchmark run with {t} threads failed: {}", String::from_utf8_lossy(&out.stderr));
             }
-            print!("{}", String::from_utf8_lossy(&out.stdout));
+            let text = String::from_utf8_lossy(&out.stdout);
+            for line in text.lines() {
+                match line.strip_prefix(TRAIN_FIGURES) {
+                    Some(f) => {
+                        let v: Vec<f64> = f.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+                        if let [csp, rbp] = v[..] {
+                            rates.push((t, csp, rbp));
+                        }
+                    }
+                    None => println!("{line}"),
+                }
+            }
+        }
+        if let (Some(&(1, csp1, rbp1)), Some(&(t, csp, rbp))) = (rates.iter().find(|r| r.0 == 1), rates.iter().filter(|r| r.0 > 1).max_by_key(|r| r.0)) {
+            println!("scaling: CSP {:.2}x, L1-RBP {:.2}x at {t} threads", csp / csp1, rbp / rbp1);
         }
         return Ok(());
     };
     let scenes = bench_scenes(batch)?;
     let nbrs: usize = (0..scenes[0].len()).map(|i| scenes[0].grid(i).iter().filter(|&&n| n != EMPTY).count()).sum();
     let mean_nbrs = nbrs as f64 / scenes[0].len() as f64;
+    let mut fused_rates = Vec::new();
     for (name, experiment) in [("CSP", Experiment::Csp), ("CSP + FC-CSP (L1-RBP)", Experiment::Rbp)] {
         let mut row = format!("  {threads} thread(s)  {name:<22}");
-        for fused in [true, false] {
+        for fused in if plain { vec![true, false] } else { vec![true] } {
             let mut t = Trainer::new(TrainConfig { experiment, batch_size: batch, ..Default::default() })?;
+            t.set_threads(threads)?;
             t.use_fused_recurrence(fused);
             t.step(&scenes, Phase::Nll)?; // warm-up
             let start = Instant::now();
@@ -161,10 +206,17 @@ fn train(batch: usize, steps: usize, threads: Option<usize>) -> Result<()> {
                 n += t.step(&scenes, Phase::Nll)?.1;
             }
             let sps = n as f64 / start.elapsed().as_secs_f64();
+            if fused {
+                fused_rates.push(sps);
+            }
             row += &format!("  {}: {sps:>6.0}", if fused { "fused LSTM" } else { "plain candle LSTM" });
         }
         println!("{row}   ({} targets, {mean_nbrs:.1} neighbours each)", scenes[0].len());
     }
+    if let Some(mib) = peak_rss_mib() {
+        println!("  {threads} thread(s)  peak memory {mib:.0} MiB");
+    }
+    println!("{TRAIN_FIGURES} {} {}", fused_rates[0], fused_rates[1]);
     Ok(())
 }
 /// Peak resident memory of this process (Linux), in MiB.

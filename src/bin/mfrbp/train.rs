@@ -61,6 +61,10 @@ pub struct TrainArgs {
     /// Regularise: dropout probability on the models' contexts while training, e.g. 0.1
     #[arg(long, default_value_t = 0.0)]
     dropout: f64,
+    /// Threads: each batch is cut into this many shards, trained in parallel and summed
+    /// (validation and sample preparation use them too) [default: every core]
+    #[arg(long)]
+    threads: Option<usize>,
     /// Continue from OUT/checkpoint
     #[arg(long)]
     resume: bool,
@@ -137,6 +141,12 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         }
         t
     };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (threads, note) = mfrbp::train::thread_count(args.threads.unwrap_or(cores))?;
+    if let Some(note) = note {
+        println!("{note}");
+    }
+    trainer.set_threads(threads)?;
     if let (Some(licence), Some(dir)) = (&trainer.cfg.provenance.license, &trainer.cfg.provenance.started_from) {
         // Weights trained from licensed ones are derived from them: the notice goes along.
         let (from, to) = (std::path::Path::new(dir).join(licence), out.join(licence));
@@ -145,7 +155,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     }
     let files_used: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
     println!(
-        "training {:?} on {}: {} training scenes, {} validation scenes -> {}",
+        "training {:?} on {}: {} training scenes, {} validation scenes, {threads} thread(s) -> {}",
         experiment,
         files_used.join(", "),
         train_scenes.len(),
