@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 
 use candle_core::{backprop::GradStore, Result, Tensor, Var};
+use rayon::prelude::*;
 
 pub struct Adam {
     vars: Vec<(String, Var)>,
@@ -29,34 +30,36 @@ impl Adam {
 
     /// One update from the gradients of a step's shards (summed in their order: the
     /// gradient of the shards' summed loss); they are scaled so that their global norm is at
-    /// most `clip`. Returns the norm before clipping.
-    pub fn step(&mut self, shards: &[GradStore], clip: f64) -> Result<f64> {
-        let mut sq = 0.0f64;
-        let gs: Vec<Option<Tensor>> = self.vars.iter().map(|(_, v)| summed(shards, v)).collect::<Result<_>>()?;
-        for g in gs.iter().flatten() {
-            sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
-        }
-        let norm = sq.sqrt();
+    /// most `clip`. The variables are updated in parallel on `pool` (each on its own, so the
+    /// result does not depend on the pool's size). Returns the norm before clipping.
+    pub fn step(&mut self, shards: &[GradStore], clip: f64, pool: &rayon::ThreadPool) -> Result<f64> {
+        let gs: Vec<Option<Tensor>> = pool.install(|| self.vars.par_iter().map(|(_, v)| summed(shards, v)).collect::<Result<_>>())?;
+        let squares: Vec<f64> =
+            pool.install(|| gs.par_iter().map(|g| g.as_ref().map_or(Ok(0.0), |g| Ok(g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64))).collect::<Result<_>>())?;
+        let norm = squares.iter().sum::<f64>().sqrt();
         let scale = if norm > clip { clip / norm } else { 1.0 };
         self.step += 1;
-        let (b1, b2) = (self.beta1, self.beta2);
+        let (b1, b2, eps, lr, decay) = (self.beta1, self.beta2, self.eps, self.lr, self.weight_decay);
         let bc1 = 1.0 - b1.powi(self.step as i32);
         let bc2 = 1.0 - b2.powi(self.step as i32);
-        for (i, g) in gs.into_iter().enumerate() {
-            let Some(g) = g else { continue };
+        let update = |(((name, var), m), v): (((&String, &Var), &mut Tensor), &mut Tensor), g: Option<Tensor>| -> Result<()> {
+            let Some(g) = g else { return Ok(()) };
             // Detached: a gradient carries the graph that made it, and the moments would
             // otherwise chain every step's graph to the next (unbounded memory).
             let g = (g.detach() * scale)?;
-            self.m[i] = ((&self.m[i] * b1)? + (&g * (1.0 - b1))?)?;
-            self.v[i] = ((&self.v[i] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
-            let update = ((&self.m[i] / bc1)? / ((&self.v[i] / bc2)?.sqrt()? + self.eps)?)?;
-            let (name, var) = &self.vars[i];
+            *m = ((&*m * b1)? + (&g * (1.0 - b1))?)?;
+            *v = ((&*v * b2)? + (g.sqr()? * (1.0 - b2))?)?;
+            let update = ((&*m / bc1)? / ((&*v / bc2)?.sqrt()? + eps)?)?;
             let mut w = var.as_tensor().clone();
-            if self.weight_decay > 0.0 && !name.ends_with(".bias") {
-                w = (w * (1.0 - self.lr * self.weight_decay))?;
+            if decay > 0.0 && !name.ends_with(".bias") {
+                w = (w * (1.0 - lr * decay))?;
             }
-            var.set(&(w - (update * self.lr)?)?)?;
-        }
+            var.set(&(w - (update * lr)?)?)
+        };
+        let vars: Vec<(&String, &Var)> = self.vars.iter().map(|(n, v)| (n, v)).collect();
+        pool.install(|| {
+            vars.into_par_iter().zip(self.m.par_iter_mut()).zip(self.v.par_iter_mut()).zip(gs.into_par_iter()).try_for_each(|(x, g)| update(x, g))
+        })?;
         Ok(norm)
     }
 

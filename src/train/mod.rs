@@ -72,11 +72,6 @@ struct CspShard {
     best: Option<Tensor>,
 }
 
-/// The sum of scalar losses, in order.
-fn scalar_sum(losses: &[Tensor]) -> Result<f64> {
-    losses.iter().try_fold(0.0, |sum, l| Ok(sum + l.to_scalar::<f32>()? as f64))
-}
-
 fn sorted_vars(vm: &VarMap, prefix: &str) -> Vec<(String, Var)> {
     let mut v: Vec<(String, Var)> = vm.data().lock().unwrap().iter().map(|(k, v)| (format!("{prefix}{k}"), v.clone())).collect();
     v.sort_by(|a, b| a.0.cmp(&b.0));
@@ -135,6 +130,8 @@ impl Trainer {
 
     /// Trains, evaluates and prepares samples on `threads` threads (see [`thread_count`]
     /// for what a command line should accept). Each batch is cut into that many shards.
+    /// Candle's own operations are best run on one thread then (`RAYON_NUM_THREADS=1`, as
+    /// `mfrbp train` and `mfrbp bench train` set it).
     pub fn set_threads(&mut self, threads: usize) -> Result<()> {
         if threads == 0 {
             return Err(Error::invalid("a training run needs at least 1 thread"));
@@ -165,13 +162,26 @@ impl Trainer {
     /// The joint loss of CSP and FC-CSP on a batch as one loss per shard, `n_shards` at
     /// most (they add up to the batch's mean), and the number of loss targets. `dropout`:
     /// the seeds of the dropout masks while training (None: no dropout).
-    fn shard_losses(&self, parts: &[PartData], phase: Phase, dropout: Option<DropoutSeeds>, n_shards: usize) -> Result<(Vec<Tensor>, usize)> {
+    ///
+    /// `finish` runs on each shard's loss in the shard's thread (its backward, when training).
+    fn shard_losses<T: Send>(
+        &self,
+        parts: &[PartData],
+        phase: Phase,
+        dropout: Option<DropoutSeeds>,
+        n_shards: usize,
+        finish: &(dyn Fn(Tensor) -> Result<T> + Sync),
+    ) -> Result<(Vec<T>, usize)> {
         let count = BatchCount::of(parts);
         let cut = shards(parts, n_shards);
-        let csp = map_in_order(&self.pool, &cut, |shard| self.csp_shard(parts, shard, count, phase, dropout))?;
         if self.cfg.experiment == Experiment::Csp {
-            return Ok((csp.into_iter().filter_map(|c| c.loss).collect(), count.targets));
+            let out = map_in_order(&self.pool, &cut, |shard| {
+                let loss = self.csp_shard(parts, shard, count, phase, dropout)?.loss;
+                finish(loss.ok_or_else(|| Error::invalid("the csp experiment trains CSP: it cannot be frozen"))?)
+            })?;
+            return Ok((out, count.targets));
         }
+        let csp = map_in_order(&self.pool, &cut, |shard| self.csp_shard(parts, shard, count, phase, dropout))?;
         // FC-CSP's neighbours may be another shard's targets: it reads CSP's most likely
         // mode of every target of the batch.
         let best: Vec<Tensor> = csp.iter().filter_map(|c| c.best.clone()).collect();
@@ -185,7 +195,7 @@ impl Trainer {
             let (lat, lon) = self.fc.maneuver_logits(&ctx)?;
             let traj = self.fc.decode(&inp, &ctx, Some(&c.truth.onehot))?.traj.get(0)?;
             let fc_loss = c.truth.loss(phase, &traj, &lat, &lon)?;
-            Ok(match &c.loss {
+            finish(match &c.loss {
                 Some(csp_loss) => (csp_loss + fc_loss)?,
                 None => fc_loss,
             })
@@ -240,8 +250,8 @@ impl Trainer {
         let batches = self.batches(scenes, &order, split, &mut rng)?;
         // Batches in parallel (each as one shard), summed in order.
         let per_batch = map_in_order(&self.pool, &batches, |batch| {
-            let (losses, k) = self.shard_losses(batch, phase, None, 1)?;
-            Ok((scalar_sum(&losses)?, k))
+            let (losses, k) = self.shard_losses(batch, phase, None, 1, &|l| Ok(l.to_scalar::<f32>()? as f64))?;
+            Ok((losses.iter().sum::<f64>(), k))
         })?;
         let (mut sum, mut n) = (0.0, 0usize);
         for (l, k) in per_batch {
@@ -279,14 +289,14 @@ impl Trainer {
     /// loss and its number of loss targets.
     fn backward(&mut self, parts: &[PartData], phase: Phase) -> Result<(Vec<GradStore>, f64, usize)> {
         let dropout = (self.cfg.dropout > 0.0).then(|| DropoutSeeds { csp: self.state.rng.next_u64(), fccsp: self.state.rng.next_u64() });
-        let (losses, n) = self.shard_losses(parts, phase, dropout, self.threads)?;
-        let grads = map_in_order(&self.pool, &losses, |l| Ok(l.backward()?))?;
-        Ok((grads, scalar_sum(&losses)?, n))
+        let (shards, n) = self.shard_losses(parts, phase, dropout, self.threads, &|l| Ok((l.to_scalar::<f32>()? as f64, l.backward()?)))?;
+        let loss = shards.iter().map(|s| s.0).sum();
+        Ok((shards.into_iter().map(|s| s.1).collect(), loss, n))
     }
 
     fn update(&mut self, parts: &[PartData], phase: Phase) -> Result<(f64, usize)> {
         let (grads, loss, n) = self.backward(parts, phase)?;
-        self.adam.step(&grads, self.cfg.clip)?;
+        self.adam.step(&grads, self.cfg.clip, &self.pool)?;
         self.state.adam_step = self.adam.step;
         Ok((loss, n))
     }

@@ -25,15 +25,19 @@ pub enum Bench {
         #[arg(long, default_value_t = 128)]
         batch: usize,
         /// Timed steps per measurement (after one warm-up step)
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, default_value_t = 20)]
         steps: usize,
-        /// Thread counts to measure, each in a process of its own (for its peak memory)
+        /// Thread counts to measure, each in a process of its own (for its peak memory), alternated over 3 rounds
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
         /// Also time the LSTMs as plain per-step candle ops (the fused recurrence's baseline)
         #[arg(long)]
         plain: bool,
-        /// Run one measurement in this process with this many threads (used by the benchmark itself)
+        /// Samples of the epoch the projection is made for [default: 5.9 M, the training split
+        /// of the full NGSIM data as the reference prepares it (the count given with issue 21)]
+        #[arg(long, default_value_t = 5_900_000)]
+        epoch_samples: u64,
+        /// Measure this thread count in this process (used by the benchmark itself)
         #[arg(long, hide = true)]
         child: Option<usize>,
     },
@@ -115,7 +119,7 @@ impl Source {
 
 pub fn run(bench: Bench) -> Result<()> {
     match bench {
-        Bench::Train { batch, steps, threads, plain, child } => train(batch, steps, &threads, plain, child),
+        Bench::Train { batch, steps, threads, plain, epoch_samples, child } => train(batch, steps, &threads, plain, epoch_samples, child),
         Bench::Prepare { rows, files, dir, source } => prepare(rows, files, &dir, source),
         Bench::Predict { agents, runs, range_m, scene_out } => predict(agents, runs, range_m, scene_out.as_deref()),
         Bench::Convention { agents, runs, weights } => convention(agents, runs, &weights),
@@ -138,57 +142,101 @@ fn bench_scenes(n: usize) -> Result<Vec<ngsim::Scene>> {
     }
     Ok(vec![ngsim::Scene::new(scene.frame, agents)?])
 }
-/// What one thread count measured: samples/s of CSP and of L1-RBP (fused LSTM).
+/// The line a measuring child ends with: CSP's and L1-RBP's samples/s (fused LSTM), its
+/// peak memory in MiB.
 const TRAIN_FIGURES: &str = "figures:";
 
-fn train(batch: usize, steps: usize, threads: &[usize], plain: bool, child: Option<usize>) -> Result<()> {
-    let Some(threads) = child else {
-        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-        println!(
-            "training benchmark: batch {batch}, {steps} timed steps, NLL phase (the costlier), samples/s; load average {}",
-            load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
-        );
-        let mut rates: Vec<(usize, f64, f64)> = Vec::new();
-        for &t in threads {
-            let (t, note) = mfrbp::train::thread_count(t)?;
-            if let Some(note) = note {
-                println!("  {note}");
-            }
-            let mut args = vec![
-                "bench".to_string(),
-                "train".into(),
-                "--batch".into(),
-                batch.to_string(),
-                "--steps".into(),
-                steps.to_string(),
-                "--child".into(),
-                t.to_string(),
-            ];
+/// Rounds of the training benchmark: each alternates the thread counts, one process each.
+const TRAIN_ROUNDS: usize = 3;
+
+fn train(batch: usize, steps: usize, threads: &[usize], plain: bool, epoch_samples: u64, child: Option<usize>) -> Result<()> {
+    if let Some(t) = child {
+        return train_rates(batch, steps, t, plain);
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "training benchmark: batch {batch}, {steps} timed steps, NLL phase (the costlier), samples/s: the median of {TRAIN_ROUNDS} rounds, each running every thread count in a process of its own; load average {}",
+        load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+    );
+    let mut counts = Vec::new();
+    for &asked in threads {
+        let (n, note) = mfrbp::train::thread_count(asked)?;
+        if let Some(note) = note {
+            println!("  {note}");
+        }
+        counts.push(n);
+    }
+    let mut figures: Vec<Vec<[f64; 3]>> = vec![Vec::new(); counts.len()];
+    let mut rows: Vec<Vec<String>> = vec![Vec::new(); counts.len()];
+    let bar = ProgressBar::new((TRAIN_ROUNDS * counts.len()) as u64).with_message("training steps");
+    for _ in 0..TRAIN_ROUNDS {
+        for (k, &t) in counts.iter().enumerate() {
+            let mut args: Vec<String> = ["bench", "train", "--batch", &batch.to_string(), "--steps", &steps.to_string(), "--child", &t.to_string()]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
             if plain {
                 args.push("--plain".into());
             }
-            let out = std::process::Command::new(std::env::current_exe()?).args(&args).output()?;
+            // Candle's own operations on one thread: the shards are the parallelism.
+            let out = std::process::Command::new(std::env::current_exe()?).args(&args).env("RAYON_NUM_THREADS", "1").output()?;
             if !out.status.success() {
                 bail!("benchmark run with {t} threads failed: {}", String::from_utf8_lossy(&out.stderr));
             }
-            let text = String::from_utf8_lossy(&out.stdout);
-            for line in text.lines() {
+            let mut lines = Vec::new();
+            for line in String::from_utf8_lossy(&out.stdout).lines() {
                 match line.strip_prefix(TRAIN_FIGURES) {
                     Some(f) => {
                         let v: Vec<f64> = f.split_whitespace().filter_map(|x| x.parse().ok()).collect();
-                        if let [csp, rbp] = v[..] {
-                            rates.push((t, csp, rbp));
-                        }
+                        let [csp, rbp, mib] = v[..] else { bail!("benchmark run with {t} threads printed {line:?}") };
+                        figures[k].push([csp, rbp, mib]);
                     }
-                    None => println!("{line}"),
+                    None => lines.push(line.to_string()),
                 }
             }
+            rows[k] = lines;
+            bar.inc(1);
         }
-        if let (Some(&(1, csp1, rbp1)), Some(&(t, csp, rbp))) = (rates.iter().find(|r| r.0 == 1), rates.iter().filter(|r| r.0 > 1).max_by_key(|r| r.0)) {
-            println!("scaling: CSP {:.2}x, L1-RBP {:.2}x at {t} threads", csp / csp1, rbp / rbp1);
-        }
-        return Ok(());
+    }
+    bar.finish_and_clear();
+    let median = |k: usize, i: usize| {
+        let mut v: Vec<f64> = figures[k].iter().map(|f| f[i]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
     };
+    for (k, &t) in counts.iter().enumerate() {
+        let rounds = |i: usize| figures[k].iter().map(|f| format!("{:.0}", f[i])).collect::<Vec<_>>().join(", ");
+        println!("  {t} thread(s)  CSP                     fused LSTM: {:>6.0}   (rounds: {})", median(k, 0), rounds(0));
+        println!("  {t} thread(s)  CSP + FC-CSP (L1-RBP)   fused LSTM: {:>6.0}   (rounds: {})", median(k, 1), rounds(1));
+        println!("  {t} thread(s)  peak memory {:.0} MiB (one process, both models)", figures[k].iter().map(|f| f[2]).fold(0.0, f64::max));
+        if plain {
+            // The last round's plain-LSTM row, as the child printed it.
+            rows[k].iter().for_each(|l| println!("{l}"));
+        }
+    }
+    if let (Some(one), Some((most, t))) = (counts.iter().position(|&t| t == 1), counts.iter().enumerate().filter(|(_, &t)| t > 1).max_by_key(|(_, &t)| t)) {
+        let t = *t;
+        println!("scaling: CSP {:.2}x, L1-RBP {:.2}x at {t} threads", median(most, 0) / median(one, 0), median(most, 1) / median(one, 1));
+        println!("projection, from these figures (not measured): an epoch of {:.1} M samples (full NGSIM's training split)", epoch_samples as f64 / 1e6);
+        for (i, name) in [(0, "CSP"), (1, "L1-RBP")] {
+            let (r1, speedup) = (median(one, i), median(most, i) / median(one, i));
+            // Amdahl: the serial share that gives this speedup at t threads (0 when it is t or more).
+            let serial = ((t as f64 / speedup - 1.0) / (t as f64 - 1.0)).clamp(0.0, 1.0);
+            let minutes = |cores: f64| epoch_samples as f64 / (r1 * cores / (1.0 + serial * (cores - 1.0))) / 60.0;
+            println!(
+                "  {name:<6}  1 core {:>6.0} min; 8 cores {:>5.0} min; 16 cores {:>5.0} min (serial share {:.1} % implied by the {t}-thread scaling)",
+                minutes(1.0),
+                minutes(8.0),
+                minutes(16.0),
+                100.0 * serial
+            );
+        }
+    }
+    Ok(())
+}
+
+/// One thread count's samples/s of CSP and L1-RBP, and this process's peak memory.
+fn train_rates(batch: usize, steps: usize, threads: usize, plain: bool) -> Result<()> {
     let scenes = bench_scenes(batch)?;
     let nbrs: usize = (0..scenes[0].len()).map(|i| scenes[0].grid(i).iter().filter(|&&n| n != EMPTY).count()).sum();
     let mean_nbrs = nbrs as f64 / scenes[0].len() as f64;
@@ -213,12 +261,10 @@ fn train(batch: usize, steps: usize, threads: &[usize], plain: bool, child: Opti
         }
         println!("{row}   ({} targets, {mean_nbrs:.1} neighbours each)", scenes[0].len());
     }
-    if let Some(mib) = peak_rss_mib() {
-        println!("  {threads} thread(s)  peak memory {mib:.0} MiB");
-    }
-    println!("{TRAIN_FIGURES} {} {}", fused_rates[0], fused_rates[1]);
+    println!("{TRAIN_FIGURES} {} {} {}", fused_rates[0], fused_rates[1], peak_rss_mib().unwrap_or(f64::NAN));
     Ok(())
 }
+
 /// Peak resident memory of this process (Linux), in MiB.
 fn peak_rss_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;

@@ -147,6 +147,12 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         println!("{note}");
     }
     trainer.set_threads(threads)?;
+    // Candle's own operations on one thread each: the shards are the parallelism (at 2
+    // threads, 20-30 % faster than candle's threads inside each shard: `mfrbp bench train`
+    // sets the same). Candle reads the variable at each matrix product; the data are loaded.
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
     if let (Some(licence), Some(dir)) = (&trainer.cfg.provenance.license, &trainer.cfg.provenance.started_from) {
         // Weights trained from licensed ones are derived from them: the notice goes along.
         let (from, to) = (std::path::Path::new(dir).join(licence), out.join(licence));
