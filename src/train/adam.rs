@@ -6,11 +6,14 @@ use std::collections::HashMap;
 use candle_core::{backprop::GradStore, Result, Tensor, Var};
 use rayon::prelude::*;
 
+/// Adam (AdamW with a weight decay) over named variables in a fixed order.
 pub struct Adam {
     vars: Vec<(String, Var)>,
     m: Vec<Tensor>,
     v: Vec<Tensor>,
+    /// Updates done (the bias corrections' exponent).
     pub step: u64,
+    /// The learning rate.
     pub lr: f64,
     /// Decoupled weight decay (AdamW) of the weight matrices; biases are not decayed.
     pub weight_decay: f64,
@@ -84,6 +87,7 @@ impl Adam {
         out
     }
 
+    /// Restores the moments saved by [`Adam::state`] and the update count.
     pub fn load_state(&mut self, state: &HashMap<String, Tensor>, step: u64) -> Result<()> {
         for (i, (name, _)) in self.vars.iter().enumerate() {
             let get = |k: String| state.get(&k).cloned().ok_or_else(|| candle_core::Error::Msg(format!("optimizer state lacks {k}")));

@@ -13,13 +13,20 @@ use crate::error::{Error, Result};
 use crate::policy::nn::WeightSet;
 use crate::rng::Rng;
 
+/// One epoch's figures: a line of `train.log`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpochLog {
+    /// The epoch's number in the run, from 1.
     pub epoch: usize,
+    /// The phase it trained in.
     pub phase: Phase,
+    /// Mean training loss over the epoch's batches (as they were trained).
     pub train_loss: f64,
+    /// Validation loss after the epoch.
     pub val_loss: f64,
+    /// Training loss targets per second (validation not counted).
     pub samples_per_s: f64,
+    /// Wall time of the epoch with its validation, seconds.
     pub seconds: f64,
     /// Threads the epoch trained on (logs from before data-parallel steps: 0, unknown).
     #[serde(default)]
@@ -29,13 +36,21 @@ pub struct EpochLog {
 /// Everything needed to resume: saved beside the weights in `checkpoint/`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainState {
+    /// Epochs trained so far.
     pub epochs_done: usize,
+    /// The phase the next epoch trains in.
     pub phase: Phase,
+    /// The phase's best validation loss so far.
     pub phase_best: Option<f64>,
+    /// Epochs since the phase's validation loss last improved.
     pub stale: usize,
+    /// The run's generator (training order, egos, mirroring, dropout seeds).
     pub rng: Rng,
+    /// Adam's update count.
     pub adam_step: u64,
+    /// Every epoch's figures.
     pub log: Vec<EpochLog>,
+    /// Both phases ended: the final weights are written.
     pub finished: bool,
 }
 
@@ -46,6 +61,7 @@ impl Trainer {
         WeightSet::from_tensors(&self.cfg, &tensors(&self.csp_vars), fccsp.as_ref())
     }
 
+    /// Writes the weights as a weight set to `dir`.
     pub fn save_weights(&self, dir: &Path) -> Result<()> {
         self.weight_set()?.save(dir)
     }
@@ -63,6 +79,7 @@ impl Trainer {
         Ok(())
     }
 
+    /// Writes everything a resumed run needs to `dir`: weights, Adam's moments, the state.
     pub fn save_checkpoint(&self, dir: &Path) -> Result<()> {
         self.save_weights(dir)?;
         candle_core::safetensors::save(&self.adam.state(), dir.join("adam.safetensors"))?;

@@ -10,26 +10,33 @@ pub use crate::policy::nn::Experiment;
 use crate::policy::CspConfig;
 use crate::units::M_PER_FT;
 
+/// One training run's settings, recorded in the `config.json` of the weights it makes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
+    /// What is trained: CSP alone, or CSP and FC-CSP for one of the paper's experiments.
     pub experiment: Experiment,
+    /// The networks' sizes and input convention (CSP's; FC-CSP has the same).
     pub model: CspConfig,
     /// Loss targets per batch (the reference: 128 samples).
     pub batch_size: usize,
+    /// Adam's learning rate (the reference: 0.001).
     pub lr: f64,
     /// Global gradient-norm clip (the reference: 10).
     pub clip: f64,
     /// Epochs of masked MSE, then of masked NLL + maneuver cross-entropy (upper bounds:
     /// each phase stops early after `patience` epochs without a better validation loss).
     pub mse_epochs: usize,
+    /// Epochs of masked NLL + maneuver cross-entropy (upper bound).
     pub nll_epochs: usize,
+    /// Epochs without a better validation loss before a phase stops.
     pub patience: usize,
+    /// Seeds the initial weights, the training order, the egos drawn and the dropout masks.
     pub seed: u64,
     /// Sensor range of the MFRBP experiments (feet).
     pub range_ft: f32,
     /// Whether FC-CSP's gradient flows into CSP through CSP's predictions.
     pub detach_futures: bool,
-    /// Augmentation: mirror half of the training scenes left-right (see [`mirror`]).
+    /// Augmentation: mirror half of the training scenes left-right (see [`crate::train::mirror`]).
     #[serde(default)]
     pub mirror: bool,
     /// Decoupled weight decay of the weight matrices (AdamW; 0: plain Adam, the reference).
@@ -53,14 +60,19 @@ pub struct TrainConfig {
 /// keys `mfrbp import-torch` writes (so the evaluation and the page read it alike).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
+    /// The directory of the weights the run started from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub started_from: Option<String>,
+    /// What `mfrbp import-torch` recorded of the checkpoint they were imported from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub imported_from: Option<serde_json::Value>,
+    /// The input convention the imported weights were trained in, in words.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input_convention: Option<String>,
+    /// What was done to the weights since, and their caveats.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// The licence file that goes along with weights derived from them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub license: Option<String>,
 }
@@ -106,8 +118,11 @@ impl Default for TrainConfig {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+/// A phase of the training schedule: the loss it minimises.
 pub enum Phase {
+    /// Masked mean squared error of the means (pretraining).
     Mse,
+    /// Masked Gaussian NLL plus the maneuver cross-entropies.
     Nll,
 }
 

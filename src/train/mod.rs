@@ -44,12 +44,14 @@ use shard::{map_in_order, shards, target_index, BatchCount, Shard};
 /// optimiser and the run's state. `fit` trains to the end, checkpointing every epoch.
 /// Steps are data-parallel over [`Trainer::set_threads`] threads (1 unless set).
 pub struct Trainer {
+    /// The run's settings.
     pub cfg: TrainConfig,
     csp_vars: VarMap,
     fc_vars: VarMap,
     csp: Csp,
     fc: FcCsp,
     adam: Adam,
+    /// Where the run is: epochs, phase, generator, log (what a checkpoint resumes).
     pub state: TrainState,
     device: Device,
     threads: usize,
@@ -141,13 +143,17 @@ impl Trainer {
         Ok(())
     }
 
+    /// The threads (and shards per batch) the run trains on.
     pub fn threads(&self) -> usize {
         self.threads
     }
 
+    /// CSP as it is now (level 0).
     pub fn csp(&self) -> &Csp {
         &self.csp
     }
+
+    /// FC-CSP as it is now (level 1; untrained in the csp experiment).
     pub fn fccsp(&self) -> &FcCsp {
         &self.fc
     }
