@@ -10,6 +10,13 @@ for tool in fmt clippy; do
   cargo $tool --version >/dev/null 2>&1 || rustup component add "$([ $tool = fmt ] && echo rustfmt || echo clippy)"
 done
 command -v wasm-pack >/dev/null || cargo install wasm-pack
+# wasm-pack asks crates.io's web API for a newer wasm-pack at most once a day, noting the time
+# in a stamp file beside its binary; where that API cannot be reached (no network, or only a
+# registry mirror) its first run on a machine prints "[WARN]: failed to get wasm-pack version",
+# which means nothing for the build. Record a check now, with the installed version as the latest, so
+# it does not ask (a stamp it cannot write changes nothing).
+stamp="$(command -v wasm-pack).stamp"
+(printf 'created %s\nversion %s\n' "$(date -u +%Y-%m-%dT%H:%M:%S+00:00)" "$(wasm-pack --version | awk '{print $2}')" >"$stamp") 2>/dev/null || true
 want=$(awk '/^name = "wasm-bindgen"$/ {getline; gsub(/[^0-9.]/, ""); print; exit}' Cargo.lock)
 have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)
 if [ -n "$want" ] && [ "$have" != "$want" ]; then
