@@ -4,13 +4,12 @@
 # Takes minutes to hours depending on the machine. Run from anywhere: bash tests/npm/soak.sh [N]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-root=$(pwd)
 export PATH="$HOME/.cargo/bin:$PATH"
-wasm-pack build --release --target nodejs --out-dir pkg/node --no-default-features
+tarball=$(bash tests/npm/pack.sh | tail -n 1)
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cp tests/npm/soak.cjs tests/npm/wasm-memory.cjs "$tmp/"
 cd "$tmp"
 npm init -y >/dev/null
-npm install --no-audit --no-fund --silent "$root/pkg/node"
+npm install --no-audit --no-fund --silent "$tarball"
 node --expose-gc soak.cjs "${1:-100000}"

@@ -1,5 +1,6 @@
-// Type-checked by tsc --noEmit against the package's own definitions.
-import { Predictor, SceneInput, PredictOptions, AgentPrediction, readNgsim, Replay, Plan, PlanSession, PlanUpdate, LevelPrediction } from "mfrbp";
+// Type-checked by tsc --noEmit against the package's own definitions, as CommonJS (a .cts file
+// under --module nodenext: the package's "require" entry, mfrbp.d.cts).
+import { init, initSync, Predictor, SceneInput, PredictOptions, AgentPrediction, readNgsim, Replay, Plan, PlanSession, PlanUpdate, LevelPrediction } from "mfrbp";
 
 const scene: SceneInput = { agents: [{ id: 1, history: Array.from({ length: 16 }, (_, k) => [1.8, 4 * (k - 15)] as [number, number]) }] };
 const options: PredictOptions = { configuration: "rbp", maxLevel: 1 };
@@ -34,3 +35,7 @@ console.log(recomputedAtLevel1, dashed, levels, shift);
 session.updatePlan({ kind: "laneChange" });
 // @ts-expect-error: no such maneuver
 session.updatePlan({ kind: "teleport" });
+// Node loads the wasm itself; init and initSync exist for code shared with the browser.
+const ready: Promise<void> = init();
+initSync();
+console.log(ready);
