@@ -25,7 +25,7 @@ cp -r tests/npm/page "$tmp/page"
 cd "$tmp"
 npm init -y >/dev/null
 npm install --no-audit --no-fund --silent "$tarball" typescript@5 vite@7 webpack@5 esbuild@0.28 playwright-core@1.66.0
-node --expose-gc --test import.test.cjs native.test.cjs fuzz.test.cjs soak.test.cjs esm.test.mjs
+node --expose-gc --test import.test.cjs native.test.cjs fuzz.test.cjs soak.test.cjs esm.test.mjs readme.test.mjs
 tsc() { npx tsc --noEmit --strict --target es2022 --lib es2022,dom "$@"; }
 tsc --module nodenext --moduleResolution nodenext usage.cts usage.mts
 tsc --module esnext --moduleResolution bundler browser.ts

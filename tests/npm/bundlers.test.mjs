@@ -44,6 +44,9 @@ const built = {};
 before(async () => {
   const s = scene();
   writeFileSync("cases.json", JSON.stringify({ scene: s, cases }));
+  // The package README's browser example, as a page of its own.
+  const readme = readFileSync("node_modules/mfrbp/README.md", "utf8");
+  writeFileSync("readme.html", `<!doctype html><meta charset="utf-8"><link rel="icon" href="data:,">\n${readme.match(/## Browser[\s\S]*?```html\n([\s\S]*?)```/)[1]}`);
   let t = Date.now();
   await viteBuild({ root: join(here, "page"), base: "./", logLevel: "warn", build: { outDir: join(here, "dist/vite"), emptyOutDir: true } });
   built.vite = Date.now() - t;
@@ -98,6 +101,20 @@ function maxDiff(a, b, where = "") {
   assert.deepStrictEqual(a, b, where);
   return 0;
 }
+
+test("the README's browser example shows the prediction", async () => {
+  const page = await browser.newPage();
+  const problems = [];
+  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+  page.on("response", (r) => { if (r.status() >= 400) problems.push(`${r.status()}: ${r.url()}`); });
+  await page.goto(`${origin}/readme.html`);
+  await page.waitForFunction(() => document.body && document.body.textContent.startsWith("in 5 s"), null, { timeout: 120000 });
+  const text = await page.evaluate(() => document.body.textContent);
+  await page.close();
+  assert.deepStrictEqual(problems, []);
+  assert.match(text, /^in 5 s: x -?\d+\.\d\d m, y -?\d+\.\d\d m$/);
+  console.log(`README example: ${text}`);
+});
 
 const pages = {
   "Vite": "/dist/vite/index.html",
