@@ -5,7 +5,9 @@ use std::fmt;
 /// Where in an input file a problem was found (1-based line and field numbers).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Location {
+    /// The file's name or path as given.
     pub file: String,
+    /// 1-based line number.
     pub line: u64,
     /// 1-based field number and the column's name, when the problem is in one field.
     pub column: Option<(usize, String)>,
@@ -22,18 +24,32 @@ impl fmt::Display for Location {
 }
 
 #[derive(Debug, thiserror::Error)]
+/// Every failure of the crate: a file's bad row, an I/O error, unusable input or a model error.
 pub enum Error {
     /// A malformed row or header of an NGSIM file.
     #[error("{at}: {message}{}", found(.text))]
-    Parse { at: Location, message: String, text: String },
+    Parse {
+        /// The file, line and field.
+        at: Location,
+        /// What is wrong.
+        message: String,
+        /// The offending text (empty when the message quotes the line).
+        text: String,
+    },
     /// Not `#[source]`: the message already says it, and a reporter that walks the chain
     /// would print it twice.
     #[error("{path}: {error}")]
-    Io { path: String, error: std::io::Error },
+    Io {
+        /// The file or directory.
+        path: String,
+        /// What the system said.
+        error: std::io::Error,
+    },
     /// Input that is well-formed but unusable (an empty scene, an unknown ego id, ...).
     #[error("{0}")]
     Invalid(String),
     #[error("model: {0}")]
+    /// A candle (tensor) operation failed.
     Model(#[from] candle_core::Error),
 }
 
@@ -51,6 +67,7 @@ fn shortened(text: &str) -> String {
 }
 
 impl Error {
+    /// An [`Error::Invalid`] with this message.
     pub fn invalid(msg: impl Into<String>) -> Self {
         Error::Invalid(msg.into())
     }
@@ -66,4 +83,5 @@ impl Error {
     }
 }
 
+/// The crate's result type.
 pub type Result<T> = std::result::Result<T, Error>;

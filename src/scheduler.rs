@@ -10,14 +10,18 @@ use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
 
 /// An agent's reasoning level k_i and its policies pi_{i,0..=k_i}.
 pub struct Assignment<'p> {
+    /// The agent's level k_i (0 = history only).
     pub level: usize,
+    /// The policy at each level 0..=level.
     pub policies: Vec<&'p dyn Policy>,
 }
 
 /// What the scheduler computed for one agent.
 #[derive(Debug, Clone)]
 pub struct AgentPrediction {
+    /// Vehicle id.
     pub id: u32,
+    /// Its level.
     pub level: usize,
     /// Policy names at levels 0..=level.
     pub policies: Vec<String>,
@@ -26,9 +30,11 @@ pub struct AgentPrediction {
 }
 
 impl AgentPrediction {
+    /// The prediction at its own level (its answer).
     pub fn prediction(&self) -> &Prediction {
         self.predictions.last().expect("every agent has a level-0 prediction")
     }
+    /// The name of the policy at its own level.
     pub fn policy(&self) -> &str {
         self.policies.last().expect("every agent has a level-0 policy")
     }
@@ -140,8 +146,11 @@ pub fn levels(scene: &Scene, assignments: &[Assignment], predictions: &mut [Vec<
 /// The three policies of the paper's experiments.
 #[derive(Clone, Copy)]
 pub struct Policies<'p> {
+    /// Level 0 at the periphery of the sensor range (constant velocity).
     pub cv: &'p dyn Policy,
+    /// Level 0 (history only: CSP).
     pub csp: &'p dyn Policy,
+    /// Levels above 0 (conditioned on the others' predictions: FC-CSP).
     pub fccsp: &'p dyn Policy,
 }
 
@@ -151,15 +160,35 @@ pub const MAX_LEVEL: usize = 8;
 pub const MAX_RANGE_FT: f32 = 1000.0 / M_PER_FT;
 
 #[derive(Debug, Clone, PartialEq)]
+/// Which agents are predicted at which level with which policy (the paper's configurations).
 pub enum Configuration {
     /// L-k RBP: every agent at `max_level`; CSP at level 0, FC-CSP above (the paper: 1).
-    Rbp { max_level: usize },
+    Rbp {
+        /// The level of every agent.
+        max_level: usize,
+    },
     /// L-k MFRBP: only agents within `range_ft` of the ego are in the scene; peripheral
     /// agents (see [`is_peripheral`]) get level 0 and CV, the others RBP's assignment.
-    Mfrbp { ego: u32, range_ft: f32, max_level: usize },
+    Mfrbp {
+        /// The ego's vehicle id.
+        ego: u32,
+        /// The ego's sensor range, feet.
+        range_ft: f32,
+        /// The level of the agents not at the periphery.
+        max_level: usize,
+    },
     /// Planning-aware MFRBP: as `Mfrbp`, and the ego's plan (5 Hz, feet, scene frame, 1..=25
     /// points) is its level-0 and only prediction.
-    Planning { ego: u32, range_ft: f32, max_level: usize, plan: Vec<[f32; 2]> },
+    Planning {
+        /// The ego's vehicle id.
+        ego: u32,
+        /// The ego's sensor range, feet.
+        range_ft: f32,
+        /// The level of the agents not at the periphery.
+        max_level: usize,
+        /// The ego's plan: 1 to 25 points at 5 Hz from t + 0.2 s, feet.
+        plan: Vec<[f32; 2]>,
+    },
 }
 
 /// An agent is at the periphery of the ego's sensor range when its own neighbour grid
@@ -177,13 +206,16 @@ pub fn is_peripheral(agent: [f32; 2], ego: [f32; 2], range_ft: f32) -> bool {
 /// each of its agents' results, in the same order.
 #[derive(Debug, Clone)]
 pub struct ScenePrediction {
+    /// The scene predicted (for MFRBP, the agents within range).
     pub scene: Scene,
+    /// Each agent's levels and predictions, in the scene's order.
     pub agents: Vec<AgentPrediction>,
     /// Each agent's role (RBP: every agent [`EgoRole::Full`]), in the same order.
     pub roles: Vec<EgoRole>,
 }
 
 impl Configuration {
+    /// The configuration's maximum level.
     pub fn max_level(&self) -> usize {
         match self {
             Configuration::Rbp { max_level } | Configuration::Mfrbp { max_level, .. } | Configuration::Planning { max_level, .. } => *max_level,

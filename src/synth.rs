@@ -12,15 +12,21 @@ use crate::rng::Rng;
 use crate::units::{CSV_HEADER, LANE_WIDTH_FT};
 
 #[derive(Debug, Clone)]
+/// What [`write_csv`] writes: road, traffic and size.
 pub struct SynthConfig {
+    /// Lanes of the road (NGSIM Lane_IDs 1..=lanes).
     pub lanes: u8,
+    /// Length of the road, feet.
     pub road_ft: f32,
     /// Frames between two vehicles entering a lane.
     pub headway_frames: u32,
     /// Stop writing once this many rows are written (the last vehicle is completed).
     pub rows: u64,
+    /// Share of vehicles (0 to 1) that change lanes once.
     pub lane_change_share: f32,
+    /// Seed of the generator: the same seed writes the same file.
     pub seed: u64,
+    /// The `Location` column's value.
     pub location: String,
     /// Epoch ms of frame 0.
     pub start_ms: i64,

@@ -27,8 +27,11 @@ pub const HIST_FRAMES: usize = (HIST_LEN - 1) * STEP;
 
 /// Neighbour grid: 3 lanes (left, own, right) x 13 cells of 15 ft, centred at -90..+90 ft.
 pub const GRID_LANES: usize = 3;
+/// Rows of the neighbour grid (cells along the road).
 pub const GRID_ROWS: usize = 13;
+/// Cells of the neighbour grid.
 pub const GRID_CELLS: usize = GRID_LANES * GRID_ROWS;
+/// Length of a grid cell along the road, feet.
 pub const CELL_FT: f32 = 15.0;
 /// Neighbours are kept where |dy| < this (longitudinal half-length of the grid).
 pub const GRID_REACH_FT: f32 = 90.0;
@@ -37,6 +40,7 @@ pub const GRID_HALF_WIDTH_FT: f32 = 1.5 * LANE_WIDTH_FT;
 
 /// Lateral maneuvers (keep lane, left, right) and longitudinal ones (normal, braking).
 pub const LAT_MODES: usize = 3;
+/// Longitudinal maneuver classes (normal, braking).
 pub const LON_MODES: usize = 2;
 /// Maneuver modes the multimodal policies decode: index lon * LAT_MODES + lat.
 pub const MODES: usize = LAT_MODES * LON_MODES;

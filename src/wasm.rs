@@ -171,6 +171,8 @@ fn js_error(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
 }
 
+/// Runs as the module is instantiated: a Rust panic is reported on the console (then the call
+/// throws a `RuntimeError`). Calling it again does nothing.
 #[wasm_bindgen(start)]
 pub fn start() {
     console_error_panic_hook::set_once();

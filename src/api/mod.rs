@@ -27,7 +27,9 @@ use crate::units::{FRAME_S, FUT_LEN, HIST_FRAMES, HIST_LEN, LANE_WIDTH_FT, M_PER
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
+/// One agent of a scene as the JS API takes it (metres).
 pub struct AgentInput {
+    /// The vehicle's id, unique in the scene.
     pub id: u32,
     /// [x, y] metres, 16 points at 5 Hz or 31 at 10 Hz.
     #[serde(deserialize_with = "limits::history")]
@@ -36,6 +38,7 @@ pub struct AgentInput {
     pub lane: Option<u8>,
     /// Metres.
     pub length: Option<f32>,
+    /// Metres.
     pub width: Option<f32>,
     /// The recorded future where known: [x, y] metres at 5 Hz from t + 0.2 s, up to 25
     /// points (the planning ego's plan `{"kind": "recorded"}`).
@@ -45,10 +48,13 @@ pub struct AgentInput {
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
+/// A scene as the JS API takes it: the agents with their histories, in metres.
 pub struct SceneInput {
     #[serde(deserialize_with = "limits::agents")]
+    /// The agents, at most 1000 ([`limits`]).
     pub agents: Vec<AgentInput>,
     #[serde(default)]
+    /// The scene's frame number (NGSIM Frame_ID, 10 Hz), kept with the scene; 0 when absent.
     pub frame: u32,
     /// The road's lanes (as a replay's `lanes`), for plans: lane changes and the road's
     /// extent. Absent: 12 ft lanes from x = 0 for the agents' lanes.
@@ -61,12 +67,16 @@ pub struct SceneInput {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(try_from = "String")]
 pub enum ConfigurationKind {
+    /// L1-RBP: every agent at the top level.
     Rbp,
+    /// L1-MFRBP: ego-centric, agents within the ego's sensor range.
     Mfrbp,
+    /// Planning-aware L1-MFRBP: the ego's plan replaces its level-0 prediction.
     Planning,
 }
 
 impl ConfigurationKind {
+    /// Its name in the JS API ("rbp", "mfrbp", "planning").
     pub fn name(self) -> &'static str {
         self.experiment().name()
     }
@@ -95,8 +105,11 @@ impl TryFrom<String> for ConfigurationKind {
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
+/// The options of a prediction, as the JS API takes them (camelCase, unknown fields refused).
 pub struct Options {
+    /// Which configuration predicts the scene.
     pub configuration: ConfigurationKind,
+    /// The ego's vehicle id (mfrbp and planning).
     pub ego: Option<u32>,
     /// Sensor range (metres) of mfrbp and planning.
     pub range_m: Option<f32>,
@@ -129,20 +142,29 @@ impl Options {
 
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "camelCase")]
+/// One of the 6 maneuver modes of a multimodal prediction (`allModes`).
 pub struct ModeOutput {
     /// 0 keep lane, 1 left, 2 right; 0 normal, 1 braking.
     pub lat: u8,
+    /// The longitudinal maneuver: 0 normal, 1 braking.
     pub lon: u8,
+    /// The mode's probability (lateral times longitudinal).
     pub probability: f32,
+    /// 25 points at 5 Hz from t + 0.2 s, metres.
     pub mean: Vec<[f64; 2]>,
+    /// Per point: sigma_x, sigma_y (metres), rho.
     pub sigma: Vec<[f32; 3]>,
 }
 
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "camelCase")]
+/// One agent's prediction as the JS API returns it (metres, 5 Hz).
 pub struct AgentOutput {
+    /// The agent's vehicle id.
     pub id: u32,
+    /// The level it was predicted at (0 = history only).
     pub level: usize,
+    /// The policy that predicted it: "CV", "CSP", "FC-CSP" or "plan".
     pub policy: String,
     /// "full" (the level-k assignment), "periphery" (level 0, CV, at the edge of the ego's
     /// sensor range) or "plan" (the planning ego). Agents beyond the range are not returned.
@@ -151,8 +173,11 @@ pub struct AgentOutput {
     pub mean: Vec<[f64; 2]>,
     /// Per point: sigma_x, sigma_y (metres), rho.
     pub sigma: Vec<[f32; 3]>,
+    /// Lateral maneuver probabilities (keep lane, left, right); None for CV and plans.
     pub lat_probs: Option<[f32; 3]>,
+    /// Longitudinal maneuver probabilities (normal, braking); None for CV and plans.
     pub lon_probs: Option<[f32; 2]>,
+    /// With `allModes`: every maneuver mode of CSP and FC-CSP.
     pub modes: Option<Vec<ModeOutput>>,
     /// How far (metres) the 5 s mean moved from the agent's level below (level k against
     /// k - 1); None at level 0.
@@ -180,6 +205,7 @@ pub struct ReactionOutput {
     pub to: u32,
     /// From when (s after now) its path differs from the learned one.
     pub from_s: f32,
+    /// The strongest deceleration of its re-driven path, m/s².
     pub max_decel_mps2: f32,
     /// How far back (m) its 5 s point is from the learned one.
     pub shift_m: f32,
@@ -205,9 +231,13 @@ pub struct OverlapOutput {
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "camelCase")]
 pub struct LevelOutput {
+    /// The level (0..=the agent's level).
     pub level: usize,
+    /// The policy at that level: "CV", "CSP", "FC-CSP" or "plan".
     pub policy: String,
+    /// 25 points at 5 Hz from t + 0.2 s, metres.
     pub mean: Vec<[f64; 2]>,
+    /// Per point: sigma_x, sigma_y (metres), rho.
     pub sigma: Vec<[f32; 3]>,
     /// As [`AgentOutput::shift_m`], for this level.
     pub shift_m: Option<f64>,
@@ -420,6 +450,7 @@ fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> Agen
 
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
+/// The options of `readNgsim` (camelCase, unknown fields refused).
 pub struct ReadNgsimOptions {
     /// Keep, per recording, the window of at most this many seconds with the most traffic.
     pub max_seconds: Option<f32>,

@@ -13,6 +13,7 @@ use crate::units::M_PER_FT;
 
 /// Default deceleration of "brake" and acceleration of "speed up", m/s^2.
 pub const BRAKE_DEFAULT_MPS2: f32 = 3.0;
+/// Default acceleration of "speed up", m/s^2.
 pub const SPEED_UP_DEFAULT_MPS2: f32 = 1.5;
 
 /// The ego's plan, metres. JSON: an array of points (as `points`), or an object with `kind`:
@@ -26,34 +27,52 @@ pub const SPEED_UP_DEFAULT_MPS2: f32 = 1.5;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "camelCase", rename_all_fields = "camelCase", deny_unknown_fields)]
 pub enum PlanInput {
+    /// 1 to 25 points at 5 Hz from t + 0.2 s.
     Points {
         #[serde(deserialize_with = "super::limits::plan_points")]
+        /// [x, y] metres.
         points: Vec<[f32; 2]>,
     },
+    /// The ego's recorded `future` in the scene.
     Recorded,
+    /// Hold the speed and settle on the lane centre.
     KeepLane {
+        /// Seconds to the lane centre, 1 to 10 (default 3).
         duration_s: Option<f32>,
     },
+    /// A lateral move to the centre of the adjacent lane, speed held.
     LaneChange {
+        /// Towards which lane.
         direction: Direction,
+        /// Seconds, 1 to 10 (default 4).
         duration_s: Option<f32>,
     },
+    /// Constant deceleration down to a stop, lane kept.
     Brake {
+        /// m/s^2, 0.5 to 8 (default 3).
         accel_mps2: Option<f32>,
     },
+    /// Constant acceleration up to 40 m/s, lane kept.
     SpeedUp {
+        /// m/s^2, 0.5 to 3 (default 1.5).
         accel_mps2: Option<f32>,
     },
+    /// A smooth path to `end` through `mid` (the page's dragged path).
     Drag {
+        /// [x, y] metres at t + 5 s.
         end: [f32; 2],
+        /// [x, y] metres at t + 2.6 s (point 12 of 0..24).
         mid: Option<[f32; 2]>,
     },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+/// The side of a lane change.
 pub enum Direction {
+    /// To the lane of the next lower Lane_ID.
     Left,
+    /// To the lane of the next higher Lane_ID.
     Right,
 }
 
@@ -62,9 +81,13 @@ pub enum Direction {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LaneInput {
+    /// NGSIM Lane_ID, 1 = leftmost.
     pub id: u8,
+    /// Left edge, metres.
     pub left: f32,
+    /// Centre, metres.
     pub center: f32,
+    /// Right edge, metres.
     pub right: f32,
 }
 

@@ -10,7 +10,9 @@ use crate::scheduler::Policies;
 /// The networks of one configuration.
 #[derive(Debug, Clone)]
 pub struct Models {
+    /// CSP, the level-0 network.
     pub csp: Csp,
+    /// FC-CSP, the network of levels above 0.
     pub fccsp: FcCsp,
 }
 

@@ -41,7 +41,9 @@ pub enum Method {
 /// One step's fitted factors: [σx, σy] and the confidence power β (0: none).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepFit {
+    /// Factors of σx and σy.
     pub scale: [f64; 2],
+    /// The confidence power β (0: none).
     pub beta: f64,
 }
 
@@ -141,8 +143,11 @@ pub fn validation_only(scenes: &[Scene]) -> Vec<Scene> {
 /// The ego-centric protocol of the fit (mfrbp and planning).
 #[derive(Debug, Clone)]
 pub struct FitOptions {
+    /// Passes over the split, each drawing egos anew.
     pub passes: usize,
+    /// The ego's sensor range, feet.
     pub range_ft: f32,
+    /// Seed of the egos' draw.
     pub seed: u64,
 }
 
@@ -150,25 +155,35 @@ pub struct FitOptions {
 /// region there before and after, on the validation samples.
 #[derive(Debug, Clone, Serialize)]
 pub struct NetworkReport {
+    /// The network fitted.
     pub network: String,
+    /// Validation samples with a 5 s truth.
     pub samples_5s: u64,
     /// Per horizon 1..5 s.
     pub horizons: Vec<HorizonReport>,
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The fit at one horizon.
 pub struct HorizonReport {
+    /// Horizon, seconds (1..=5).
     pub horizon_s: usize,
+    /// Factors of σx and σy.
     pub sigma_scale: [f32; 2],
+    /// The confidence power β (0: none).
     pub confidence_power: f32,
     /// Per region (1σ, 2σ, 50 %, 90 %, 95 %): raw and calibrated.
     pub raw: Vec<f64>,
+    /// Coverage per region after the calibration.
     pub calibrated: Vec<f64>,
     /// The radii (in raw σ) that hold 39.3 % and 86.5 % of the samples: a Gaussian's are 1
     /// and 2, so their ratio against 2 says how far one factor can make both hold.
     pub radius_1s: f64,
+    /// The radius (in raw σ) that holds 86.5 % of the samples.
     pub radius_2s: f64,
+    /// Mean NLL (nats, metres) with the raw σ.
     pub nll_raw: f64,
+    /// Mean NLL (nats, metres) with the calibrated σ.
     pub nll_calibrated: f64,
 }
 

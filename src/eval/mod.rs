@@ -32,6 +32,7 @@ pub struct Errors {
     pub sq: Vec<f64>,
     /// Sum of the Gaussian negative log-likelihood (nats, positions in metres).
     pub nll: Vec<f64>,
+    /// Samples per step.
     pub count: Vec<u64>,
     /// Per step, how many truths lay in each of [`uncertainty::regions`].
     pub within: Vec<[u64; REGIONS]>,
@@ -53,14 +54,18 @@ pub struct Errors {
     /// Sum (metres) and count of the 5 s mean's displacement from the level below (columns
     /// of level k >= 1).
     pub shift_m: f64,
+    /// Number of those displacements.
     pub shifts: u64,
 }
 
 /// One vehicle's sums of squared errors (feet^2) and counts per future step.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct VehicleErrors {
+    /// Sum of squared errors per step, feet^2.
     pub sq: [f64; FUT_LEN],
+    /// Samples per step.
     pub count: [u64; FUT_LEN],
+    /// Per step, how many truths lay in each region.
     pub within: [[u64; REGIONS]; FUT_LEN],
 }
 
@@ -124,6 +129,7 @@ impl Errors {
         (self.shifts > 0).then(|| self.shift_m / self.shifts as f64)
     }
 
+    /// Adds another set of errors to these.
     pub fn merge(&mut self, o: &Errors) {
         self.shift_m += o.shift_m;
         self.shifts += o.shifts;
@@ -152,6 +158,7 @@ impl Errors {
         (self.sq[k] / self.count[k].max(1) as f64).sqrt() * M_PER_FT as f64
     }
 
+    /// Mean NLL (nats, metres) at future step k.
     pub fn mean_nll(&self, k: usize) -> f64 {
         self.nll[k] / self.count[k].max(1) as f64
     }
@@ -261,6 +268,7 @@ pub fn eval_rbp(scenes: &[Scene], split: Option<Split>, policies: Policies, max_
 pub struct Pass {
     /// Per level 1..=max level.
     pub errors: Vec<Errors>,
+    /// Egos drawn.
     pub egos: usize,
     /// Targets no ego can give a level-1 prediction (planning: a vehicle alone in range).
     pub uncoverable: usize,
@@ -361,8 +369,11 @@ pub fn bootstrap_ratio(a: &Errors, b: &Errors, k: usize, resamples: usize, rng: 
 /// A figure with its 95% interval.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Interval {
+    /// The figure.
     pub value: f64,
+    /// Lower end of the interval (2.5 %).
     pub low: f64,
+    /// Upper end of the interval (97.5 %).
     pub high: f64,
     /// The vehicles resampled.
     pub clusters: usize,

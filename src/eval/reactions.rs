@@ -30,17 +30,24 @@ pub const GAP_BINS_M: [(&str, f32, f32); 4] = [("beside", f32::NEG_INFINITY, 0.0
 /// The scripted plans.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 pub enum Intervention {
+    /// Brake at 3 m/s^2.
     Brake3,
+    /// Brake at 6 m/s^2.
     Brake6,
+    /// Change to the lane on the left.
     LaneChangeLeft,
+    /// Change to the lane on the right.
     LaneChangeRight,
+    /// Speed up at 2 m/s^2 toward a leader.
     SpeedUp,
 }
 
 impl Intervention {
+    /// Every intervention, in table order.
     pub const ALL: [Intervention; 5] =
         [Intervention::Brake3, Intervention::Brake6, Intervention::LaneChangeLeft, Intervention::LaneChangeRight, Intervention::SpeedUp];
 
+    /// Its name in the tables.
     pub fn name(self) -> &'static str {
         match self {
             Intervention::Brake3 => "brake 3 m/s^2",
@@ -86,8 +93,11 @@ pub struct ReactionOptions {
     pub reaction: ReactionConfig,
     /// The IDM reference's parameters (its free-road term drives toward `desired_mps`).
     pub reference: ReactionConfig,
+    /// The IDM reference's desired speed, m/s.
     pub desired_mps: f32,
+    /// Bootstrap resamples for the collision rates' intervals.
     pub bootstrap: usize,
+    /// Seed of the bootstrap.
     pub seed: u64,
 }
 
@@ -137,7 +147,9 @@ struct Case {
 /// The figures of one column in one (intervention, gap bin) cell.
 #[derive(Debug, Clone, Serialize)]
 pub struct Cell {
+    /// The column (configuration and level) measured.
     pub column: String,
+    /// Cases in the cell.
     pub cases: usize,
     /// Share of cases whose answering vehicle's predicted footprint meets the ego's plan.
     pub collision: Interval,
@@ -147,11 +159,13 @@ pub struct Cell {
     /// plan's own overlaps are the collision rate's, or, speeding up, the plan's), pairs
     /// overlapping already now left out; and under the recorded plan.
     pub scene_overlap: f64,
+    /// The same share under the recorded plan.
     pub recorded_scene_overlap: f64,
     /// The answering vehicle's 5 s displacement back from the recorded plan's (m): p10, median, p90.
     pub response_m: [f64; 3],
     /// Its strongest deceleration implied by the predicted path (m/s^2): median, and the share over 9.
     pub max_decel_median_mps2: f64,
+    /// Share of cases whose strongest deceleration is over 9 m/s^2.
     pub decel_over_9: f64,
     /// Its largest jerk (m/s^3), 95th percentile.
     pub jerk_p95_mps3: f64,
@@ -160,14 +174,18 @@ pub struct Cell {
     /// Where the answering vehicle must brake (the IDM reference moves it over 0.5 m): the
     /// median response of the second and third vehicle behind, and their counts.
     pub second_response_m: Option<f64>,
+    /// The median response (m) of the third vehicle behind.
     pub third_response_m: Option<f64>,
+    /// Cases where the answering vehicle must brake (those two medians' count).
     pub propagation_cases: usize,
 }
 
 /// The benchmark's result.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReactionReport {
+    /// Egos the interventions were applied to.
     pub egos: usize,
+    /// The columns measured, in order.
     pub columns: Vec<String>,
     /// Per intervention name, per gap bin name: one cell per column.
     pub cells: BTreeMap<String, BTreeMap<String, Vec<Cell>>>,

@@ -68,7 +68,9 @@ impl Progress for () {
 /// One column: its errors per pass (one pass but for the ego-centric columns).
 #[derive(Debug, Clone)]
 pub struct Column {
+    /// Its name ("CV", "CSP", "L1-RBP", ...).
     pub name: String,
+    /// Its errors, one per pass.
     pub passes: Vec<Errors>,
 }
 
@@ -84,6 +86,7 @@ impl Column {
 /// Table 1 of one weights directory.
 #[derive(Debug, Clone, Default)]
 pub struct Table {
+    /// The columns, in order.
     pub columns: Vec<Column>,
     /// Per experiment evaluated: its weights' hash.
     pub hashes: BTreeMap<String, String>,
@@ -156,6 +159,7 @@ impl Table {
         Ok(table)
     }
 
+    /// The column named `name`.
     pub fn column(&self, name: &str) -> Option<&Column> {
         self.columns.iter().find(|c| c.name == name)
     }
@@ -299,8 +303,11 @@ impl Table {
 /// RMSE(numerator) / RMSE(denominator) per horizon with its 95% interval.
 #[derive(Debug, Clone, Serialize)]
 pub struct Ratio {
+    /// The column above the line.
     pub numerator: String,
+    /// The column below the line.
     pub denominator: String,
+    /// The ratio and its interval per horizon 1..5 s; None where it cannot be formed.
     pub by_horizon: Vec<Option<Interval>>,
 }
 

@@ -42,6 +42,7 @@ pub fn regions() -> [Region; REGIONS] {
     [Region::sigma("1σ", 1.0), Region::sigma("2σ", 2.0), Region::central("50%", 0.5), Region::central("90%", 0.9), Region::central("95%", 0.95)]
 }
 
+/// The number of coverage regions ([`regions`]).
 pub const REGIONS: usize = 5;
 
 /// A miss: the closest mode's final displacement above 2 m (the Argoverse convention).

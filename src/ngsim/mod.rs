@@ -78,8 +78,11 @@ mod native {
 
     /// A file read and prepared: its report and the samples of each of its recordings.
     pub struct LoadedFile {
+        /// The file.
         pub path: PathBuf,
+        /// What reading it found.
         pub report: ReadReport,
+        /// Its recordings, each prepared.
         pub recordings: Vec<Prepared>,
     }
 
@@ -105,6 +108,7 @@ mod native {
         results.into_inner().unwrap().into_iter().map(|r| r.expect("every file was loaded")).collect()
     }
 
+    /// Reads and prepares one file (plain or gzip), calling `progress` with the bytes read.
     pub fn load_file(path: &Path, opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<LoadedFile> {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;

@@ -18,7 +18,9 @@ use crate::error::{Error, Location, Result};
 /// One NGSIM row, the columns this project uses. Feet, ft/s, 10 Hz frames.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Row {
+    /// NGSIM Vehicle_ID.
     pub vehicle_id: u32,
+    /// NGSIM Frame_ID (10 Hz).
     pub frame: u32,
     /// Epoch milliseconds; 0 where the file does not give it.
     pub global_time_ms: i64,
@@ -28,14 +30,18 @@ pub struct Row {
     pub y: f32,
     /// Vehicle length and width; 0 where unknown.
     pub length: f32,
+    /// Feet; 0 where unknown.
     pub width: f32,
+    /// NGSIM v_Class (1 motorcycle, 2 car, 3 truck).
     pub class: u8,
+    /// NGSIM v_Vel, ft/s.
     pub speed: f32,
     /// 1 = leftmost lane.
     pub lane: u8,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The two NGSIM file formats.
 pub enum Format {
     /// US DOT CSV export (header, 25 columns, `Location`).
     Csv,
@@ -44,6 +50,7 @@ pub enum Format {
 }
 
 #[derive(Debug, Clone, Default)]
+/// How to read an NGSIM file.
 pub struct ReadOptions {
     /// Skip malformed rows (counted in [`ReadReport`]) instead of failing on the first.
     pub lenient: bool,
@@ -57,10 +64,13 @@ pub struct ReadOptions {
 /// What reading one file found.
 #[derive(Debug, Clone, Default)]
 pub struct ReadReport {
+    /// The format found.
     pub format: Option<Format>,
+    /// Rows read (kept).
     pub rows: u64,
     /// Rows skipped in lenient mode, and the first few reasons.
     pub skipped: u64,
+    /// The first few skipped rows' messages.
     pub first_errors: Vec<String>,
     /// In lenient mode, why reading stopped before the end (a truncated or damaged gzip
     /// stream); the rows before the break are kept.

@@ -10,10 +10,13 @@ use crate::units::{FRAME_S, M_PER_FT};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]
+/// A recording as the page replays it: every track at 10 Hz, metres.
 pub struct Replay {
     /// The recording's name (the file, plus location and period when it holds several).
     pub name: String,
+    /// The file it was read from.
     pub file: String,
+    /// NGSIM location ("us-101", "i-80", ...).
     pub location: String,
     /// True for traffic made by `mfrbp simulate` (its files' names say "simulated"); the page
     /// labels it so.
@@ -22,6 +25,7 @@ pub struct Replay {
     pub frame_s: f32,
     /// NGSIM Frame_ID of the replay's frame 0.
     pub first_frame: u32,
+    /// Number of frames.
     pub frames: u32,
     /// Lanes seen in the whole recording, left to right.
     pub lanes: Vec<Lane>,
@@ -31,27 +35,35 @@ pub struct Replay {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]
+/// One lane as the page draws it.
 pub struct Lane {
     /// NGSIM Lane_ID (1 = leftmost).
     pub id: u8,
     /// Lateral extent and median position, metres.
     pub left: f32,
+    /// Median lateral position, metres.
     pub center: f32,
+    /// Right edge, metres.
     pub right: f32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]
+/// One contiguous track of a replay.
 pub struct ReplayVehicle {
+    /// NGSIM Vehicle_ID.
     pub id: u32,
     /// Metres; 0 where unknown.
     pub length: f32,
+    /// Metres; 0 where unknown.
     pub width: f32,
     /// Replay frame index of the first point.
     pub start: u32,
     /// Lateral and longitudinal position (metres) and lane, one per frame from `start`.
     pub x: Vec<f32>,
+    /// Longitudinal position per frame, metres.
     pub y: Vec<f32>,
+    /// NGSIM Lane_ID per frame.
     pub lane: Vec<u8>,
 }
 

@@ -12,18 +12,25 @@ pub use crate::units::{CELL_FT, FUT_LEN, GRID_CELLS, GRID_LANES, GRID_REACH_FT, 
 /// Marks an empty grid cell.
 pub const EMPTY: u16 = u16::MAX;
 
+/// A neighbour grid: per cell (lane-major, [`GRID_CELLS`] of them), a neighbour's index in its scene or [`EMPTY`].
 pub type Grid = [u16; GRID_CELLS];
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+/// The paper's split of the vehicles ([`split_of`]).
 pub enum Split {
+    /// Training: ids up to 0.65 of the recording's largest.
     Train,
+    /// Validation: ids above 0.65 and up to 0.75 of the largest.
     Val,
+    /// Test: ids above 0.75 of the largest.
     Test,
 }
 
 impl Split {
+    /// The three splits, training first.
     pub const ALL: [Split; 3] = [Split::Train, Split::Val, Split::Test];
+    /// "train", "val" or "test".
     pub fn name(self) -> &'static str {
         match self {
             Split::Train => "train",
@@ -51,7 +58,9 @@ pub fn split_of(vehicle_id: u32, max_vehicle_id: u32) -> Split {
 /// Longitudinal: 0 normal, 1 braking (reference 1, 2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Maneuver {
+    /// Lateral: 0 keep lane, 1 left, 2 right.
     pub lat: u8,
+    /// Longitudinal: 0 normal, 1 braking.
     pub lon: u8,
 }
 
@@ -125,31 +134,42 @@ pub fn neighbour_grid(agents: &[(u32, u8, f32)]) -> Vec<Grid> {
 /// One sample: a track row with a full 3 s history. Futures shorter than 5 s are masked.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
+    /// Index of its track in the recording's `tracks`.
     pub track: u32,
+    /// Row (frame index) within the track.
     pub row: u32,
+    /// Its maneuver labels.
     pub maneuver: Maneuver,
     /// Number of 5 Hz future points the track has (0..=25).
     pub fut_len: u8,
+    /// The split of its vehicle.
     pub split: Split,
 }
 
 /// The agents of one frame: `samples[start..start + len]`, in Vehicle_ID order.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SceneRef {
+    /// NGSIM Frame_ID of the scene.
     pub frame: u32,
+    /// Index of its first sample in `Prepared::samples`.
     pub start: u32,
+    /// Number of its samples.
     pub len: u32,
 }
 
 /// A recording with its samples grouped into scenes and each sample's neighbours.
 #[derive(Debug, Clone, Default)]
 pub struct Prepared {
+    /// The recording the samples come from.
     pub recording: Recording,
+    /// Every sample, grouped by frame (scene) and in Vehicle_ID order within one.
     pub samples: Vec<Sample>,
+    /// The scenes, in frame order.
     pub scenes: Vec<SceneRef>,
     /// Neighbours of sample s: `nbrs[nbr_offsets[s]..nbr_offsets[s + 1]]`, as (grid cell,
     /// index of the neighbour within its scene).
     pub nbr_offsets: Vec<u32>,
+    /// The neighbours of every sample, concatenated (see `nbr_offsets`).
     pub nbrs: Vec<(u8, u16)>,
 }
 
@@ -213,9 +233,11 @@ pub fn prepare(recording: Recording) -> Prepared {
 }
 
 impl Prepared {
+    /// The neighbours of sample `sample`: (grid cell, index within its scene).
     pub fn neighbours(&self, sample: usize) -> &[(u8, u16)] {
         &self.nbrs[self.nbr_offsets[sample] as usize..self.nbr_offsets[sample + 1] as usize]
     }
+    /// The track a sample belongs to.
     pub fn track_of(&self, s: &Sample) -> &Track {
         &self.recording.tracks[s.track as usize]
     }

@@ -13,10 +13,13 @@ use crate::units::{FUT_LEN, HIST_LEN, STEP};
 /// Positions are NGSIM's road-following frame in feet: x lateral (right), y longitudinal.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Agent {
+    /// Vehicle id.
     pub id: u32,
+    /// NGSIM Lane_ID (1 = leftmost).
     pub lane: u8,
     /// Feet; 0 where unknown.
     pub length: f32,
+    /// Feet; 0 where unknown.
     pub width: f32,
     /// 5 Hz, oldest first; the last point is the current position.
     pub hist: [[f32; 2]; HIST_LEN],
@@ -24,20 +27,26 @@ pub struct Agent {
     #[serde(default)]
     pub fut: Vec<[f32; 2]>,
     #[serde(default)]
+    /// Maneuver labels, where the data gives them.
     pub maneuver: Option<Maneuver>,
     #[serde(default)]
+    /// The vehicle's split, for scenes from NGSIM data.
     pub split: Option<Split>,
 }
 
 impl Agent {
+    /// The current position (the last history point), feet.
     pub fn position(&self) -> [f32; 2] {
         self.hist[HIST_LEN - 1]
     }
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// The agents at one frame, each with its neighbour grid: what the policies predict.
 pub struct Scene {
+    /// NGSIM Frame_ID (or the caller's frame number).
     pub frame: u32,
+    /// The agents, ids unique.
     pub agents: Vec<Agent>,
     grid: Vec<Grid>,
 }
@@ -88,14 +97,17 @@ impl Scene {
         &self.grid[i]
     }
 
+    /// Number of agents.
     pub fn len(&self) -> usize {
         self.agents.len()
     }
 
+    /// Whether there are no agents (never, for a scene [`Scene::new`] made).
     pub fn is_empty(&self) -> bool {
         self.agents.is_empty()
     }
 
+    /// The index of the agent with vehicle id `id`.
     pub fn index_of(&self, id: u32) -> Option<usize> {
         self.agents.iter().position(|a| a.id == id)
     }

@@ -6,10 +6,15 @@ use super::samples::{Prepared, Split, FUT_LEN};
 use crate::units::{FRAME_S, M_PER_FT};
 
 #[derive(Debug, Clone, Default, Serialize, PartialEq)]
+/// Per recording (or summed over recordings): what `mfrbp stats` prints.
 pub struct Stats {
+    /// Rows read.
     pub rows: u64,
+    /// Repeated (vehicle, frame) rows dropped.
     pub duplicate_rows: u64,
+    /// Distinct vehicles.
     pub vehicles: usize,
+    /// Distinct frames with at least one track.
     pub frames: usize,
     /// Track segments after cutting at frame gaps.
     pub tracks: usize,
@@ -42,6 +47,7 @@ pub fn decelerations_1s(y_ft: &[f32], per_s: usize) -> impl Iterator<Item = f64>
 }
 
 impl Stats {
+    /// The statistics of a prepared recording.
     pub fn of(p: &Prepared) -> Stats {
         let r = &p.recording;
         let mut s = Stats {
@@ -66,6 +72,7 @@ impl Stats {
         s
     }
 
+    /// Adds another recording's counts to these.
     pub fn add(&mut self, o: &Stats) {
         self.rows += o.rows;
         self.duplicate_rows += o.duplicate_rows;
@@ -103,10 +110,12 @@ impl Stats {
         self.decel_1s.iter().sum()
     }
 
+    /// Samples over all splits.
     pub fn total_samples(&self) -> usize {
         self.samples.iter().sum()
     }
 
+    /// Mean number of neighbours per sample.
     pub fn mean_neighbours(&self) -> f64 {
         self.neighbours as f64 / self.total_samples().max(1) as f64
     }

@@ -19,25 +19,34 @@ use super::reader::Row;
 /// A contiguous 10 Hz track segment of one vehicle (no frame gaps).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
+    /// NGSIM Vehicle_ID.
     pub vehicle_id: u32,
+    /// NGSIM Frame_ID of the first point (10 Hz).
     pub first_frame: u32,
     /// Lateral (ft), longitudinal (ft) and lane per frame.
     pub x: Vec<f32>,
+    /// Longitudinal position per frame, feet.
     pub y: Vec<f32>,
+    /// NGSIM Lane_ID per frame (1 = leftmost).
     pub lane: Vec<u8>,
     /// From the vehicle's first row; 0 where unknown.
     pub length: f32,
+    /// Feet; 0 where unknown.
     pub width: f32,
+    /// NGSIM v_Class (1 motorcycle, 2 car, 3 truck).
     pub class: u8,
 }
 
 impl Track {
+    /// Frames in the track.
     pub fn len(&self) -> usize {
         self.x.len()
     }
+    /// Whether the track has no frames.
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
     }
+    /// NGSIM Frame_ID of the last point.
     pub fn last_frame(&self) -> u32 {
         self.first_frame + self.len() as u32 - 1
     }
@@ -48,23 +57,32 @@ impl Track {
 }
 
 #[derive(Debug, Clone, Default)]
+/// One (file, location, period) of NGSIM data: its tracks and what reading it counted.
 pub struct Recording {
     /// Human-readable: the file name, plus location and period when the file holds several.
     pub name: String,
+    /// The file it was read from.
     pub file: String,
+    /// NGSIM location ("us-101", "i-80", ...).
     pub location: String,
     /// Epoch ms of frame 0 (0 when the file has no Global_Time).
     pub start_ms: i64,
     /// Sorted by (vehicle_id, first_frame).
     pub tracks: Vec<Track>,
+    /// Distinct vehicles.
     pub vehicles: usize,
+    /// The largest Vehicle_ID (the split's reference, [`super::samples::split_of`]).
     pub max_vehicle_id: u32,
+    /// Rows read.
     pub rows: u64,
+    /// Rows dropped as a repeat of a (vehicle, frame) already read (the first is kept).
     pub duplicate_rows: u64,
+    /// Of those, the ones whose position differs from the kept row's.
     pub conflicting_duplicates: u64,
 }
 
 impl Recording {
+    /// Whether it is US-101 (whose lanes >= 6 are merged into lane 6).
     pub fn is_us101(&self) -> bool {
         self.location == "us-101"
     }
@@ -80,6 +98,7 @@ impl Recording {
         }
         seen.iter().filter(|&&s| s).count()
     }
+    /// The first and last frame of any track; None without tracks.
     pub fn frame_range(&self) -> Option<(u32, u32)> {
         let lo = self.tracks.iter().map(|t| t.first_frame).min()?;
         let hi = self.tracks.iter().map(|t| t.last_frame()).max()?;
@@ -126,10 +145,12 @@ pub struct RecordingBuilder {
 }
 
 impl RecordingBuilder {
+    /// A builder for the rows of the file named `file`.
     pub fn new(file: impl Into<String>) -> Self {
         RecordingBuilder { file: file.into(), locations: Vec::new(), location_index: HashMap::new(), index: HashMap::new(), groups: Vec::new(), last: None }
     }
 
+    /// Adds one row of location `location`, in any order.
     pub fn push(&mut self, location: &str, row: Row) {
         let loc = match self.location_index.get(location) {
             Some(&i) => i,
@@ -166,6 +187,7 @@ impl RecordingBuilder {
         self.groups[g].points.push(Point { frame: row.frame, x: row.x, y: row.y, lane: row.lane });
     }
 
+    /// The recordings, tracks sorted and cut at frame gaps, duplicates dropped and counted.
     pub fn finish(self) -> Vec<Recording> {
         let RecordingBuilder { file, locations, mut groups, .. } = self;
         // Periods of one location closer than 3 minutes are the same recording (Global_Time jitter).

@@ -31,6 +31,7 @@ pub fn extrapolate(agent: &Agent) -> [[f32; 2]; FUT_LEN] {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// CV's fitted Gaussian (`weights/cv.json`, written by `mfrbp fit-cv`).
 pub struct CvConfig {
     /// Per future step: [sigma_x, sigma_y, rho] (feet).
     pub sigma: Vec<[f32; 3]>,
@@ -84,6 +85,7 @@ pub struct Cv {
 }
 
 impl Cv {
+    /// CV with this Gaussian (which must have 25 steps).
     pub fn new(cfg: CvConfig) -> Result<Self> {
         if cfg.sigma.len() != FUT_LEN {
             return Err(Error::invalid(format!("CV config has {} sigma steps; expected {FUT_LEN}", cfg.sigma.len())));
@@ -91,6 +93,7 @@ impl Cv {
         Ok(Cv { cfg })
     }
 
+    /// The constant-velocity prediction of one agent.
     pub fn predict_agent(&self, agent: &Agent) -> Prediction {
         let steps = extrapolate(agent).iter().zip(&self.cfg.sigma).map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] }).collect();
         Prediction::of_steps(steps)

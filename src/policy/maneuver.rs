@@ -48,8 +48,11 @@ pub const MID_POINT: usize = FUT_LEN / 2;
 pub const HORIZON_S: f32 = FUT_LEN as f32 * DT_S;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// A side of the ego's lane.
 pub enum Side {
+    /// Towards lower Lane_IDs.
     Left,
+    /// Towards higher Lane_IDs.
     Right,
 }
 
@@ -59,16 +62,35 @@ pub enum PlanSpec {
     /// These points (1 to 25); a shorter list is extended at the velocity of its last step.
     Points(Vec<[f32; 2]>),
     /// Hold the speed and settle on the own lane's centre over `duration_s`.
-    KeepLane { duration_s: f32 },
+    KeepLane {
+        /// Seconds.
+        duration_s: f32,
+    },
     /// Move to the centre of the adjacent lane on `side` over `duration_s`, holding the speed.
-    LaneChange { side: Side, duration_s: f32 },
+    LaneChange {
+        /// Towards which lane.
+        side: Side,
+        /// Seconds.
+        duration_s: f32,
+    },
     /// Constant deceleration (m/s^2, within [`BRAKE_MPS2`]) down to a stop, settling on the lane centre.
-    Brake { mps2: f32 },
+    Brake {
+        /// Deceleration, m/s^2.
+        mps2: f32,
+    },
     /// Constant acceleration (m/s^2, within [`SPEED_UP_MPS2`]) up to [`MAX_SPEED_MPS`], as `Brake`.
-    SpeedUp { mps2: f32 },
+    SpeedUp {
+        /// Acceleration, m/s^2.
+        mps2: f32,
+    },
     /// A smooth path from the current state to `end` at t + 5 s (the last point), through `mid`
     /// at t + 2.6 s (point [`MID_POINT`]).
-    Drag { end: [f32; 2], mid: Option<[f32; 2]> },
+    Drag {
+        /// The point at t + 5 s, feet.
+        end: [f32; 2],
+        /// The point at t + 2.6 s, feet.
+        mid: Option<[f32; 2]>,
+    },
 }
 
 /// One lane's lateral extent (feet).
@@ -76,8 +98,11 @@ pub enum PlanSpec {
 pub struct LaneSpan {
     /// NGSIM Lane_ID, 1 = leftmost.
     pub id: u8,
+    /// Left edge, feet.
     pub left: f32,
+    /// Centre, feet.
     pub center: f32,
+    /// Right edge, feet.
     pub right: f32,
 }
 
@@ -124,10 +149,12 @@ impl Road {
         Road { lanes }
     }
 
+    /// The lanes, left to right.
     pub fn lanes(&self) -> &[LaneSpan] {
         &self.lanes
     }
 
+    /// The lane with NGSIM Lane_ID `id`.
     pub fn lane(&self, id: u8) -> Option<&LaneSpan> {
         self.lanes.iter().find(|l| l.id == id)
     }

@@ -35,7 +35,9 @@ pub struct Encodings {
 /// FC-CSP reusing (and filling) `memo`'s rows; predicts exactly as FC-CSP (its batches padded
 /// alike, see [`super::nn::fccsp::MIN_BATCH`]).
 pub struct Memoised<'a> {
+    /// The network.
     pub net: &'a FcCsp,
+    /// The encodings kept across calls.
     pub memo: &'a RefCell<Encodings>,
 }
 

@@ -25,18 +25,26 @@ pub use reactive::{Reaction, ReactionConfig, Reactive};
 /// the scene's frame), standard deviations (feet) and correlation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Gaussian {
+    /// x (lateral) and y (longitudinal), feet.
     pub mean: [f32; 2],
+    /// Standard deviation of x, feet.
     pub sigma_x: f32,
+    /// Standard deviation of y, feet.
     pub sigma_y: f32,
+    /// Correlation of x and y (-1 to 1).
     pub rho: f32,
 }
 
 /// One maneuver mode: lateral (0 keep, 1 left, 2 right) x longitudinal (0 normal, 1 brake).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Mode {
+    /// Lateral: 0 keep, 1 left, 2 right.
     pub lat: u8,
+    /// Longitudinal: 0 normal, 1 brake.
     pub lon: u8,
+    /// The mode's probability (lateral times longitudinal).
     pub probability: f32,
+    /// Its 25 steps at 5 Hz.
     pub steps: Vec<Gaussian>,
 }
 
@@ -47,6 +55,7 @@ pub struct Prediction {
     pub steps: Vec<Gaussian>,
     /// P(keep, left, right) and P(normal, brake); policies without maneuvers (CV, plan) leave them None.
     pub lat_probs: Option<[f32; 3]>,
+    /// P(normal, brake); None for policies without maneuvers.
     pub lon_probs: Option<[f32; 2]>,
     /// The decoded maneuver modes of the multimodal policies (all 6 with `Modes::All`, else
     /// the most likely only); empty for the others.
@@ -63,6 +72,7 @@ impl Prediction {
         Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new(), reaction: None }
     }
 
+    /// The mean positions of the steps, feet.
     pub fn means(&self) -> impl Iterator<Item = [f32; 2]> + '_ {
         self.steps.iter().map(|g| g.mean)
     }

@@ -12,11 +12,13 @@ use crate::units::FUT_LEN;
 pub const PLAN_SIGMA_FT: f32 = 0.1;
 
 #[derive(Debug, Clone, Default)]
+/// The planning ego's policy: each planned agent's given points (feet, scene frame, 5 Hz).
 pub struct Plan {
     plans: HashMap<u32, Vec<[f32; 2]>>,
 }
 
 impl Plan {
+    /// A policy with no plans yet.
     pub fn new() -> Self {
         Self::default()
     }

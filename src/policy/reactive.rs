@@ -27,6 +27,7 @@ use crate::units::{DT_S, FUT_LEN, LANE_WIDTH_FT, M_PER_FT};
 
 /// A footprint's size where the data gives none (feet): a typical passenger car.
 pub const DEFAULT_LENGTH_FT: f32 = 15.0;
+/// A footprint's width where the data gives none (feet).
 pub const DEFAULT_WIDTH_FT: f32 = 6.0;
 
 /// An agent's length and width (feet), the defaults where unknown.
@@ -158,7 +159,9 @@ pub struct Reaction {
 /// prediction, made physical against the others' lower-level predictions.
 /// It keeps the inner policy's name: a prediction it changed says so in [`Prediction::reaction`].
 pub struct Reactive<'a> {
+    /// The policy whose predictions are answered (FC-CSP, or CSP).
     pub inner: &'a dyn Policy,
+    /// The reactive step's parameters.
     pub config: ReactionConfig,
     /// Inner predictions of one scene kept across calls (a plan session's): see [`InnerMemo`].
     memo: Option<&'a InnerMemo>,
@@ -175,6 +178,7 @@ pub struct InnerMemo(RefCell<HashMap<Vec<u32>, Prediction>>);
 const MAX_MEMO: usize = 4096;
 
 impl<'a> Reactive<'a> {
+    /// `inner`'s predictions with the reactive step (`config` checked).
     pub fn new(inner: &'a dyn Policy, config: ReactionConfig) -> Result<Self> {
         config.check()?;
         Ok(Reactive { inner, config, memo: None })

@@ -14,17 +14,24 @@ use crate::rng::Rng;
 /// NGSIM's v_Class.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Class {
+    /// v_Class 1.
     Motorcycle = 1,
+    /// v_Class 2 (cars).
     Auto = 2,
+    /// v_Class 3.
     Truck = 3,
 }
 
 /// One SUMO vehicle type and what the NGSIM writer needs of it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VehicleType {
+    /// SUMO vType id.
     pub id: String,
+    /// NGSIM class written.
     pub class: Class,
+    /// Length, metres.
     pub length_m: f64,
+    /// Width, metres.
     pub width_m: f64,
     /// SUMO's vClass `hov` (may use I-80's HOV lane); written as an auto.
     pub hov: bool,
@@ -76,9 +83,11 @@ const MOTORCYCLE_TYPES: usize = 3;
 /// One route and its demand.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flow {
+    /// SUMO flow id.
     pub id: &'static str,
     /// Section ids, in order.
     pub edges: &'static [&'static str],
+    /// Vehicles per hour.
     pub veh_per_hour: f64,
     /// SUMO's departLane: `free` (the emptiest), `best` (the route's), or a lane index.
     pub depart_lane: &'static str,
@@ -87,7 +96,9 @@ pub struct Flow {
 /// A site's traffic: the flows and the drawn vehicle types.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demand {
+    /// The routes and their demand.
     pub flows: Vec<Flow>,
+    /// The vehicle types drawn.
     pub types: Vec<VehicleType>,
 }
 

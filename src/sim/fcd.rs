@@ -14,23 +14,32 @@ use crate::error::{Error, Location, Result};
 /// One vehicle's state; SI units, SUMO's network coordinates (front bumper centre).
 #[derive(Debug, Clone, PartialEq)]
 pub struct State {
+    /// SUMO vehicle id.
     pub id: String,
+    /// Network x, metres.
     pub x: f64,
+    /// Network y, metres.
     pub y: f64,
+    /// m/s.
     pub speed: f64,
+    /// m/s^2.
     pub acceleration: f64,
     /// SUMO lane id, `edge_index`.
     pub lane: String,
+    /// SUMO vType id.
     pub vehicle_type: String,
 }
 
 /// All vehicles at one time.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Step {
+    /// Simulated time, seconds.
     pub time: f64,
+    /// The vehicles on the network then.
     pub vehicles: Vec<State>,
 }
 
+/// Reads SUMO's FCD XML output one time step at a time.
 pub struct FcdReader<R> {
     input: R,
     name: String,

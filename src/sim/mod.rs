@@ -34,7 +34,9 @@ pub const WARMUP_S: f64 = 90.0;
 pub const LATERAL_RESOLUTION_M: f64 = 0.8;
 
 #[derive(Debug, Clone)]
+/// What `mfrbp simulate` runs: site, length, seed and output.
 pub struct SimOptions {
+    /// The site the network is shaped after.
     pub site: Site,
     /// Simulated minutes written (after the warm-up).
     pub minutes: f64,
@@ -42,12 +44,14 @@ pub struct SimOptions {
     pub seed: u64,
     /// The NGSIM CSV to write (gzip when it ends in `.gz`).
     pub out: PathBuf,
+    /// Simulated seconds before writing starts (the road fills up).
     pub warmup_s: f64,
     /// Keep SUMO's inputs and FCD here; None: a temporary directory, removed afterwards.
     pub work_dir: Option<PathBuf>,
 }
 
 impl SimOptions {
+    /// Options for `minutes` of `site` with `seed` into `out`, the default warm-up, no work directory kept.
     pub fn new(site: Site, minutes: f64, seed: u64, out: impl Into<PathBuf>) -> Self {
         SimOptions { site, minutes, seed, out: out.into(), warmup_s: WARMUP_S, work_dir: None }
     }
@@ -60,16 +64,23 @@ pub fn default_file_name(site: Site, minutes: f64, seed: u64) -> String {
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
+/// What a simulation run wrote and measured.
 pub struct SimReport {
+    /// The file written.
     pub out: PathBuf,
+    /// `sumo --version`'s first line.
     pub sumo_version: String,
+    /// Vehicles written.
     pub vehicles: usize,
+    /// Rows written.
     pub rows: u64,
     /// Simulated seconds written (frames / 10).
     pub simulated_s: f64,
+    /// Size of the written file, bytes.
     pub bytes: u64,
     /// Wall time of the whole run, and of `sumo` alone.
     pub wall_s: f64,
+    /// Wall time of `sumo` alone, seconds.
     pub sumo_s: f64,
     /// The written file's figures, measured on what the project's reader reads back.
     pub figures: Figures,

@@ -26,6 +26,7 @@ pub fn local_ft(x_m: f64, y_m: f64) -> (f64, f64) {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+/// The NGSIM sites `mfrbp simulate` can build.
 pub enum Site {
     /// US-101 (Hollywood Freeway): five lanes, an on-ramp and an off-ramp joined by an
     /// auxiliary lane, 2,100 ft studied.
@@ -36,6 +37,7 @@ pub enum Site {
 }
 
 impl Site {
+    /// Both sites.
     pub const ALL: [Site; 2] = [Site::Us101, Site::I80];
 
     /// NGSIM's `Location` value.
@@ -54,6 +56,7 @@ impl Site {
         }
     }
 
+    /// The site named `s` (`us101`, `i80`; case, dashes and spaces ignored).
     pub fn parse(s: &str) -> Result<Site> {
         let key = s.trim().to_ascii_lowercase().replace(['-', '_', ' '], "");
         Site::ALL.into_iter().find(|site| site.name() == key).ok_or_else(|| Error::invalid(format!("unknown site {s:?}: expected us101 or i80")))
@@ -68,6 +71,7 @@ impl Site {
         }
     }
 
+    /// The site's road: its sections and study area.
     pub fn road(self) -> Road {
         match self {
             Site::Us101 => us101(),
@@ -79,20 +83,24 @@ impl Site {
 /// One edge of the network.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Section {
+    /// SUMO edge id.
     pub id: &'static str,
     /// Extent along the road (Local_Y, metres).
     pub from_m: f64,
+    /// End along the road (Local_Y, metres).
     pub to_m: f64,
     /// Slot of SUMO lane 0 (the rightmost); lane i is in slot `right_slot - i`.
     pub right_slot: u8,
     /// NGSIM Lane_ID of each lane, from SUMO index 0 (rightmost) leftwards.
     pub lanes: &'static [u8],
+    /// Speed limit, m/s.
     pub speed_mps: f64,
     /// Inside the study area: its vehicles are written out.
     pub study: bool,
 }
 
 impl Section {
+    /// The slot (12 ft wide, numbered from the median, slot 1) of SUMO lane `index`.
     pub fn slot(&self, index: usize) -> u8 {
         self.right_slot - index as u8
     }
@@ -107,15 +115,18 @@ impl Section {
 /// A site's road: its sections and the study area they cover.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Road {
+    /// The site it is.
     pub site: Site,
     /// Length of the study area (Local_Y from 0), metres.
     pub study_m: f64,
+    /// The sections (SUMO edges).
     pub sections: Vec<Section>,
     /// Slot-1 lanes only HOV vehicles and motorcycles may use (I-80's median lane).
     pub hov_median: bool,
 }
 
 impl Road {
+    /// The section with SUMO edge id `id`.
     pub fn section(&self, id: &str) -> Option<&Section> {
         self.sections.iter().find(|s| s.id == id)
     }

@@ -51,9 +51,11 @@ impl<'a> NgsimWriter<'a> {
         NgsimWriter { road, types: types.iter().map(|t| (t.id.as_str(), t)).collect(), first_s, ids: HashMap::new(), tracks: Vec::new(), frames: 0 }
     }
 
+    /// Vehicles seen so far.
     pub fn vehicles(&self) -> usize {
         self.tracks.len()
     }
+    /// Rows (vehicle frames) collected so far.
     pub fn rows(&self) -> u64 {
         self.tracks.iter().map(|(_, t)| t.len() as u64).sum()
     }

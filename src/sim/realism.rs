@@ -26,14 +26,21 @@ const M_PER_FT: f64 = crate::units::M_PER_FT_F64;
 const MIN_FOLLOWER_MPS: f64 = 1.0;
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+/// The realism figures `mfrbp simulate --compare` prints for a recording.
 pub struct Figures {
+    /// Vehicles in the recording.
     pub vehicles: usize,
+    /// Kilometres driven by all vehicles.
     pub vehicle_km: f64,
     /// (Lane_ID, mean speed in m/s), lanes in order.
     pub lane_speed_mps: Vec<(u8, f64)>,
+    /// Mean speed, m/s.
     pub mean_speed_mps: f64,
+    /// Median time headway to the vehicle ahead, seconds.
     pub headway_median_s: f64,
+    /// Mean time headway, seconds.
     pub headway_mean_s: f64,
+    /// Lane changes per vehicle-kilometre.
     pub lane_changes_per_veh_km: f64,
     /// Main lanes only (not ramps, not US-101's auxiliary lane).
     pub density_veh_per_km_lane: f64,

@@ -14,10 +14,12 @@ pub const INSTALL_HINT: &str = "install it with `pip install eclipse-sumo` (or s
 pub struct Search {
     /// A `PATH`-style list of directories.
     pub path: Option<OsString>,
+    /// SUMO's installation directory (`SUMO_HOME`).
     pub sumo_home: Option<OsString>,
 }
 
 impl Search {
+    /// The process's own `PATH` and `SUMO_HOME`.
     pub fn from_env() -> Search {
         Search { path: std::env::var_os("PATH"), sumo_home: std::env::var_os("SUMO_HOME") }
     }
@@ -43,7 +45,9 @@ fn executable(p: &Path) -> bool {
 /// The two SUMO programs the simulation needs.
 #[derive(Debug, Clone)]
 pub struct Sumo {
+    /// The `sumo` binary.
     pub sumo: PathBuf,
+    /// The `netconvert` binary.
     pub netconvert: PathBuf,
     /// SUMO's installation directory where known; passed on as SUMO_HOME, which keeps SUMO
     /// from warning about it.

@@ -19,7 +19,9 @@ use crate::units::{FUT_LEN, GRID_CELLS, HIST_LEN};
 /// The agents to predict in one scene.
 #[derive(Debug, Clone, Copy)]
 pub struct Part<'a> {
+    /// The scene.
     pub scene: &'a Scene,
+    /// Indices of the agents to predict.
     pub targets: &'a [usize],
 }
 
@@ -36,6 +38,7 @@ pub enum NeighbourFrame {
 }
 
 #[derive(Debug, Clone)]
+/// The networks' input tensors for the targets of one or more scenes.
 pub struct Inputs {
     /// (M, 16, 2): histories of the M encoded rows, relative to `origins`.
     pub hist: Tensor,
@@ -53,6 +56,7 @@ pub struct Inputs {
     pub origins: Vec<[f32; 2]>,
     /// (part, agent) of each target, in order.
     pub target_agents: Vec<(usize, usize)>,
+    /// Where neighbour histories are measured from.
     pub frame: NeighbourFrame,
 }
 
@@ -115,6 +119,7 @@ impl Inputs {
         })
     }
 
+    /// Number of targets.
     pub fn n_targets(&self) -> usize {
         self.target_agents.len()
     }

@@ -17,8 +17,10 @@ use crate::units::FUT_LEN;
 /// heavier tail one factor cannot). ρ is left as it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
+    /// Per future step, the factors of σx and σy.
     pub sigma_scale: Vec<[f32; 2]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Per future step, the confidence power β; None: none.
     pub confidence_power: Option<Vec<f32>>,
 }
 
@@ -82,6 +84,7 @@ pub fn best_mode_probability(pred: &Prediction) -> f32 {
 pub struct SetCalibration {
     /// The data and protocol of the fit (split, files, samples, method).
     pub fitted_on: String,
+    /// CSP's calibration.
     pub csp: Calibration,
     /// None for the csp experiment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -92,6 +95,7 @@ pub struct SetCalibration {
 }
 
 impl SetCalibration {
+    /// The same, both calibrations checked ([`Calibration::checked`]).
     pub fn checked(self) -> Result<Self> {
         Ok(SetCalibration { csp: self.csp.checked()?, fccsp: self.fccsp.map(Calibration::checked).transpose()?, ..self })
     }

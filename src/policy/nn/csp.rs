@@ -20,13 +20,21 @@ use crate::policy::{Policy, Prediction};
 use crate::units::{FUT_LEN, HIST_LEN, LAT_MODES, LON_MODES, MANEUVER_WIDTH, STEPS_PER_S};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The sizes of CSP and FC-CSP (the reference CS-LSTM's by default) and their input switches.
 pub struct CspConfig {
+    /// Width of the input embedding of each (x, y) point.
     pub input_embedding: usize,
+    /// Hidden size of the history encoder's LSTM.
     pub encoder: usize,
+    /// Width of the target's dynamics embedding.
     pub dyn_embedding: usize,
+    /// Channels of the social pooling's 3x3 convolution.
     pub soc_conv: usize,
+    /// Channels of the social pooling's 3x1 convolution.
     pub conv_3x1: usize,
+    /// Hidden size of the decoder's LSTM.
     pub decoder: usize,
+    /// Negative slope of the leaky ReLUs.
     pub leaky_slope: f64,
     /// Positions are divided by this on input and multiplied on output (the reference: 1,
     /// raw feet).
@@ -85,7 +93,9 @@ impl CspConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Modes {
     #[default]
+    /// The most likely mode only.
     MostLikely,
+    /// All 6 modes.
     All,
 }
 
@@ -159,6 +169,7 @@ impl Decoder {
 }
 
 #[derive(Debug, Clone)]
+/// CSP: convolutional social pooling over the neighbours' history encodings (the level-0 network).
 pub struct Csp {
     enc: TrackEncoder,
     dyn_emb: Linear,
@@ -211,6 +222,7 @@ impl Csp {
         self
     }
 
+    /// The σ calibration it applies, if any.
     pub fn calibration(&self) -> Option<&Calibration> {
         self.calibration.as_ref()
     }
@@ -223,10 +235,12 @@ impl Csp {
         self
     }
 
+    /// Its sizes.
     pub fn config(&self) -> &CspConfig {
         &self.cfg
     }
 
+    /// The device its tensors live on.
     pub fn device(&self) -> &Device {
         &self.device
     }

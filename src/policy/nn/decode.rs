@@ -15,6 +15,7 @@ use crate::units::{FUT_LEN, LAT_MODES, MANEUVER_WIDTH, MODES};
 pub struct Output {
     /// (B, 3) and (B, 2) maneuver logits.
     pub lat_logits: Tensor,
+    /// (B, 2) longitudinal maneuver logits.
     pub lon_logits: Tensor,
     /// (K, B, 25, 5): mu_x, mu_y (feet, relative to the target's position at t), 1/sigma_x,
     /// 1/sigma_y (1/feet), rho. K = 6 (all modes, index lon * 3 + lat) or the given modes.

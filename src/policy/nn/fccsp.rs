@@ -35,6 +35,7 @@ fn two_rows(tracks: &Tensor) -> Result<Tensor> {
 }
 
 #[derive(Debug, Clone)]
+/// FC-CSP: CSP plus a second social pooling block over the neighbours' predicted futures (the level-k network).
 pub struct FcCsp {
     base: Csp,
     fut_enc: TrackEncoder,
@@ -57,10 +58,12 @@ impl FcCsp {
         Self::new(cfg, super::weights::var_builder(bytes, device)?)
     }
 
+    /// Its sizes.
     pub fn config(&self) -> &CspConfig {
         self.base.config()
     }
 
+    /// The device its tensors live on.
     pub fn device(&self) -> &Device {
         self.base.device()
     }
@@ -77,6 +80,7 @@ impl FcCsp {
         self
     }
 
+    /// The σ calibration it applies, if any.
     pub fn calibration(&self) -> Option<&super::calibration::Calibration> {
         self.base.calibration()
     }
@@ -145,10 +149,12 @@ impl FcCsp {
         self.base.predict_context(inp, parts, ctx)
     }
 
+    /// The maneuver heads' (lateral, longitudinal) logits of context rows, as [`Csp::maneuver_logits`].
     pub fn maneuver_logits(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
         self.base.maneuver_logits(ctx)
     }
 
+    /// The decoder's output for context rows, as [`Csp::decode`].
     pub fn decode(&self, inp: &Inputs, ctx: &Tensor, maneuvers: Option<&Tensor>) -> Result<Output> {
         self.base.decode(inp, ctx, maneuvers)
     }

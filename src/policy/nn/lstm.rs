@@ -11,6 +11,7 @@ use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use candle_nn::{Init, VarBuilder};
 
 #[derive(Debug, Clone)]
+/// A one-layer LSTM in PyTorch's layout (`weight_ih_l0`, `weight_hh_l0`, biases), its recurrence fused by default.
 pub struct Lstm {
     w_ih_t: Tensor,
     w_hh: Tensor,
@@ -24,6 +25,7 @@ pub struct Lstm {
 }
 
 impl Lstm {
+    /// An LSTM from `in_dim` inputs to `hidden` units, weights from `vb` (PyTorch's initialisation where it creates them).
     pub fn new(in_dim: usize, hidden: usize, vb: VarBuilder) -> Result<Self> {
         // PyTorch's default: U(-1/sqrt(hidden), 1/sqrt(hidden)) for every parameter.
         let k = 1.0 / (hidden as f64).sqrt();

@@ -7,6 +7,7 @@ use candle_nn::{linear, Init, Linear, VarBuilder};
 use super::lstm::Lstm;
 use crate::units::{GRID_LANES, GRID_ROWS};
 
+/// Leaky ReLU with negative slope `slope`.
 pub fn leaky(xs: &Tensor, slope: f64) -> Result<Tensor> {
     candle_nn::ops::leaky_relu(xs, slope)
 }
@@ -20,6 +21,7 @@ pub struct TrackEncoder {
 }
 
 impl TrackEncoder {
+    /// The encoder with weights from `vb` (`ip_emb`, `lstm`).
     pub fn new(embedding: usize, hidden: usize, slope: f64, vb: VarBuilder) -> Result<Self> {
         Ok(TrackEncoder { ip_emb: linear(2, embedding, vb.pp("ip_emb"))?, lstm: Lstm::new(embedding, hidden, vb.pp("lstm"))?, slope })
     }
@@ -64,6 +66,7 @@ const ROWS1: usize = GRID_ROWS - 2;
 const ROWS2: usize = ROWS1 - 2;
 
 impl SocialPooling {
+    /// The pooling block with weights from `vb` (its two convolutions).
     pub fn new(channels: usize, conv: usize, conv_3x1: usize, slope: f64, vb: VarBuilder) -> Result<Self> {
         let get = |i: usize, o: usize, kh: usize, kw: usize, vb: VarBuilder| -> Result<(Tensor, Tensor)> {
             // PyTorch's default init: U(-1/sqrt(fan_in), 1/sqrt(fan_in)).

@@ -43,6 +43,7 @@ pub enum Format {
 }
 
 impl Format {
+    /// What the format is, in words.
     pub fn describe(self) -> &'static str {
         match self {
             Format::Zip => "torch >= 1.6 zip archive",
@@ -54,9 +55,11 @@ impl Format {
 /// The tensors of a checkpoint's state dict, as f32 on the CPU, in the file's order.
 #[derive(Debug, Clone)]
 pub struct Checkpoint {
+    /// The file's format.
     pub format: Format,
     /// The key of the state dict in the saved dict (`state_dict`), None for a bare one.
     pub state_dict_key: Option<String>,
+    /// The tensors, by their state-dict names.
     pub tensors: Vec<(String, Tensor)>,
     /// Entries of the state dict that are not tensors (e.g. `_metadata`), by name.
     pub skipped: Vec<String>,
@@ -371,6 +374,7 @@ pub struct ImportNotes {
     pub dropped: Vec<String>,
     /// Whether the decoder takes the maneuver encoding (its input 117 rather than 112).
     pub maneuvers: bool,
+    /// Scalar parameters in the tensors used.
     pub parameters: usize,
 }
 
@@ -517,8 +521,11 @@ neighbour histories relative to the target's (not their own) current position, s
 /// Where imported weights came from, as `config.json` records it.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Source {
+    /// The checkpoint's file name.
     pub file: String,
+    /// SHA-256 of the checkpoint file, hex.
     pub sha256: String,
+    /// Its format, in words ([`Format::describe`]).
     pub format: String,
     /// The key of the state dict in the saved dict; None for a bare state dict.
     pub state_dict_key: Option<String>,
@@ -526,6 +533,7 @@ pub struct Source {
     pub aliases: Vec<(String, String)>,
     /// Tensors of the file the model does not use, with why.
     pub dropped: Vec<String>,
+    /// Scalar parameters imported.
     pub parameters: usize,
 }
 
@@ -533,9 +541,13 @@ pub struct Source {
 /// the model) plus the source, the input convention, a caveat and the licence file.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ImportedConfig {
+    /// The experiment (csp, or rbp with an FC-CSP trained over it).
     pub experiment: super::Experiment,
+    /// The model's sizes.
     pub model: CspConfig,
+    /// The input convention the weights expect ([`REFERENCE_CONVENTION`]).
     pub input_convention: String,
+    /// The checkpoint imported.
     pub imported_from: Source,
     /// What a reader of figures made with these weights must know (e.g. not held out).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -16,8 +16,11 @@ use crate::error::{Error, Result};
 /// Named tensors of one network.
 pub type Tensors = HashMap<String, Tensor>;
 
+/// A weight set's configuration file.
 pub const CONFIG_FILE: &str = "config.json";
+/// CSP's weights in a weight set.
 pub const CSP_FILE: &str = "csp.safetensors";
+/// FC-CSP's weights in a weight set (experiments other than csp).
 pub const FCCSP_FILE: &str = "fccsp.safetensors";
 
 /// What a weight set was trained for: one column of the paper's Table 1.
@@ -64,7 +67,9 @@ struct Header {
 /// One experiment's weights, kept as the stored bytes (so that hashes name the files).
 #[derive(Debug, Clone)]
 pub struct WeightSet {
+    /// What it was trained for.
     pub experiment: Experiment,
+    /// The networks' sizes.
     pub model: CspConfig,
     /// The σ calibration the networks apply (`mfrbp calibrate`); None: raw output.
     pub calibration: Option<SetCalibration>,

@@ -18,8 +18,11 @@ const SCALE_SUFFIX: &str = ".q8_scale";
 /// How weights are stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Storage {
+    /// 32-bit floats.
     F32,
+    /// 16-bit floats (half the size).
     F16,
+    /// 8 bits per matrix value with an f32 scale per row, biases f32 (a quarter of the size).
     Q8,
 }
 
