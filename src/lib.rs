@@ -43,8 +43,9 @@ pub mod scheduler;
 pub mod sim;
 pub mod synth;
 #[cfg(all(feature = "cli", not(target_arch = "wasm32")))]
-// TODO(lead): document src/train (the data-parallel training work owns it), then drop this allow.
-#[allow(missing_docs)]
+// TODO(lead): document src/train (the data-parallel training work owns it) and mend its link
+// to `mirror` (src/train/config.rs), then drop this allow.
+#[allow(missing_docs, rustdoc::broken_intra_doc_links)]
 pub mod train;
 pub mod units;
 

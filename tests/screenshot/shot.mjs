@@ -9,7 +9,7 @@ import { chromium } from "playwright-core";
 const [url, scenes, out] = process.argv.slice(2);
 const index = JSON.parse(readFileSync(join(scenes, "index.json"), "utf8"));
 const entry = (index.scenes || index)[0];
-const replay = JSON.parse(readFileSync(join(scenes, entry.file), "utf8"));
+const replay = JSON.parse(readFileSync(join(scenes, entry.path), "utf8"));
 // The frame in the middle of the replay, and the vehicle there nearest the middle of the
 // traffic in lane 3 with a full 3 s history.
 const frame = Math.floor(replay.frames / 2);
@@ -17,7 +17,7 @@ const here = replay.vehicles.filter((v) => frame - v.start >= 30 && frame - v.st
 const ys = here.map((v) => v.y[frame - v.start]).sort((a, b) => a - b);
 const mid = ys[Math.floor(ys.length / 2)];
 const ego = here.filter((v) => v.lane[frame - v.start] === 3).sort((a, b) => Math.abs(a.y[frame - a.start] - mid) - Math.abs(b.y[frame - b.start] - mid))[0];
-const hash = new URLSearchParams({ scene: entry.key || entry.name || entry.file.replace(/\.json$/, ""), frame, ego: ego.id, range: 60, config: "planning", level: 2, plan: "brake_4" });
+const hash = new URLSearchParams({ scene: entry.path, frame, ego: ego.id, range: 60, config: "planning", level: 2, plan: "brake_4" });
 
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || "/usr/bin/chromium", args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"] });
 const page = await browser.newPage({ viewport: { width: 1280, height: 800 }, deviceScaleFactor: 1 });
@@ -30,4 +30,4 @@ const s = await page.evaluate(() => ({ ego: window.mfrbpState.ego, configuration
 await page.screenshot({ path: out });
 await browser.close();
 if (errors.length) throw new Error(`page errors: ${errors.join("; ")}`);
-console.log(`${out}: ${entry.file}, frame ${s.frame}, ego ${s.ego}, ${s.configuration}, plan ${JSON.stringify(s.plan)}`);
+console.log(`${out}: ${entry.name}, frame ${s.frame}, ego ${s.ego}, ${s.configuration}, plan ${JSON.stringify(s.plan)}`);

@@ -12,7 +12,7 @@ use crate::units::FUT_LEN;
 
 /// One network's calibration: `sigma_scale[k]` = [a, b] multiplies σx by a and σy by b at
 /// future step k (0-based, 5 Hz); with `confidence_power`, both are further multiplied by
-/// p^β[k], p the probability of the prediction's most likely maneuver mode (β < 0 widens
+/// p^β\[k\], p the probability of the prediction's most likely maneuver mode (β < 0 widens
 /// the predictions the network is least sure of, which gives the mixture over samples the
 /// heavier tail one factor cannot). ρ is left as it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -2,7 +2,7 @@
 //! `bias_ih_l0`, `bias_hh_l0`; gates i, f, g, o).
 //!
 //! The inputs of all time steps are projected with one matmul; the recurrence is one fused
-//! candle op ([`LstmRecurrence`]) with a hand-written backward, so a sequence costs one
+//! candle op (`LstmRecurrence`) with a hand-written backward, so a sequence costs one
 //! graph node instead of a dozen per step (candle's per-op overhead dominated training).
 
 use std::sync::Mutex;
