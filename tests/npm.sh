@@ -7,7 +7,7 @@
 #    one that import()s it (the same instance as require's),
 #  - type-checks usage files against its TypeScript definitions: CommonJS and ES module under
 #    Node's resolution (nodenext), and a browser one under a bundler's,
-#  - builds a page with Vite, webpack 5 and esbuild, serves those and two pages without a
+#  - builds a page with Vite, webpack 5 and esbuild, serves those (and Vite's dev server) and two pages without a
 #    bundler (init() and initSync() from bytes), and checks in headless Chromium that each
 #    predicts what Node does (tests/npm/bundlers.test.mjs).
 set -euo pipefail

@@ -8,7 +8,7 @@ import { createServer } from "node:http";
 import { createRequire } from "node:module";
 import { readFileSync, writeFileSync, existsSync, statSync } from "node:fs";
 import { extname, join, resolve } from "node:path";
-import { build as viteBuild } from "vite";
+import { build as viteBuild, createServer as viteServer } from "vite";
 import webpack from "webpack";
 import { build as esbuild } from "esbuild";
 import { chromium } from "playwright-core";
@@ -114,6 +114,26 @@ test("the README's browser example shows the prediction", async () => {
   assert.deepStrictEqual(problems, []);
   assert.match(text, /^in 5 s: x -?\d+\.\d\d m, y -?\d+\.\d\d m$/);
   console.log(`README example: ${text}`);
+});
+
+test("Vite's dev server, mfrbp left out of its pre-bundling (the package README's advice), predicts what Node does", async () => {
+  const dev = await viteServer({ root: here, logLevel: "error", server: { port: 0, host: "127.0.0.1" }, optimizeDeps: { exclude: ["mfrbp"] }, publicDir: false });
+  await dev.listen();
+  try {
+    const page = await browser.newPage();
+    const problems = [];
+    page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+    page.on("response", (r) => { if (r.status() >= 400) problems.push(`${r.status()}: ${r.url()}`); });
+    await page.goto(new URL("page/index.html", dev.resolvedUrls.local[0]).href);
+    await page.waitForFunction(() => window.result || window.error, null, { timeout: 120000 });
+    const { result, error } = await page.evaluate(() => ({ result: window.result, error: window.error }));
+    await page.close();
+    assert.strictEqual(error, undefined, error);
+    assert.deepStrictEqual(problems, []);
+    assert.strictEqual(maxDiff(result, expected(), "Vite dev"), 0);
+  } finally {
+    await dev.close();
+  }
 });
 
 const pages = {
