@@ -12,13 +12,15 @@ use crate::units::FUT_LEN;
 
 /// One network's calibration: `sigma_scale[k]` = [a, b] multiplies σx by a and σy by b at
 /// future step k (0-based, 5 Hz); with `confidence_power`, both are further multiplied by
-/// p^β[k], p the probability of the prediction's most likely maneuver mode (β < 0 widens
+/// p^β\[k\], p the probability of the prediction's most likely maneuver mode (β < 0 widens
 /// the predictions the network is least sure of, which gives the mixture over samples the
 /// heavier tail one factor cannot). ρ is left as it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
+    /// Per future step, the factors of σx and σy.
     pub sigma_scale: Vec<[f32; 2]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Per future step, the confidence power β; None: none.
     pub confidence_power: Option<Vec<f32>>,
 }
 
@@ -82,6 +84,7 @@ pub fn best_mode_probability(pred: &Prediction) -> f32 {
 pub struct SetCalibration {
     /// The data and protocol of the fit (split, files, samples, method).
     pub fitted_on: String,
+    /// CSP's calibration.
     pub csp: Calibration,
     /// None for the csp experiment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -92,6 +95,7 @@ pub struct SetCalibration {
 }
 
 impl SetCalibration {
+    /// The same, both calibrations checked ([`Calibration::checked`]).
     pub fn checked(self) -> Result<Self> {
         Ok(SetCalibration { csp: self.csp.checked()?, fccsp: self.fccsp.map(Calibration::checked).transpose()?, ..self })
     }
