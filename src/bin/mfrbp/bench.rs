@@ -27,7 +27,7 @@ pub enum Bench {
         /// Timed steps per measurement (after one warm-up step)
         #[arg(long, default_value_t = 20)]
         steps: usize,
-        /// Thread counts to measure, each in a process of its own (for its peak memory), alternated over 3 rounds
+        /// Thread counts to measure, each in a process of its own (for its peak memory), alternated over 5 rounds
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
         /// Also time the LSTMs as plain per-step candle ops (the fused recurrence's baseline)
@@ -147,7 +147,7 @@ fn bench_scenes(n: usize) -> Result<Vec<ngsim::Scene>> {
 const TRAIN_FIGURES: &str = "figures:";
 
 /// Rounds of the training benchmark: each alternates the thread counts, one process each.
-const TRAIN_ROUNDS: usize = 3;
+const TRAIN_ROUNDS: usize = 5;
 
 fn train(batch: usize, steps: usize, threads: &[usize], plain: bool, epoch_samples: u64, child: Option<usize>) -> Result<()> {
     if let Some(t) = child {
