@@ -1,24 +1,20 @@
-// Changes to the settings and what follows each: the controls show the new state, the
-// prediction it calls for is requested, the panels, the road view and the address follow.
-// Also playback (play, pause, the speed). The event handlers that call these are in controls.js.
+// The store's actions: changes to the settings and what follows each: the prediction it
+// calls for is asked of the worker pool (predict.js), the views are told (emit: the
+// controls, panels and road view render from the state) and the address follows. Also
+// playback (play, pause, the speed). The event handlers that call these are in controls.js
+// and the views; this module imports no view.
 
-import { el } from './dom.js';
-import { state, CONFIGS, SPEEDS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp, ranged, scheduleHash } from './state.js';
+import { state, CONFIGS, SPEEDS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp, scheduleHash, emit } from './state.js';
 import { requestPrediction } from './predict.js';
-import { updatePanels, updateNotice, toast } from './panels.js';
-import { render } from './road.js';
+import { toast } from './messages.js';
 import { captureBase } from './changes.js';
-import { syncPlanEditor } from './plan-editor.js';
-import { planToken } from './plan.js';
+import { RECORDED, planText, planToken } from './plan.js';
 
 /** After any change of scene, frame, ego or setting. */
 export function onStateChanged() {
   keepEgo();
-  syncControls();
   requestPrediction();
-  updatePanels();
-  updateNotice();
-  render();
+  emit('state');
   scheduleHash();
 }
 
@@ -34,7 +30,28 @@ export function setEgo(id) {
   if (state.ego === id) return;
   state.ego = id;
   state.follow = true;
+  replanFor(id, `Ego ${id}`);
   onStateChanged();
+}
+
+/**
+ * A new ego: a dragged plan (offsets drawn for the old ego) goes back to the recorded
+ * future; a maneuver is re-anchored on the new ego's state. Either way the page says so
+ * where the plan is used. Returns the words, or ''.
+ */
+function replanFor(id, who) {
+  const plan = state.plan;
+  if (plan.kind === 'recorded') return '';
+  state.refusal = null;
+  let text;
+  if (plan.kind === 'drag') {
+    state.plan = RECORDED;
+    text = `${who} follows its recorded future: the dragged plan was drawn for the previous ego.`;
+  } else {
+    text = `${who}'s plan: ${planText(plan)}, from its own position and speed.`;
+  }
+  if (state.configuration === 'planning') toast(text);
+  return text;
 }
 
 /**
@@ -53,7 +70,8 @@ function keepEgo() {
   state.ego = next;
   state.follow = true;
   if (from === null) return;
-  const text = `${lost.why[0].toUpperCase()}${lost.why.slice(1)}; ego is now ${next}.`;
+  const replan = replanFor(next, `Ego ${next}`);
+  const text = `${lost.why[0].toUpperCase()}${lost.why.slice(1)}; ego is now ${next}.${replan && state.configuration === 'planning' ? ` ${replan}` : ''}`;
   state.egoSwitch = { from, to: next, frame: state.frame, text };
   toast(text);
 }
@@ -68,7 +86,7 @@ export function setRange(r) {
   r = Number(r);
   if (!Number.isFinite(r)) return;
   r = clamp(Math.round(r), RANGE_MIN, RANGE_MAX);
-  if (r === state.rangeM) { syncControls(); return; }
+  if (r === state.rangeM) { emit('controls'); return; }
   state.rangeM = r;
   onStateChanged();
 }
@@ -87,38 +105,6 @@ export function setPlan(plan) {
   state.plan = plan;
   state.refusal = null;
   onStateChanged();
-}
-
-/** The controls show the state: configuration, level, range, playback, time. */
-export function syncControls() {
-  for (const b of el.config.querySelectorAll('button')) {
-    b.setAttribute('aria-checked', String(b.dataset.config === state.configuration));
-    const k = state.maxLevel;
-    b.textContent = b.dataset.config === 'rbp' ? `L${k}-RBP` : b.dataset.config === 'mfrbp' ? `L${k}-MFRBP` : `Planning-aware L${k}-MFRBP`;
-  }
-  el.maxLevel.value = String(state.maxLevel);
-  if (document.activeElement !== el.rangeNumber) el.rangeNumber.value = String(state.rangeM);
-  el.rangeSlider.value = String(state.rangeM);
-  el.rangeControl.dataset.unused = String(!ranged());
-  el.rangeHint.textContent = ranged() ? '' : 'used by MFRBP';
-  const k = state.maxLevel;
-  el.configHelp.textContent = state.configuration === 'rbp'
-    ? `Every vehicle with 3 s of history gets level ${k}: CSP at level 0, then FC-CSP conditioned on the others' level-${k - 1} predictions.`
-    : state.configuration === 'mfrbp'
-      ? `Ego-centric: only vehicles within the ego's sensor range are predicted. Those whose neighbour grid reaches beyond it (outside the dashed region) get level 0 and CV; the rest level ${k}.`
-      : `As L${k}-MFRBP, and the ego's plan (below: its recorded future, a maneuver, or dragged on the road) is its level-0 prediction: the others are conditioned on it.`;
-  syncPlanEditor();
-  el.speed.value = String(state.speed);
-  el.play.dataset.playing = String(state.playing);
-  el.play.setAttribute('aria-label', state.playing ? 'Pause' : 'Play');
-  el.follow.setAttribute('aria-pressed', String(state.follow));
-  const ix = state.index;
-  if (ix) {
-    el.timeline.value = String(state.frame);
-    const t = state.frame * ix.frameS, total = (ix.frames - 1) * ix.frameS;
-    el.time.innerHTML = `t = <b>${t.toFixed(1)} s</b> / ${total.toFixed(1)} s <span class="sub">· frame ${state.frame} (NGSIM ${ix.replay.firstFrame + state.frame})</span>`;
-  }
-  for (const c of [el.play, el.stepBack, el.stepForward, el.timeline, el.speed]) c.disabled = !ix;
 }
 
 // ---------------------------------------------------------------- playback
@@ -165,5 +151,5 @@ function tick(ts) {
 export function changeSpeed(dir) {
   const k = clamp(SPEEDS.indexOf(state.speed) + dir, 0, SPEEDS.length - 1);
   state.speed = SPEEDS[k];
-  syncControls();
+  emit('controls');
 }

@@ -1,14 +1,18 @@
 // The MFRBP demo page: replays NGSIM scenes, sends each frame's scene to the inference worker
 // (worker.js, the wasm library) and draws what comes back. Plain ES modules, no framework:
-//   state.js     the state, the settings' constants, the URL hash
-//   actions.js   changes to the state and what follows them; playback
-//   controls.js  the event handlers, per group of controls
-//   replays.js   the scene menu, loading scenes and NGSIM files, applying a link
-//   predict.js   the worker protocol: what to predict, requests, answers
-//   weights.js   the weights the worker runs: embedded, or a converted set the user chose
+// The modules flow one way (tests/browser/imports.mjs fails on an import cycle):
+//   the store    state.js: the state, its subscribers (emit), the settings' constants, the URL hash
+//   services     predict.js: the worker pool (what to predict, requests, answers in order)
+//   actions      actions.js: changes to the state and what follows them; playback;
+//                messages.js: the banner, the toast, the engine status (as state);
+//                replays.js: the scene menu, loading scenes and NGSIM files, applying a link;
+//                weights.js: the weights the workers run
+//   views        (render from the state, subscribed here; call actions on input)
+//                bar.js: the controls and the keep-up indicator; panels.js: the cards,
+//                the legend, the notice, the banner and engine status; road.js: the road
+//                view and overview, hover, tooltip; plan-editor.js; table.js
+//   input        controls.js: the event handlers, per group of controls
 //   cars.js      the vehicles at the shown frame, with the library's prediction and role
-//   road.js      the road view and overview on screen, hover, tooltip
-//   panels.js    the cards, the table, the legend, the notice, errors and engine status
 //   plan.js      the ego's plan (maneuvers, dragged), its URL token; plan-editor.js: its
 //                controls and its handles on the road; plan-draw.js: drawing them
 //   levels.js    each level's style, every level's path, the shift against the level below
@@ -22,16 +26,67 @@
 // (and, opened with ?test, window.mfrbpTest: crashing the worker).
 
 import { el } from './dom.js';
-import { state, view, parseHash } from './state.js';
-import { syncControls } from './actions.js';
+import { state, view, parseHash, subscribe } from './state.js';
+import { syncControls, renderKeepup } from './bar.js';
 import { wireControls } from './controls.js';
 import { fetchIndex, fillSceneMenu, applyHash } from './replays.js';
-import { currentRequest, crashWorker } from './predict.js';
+import { currentRequest, crashWorker, poolBusy, shownFrames } from './predict.js';
 import { shownCars } from './cars.js';
-import { buildLegend, renderTable, updatePanels, showError } from './panels.js';
+import { buildLegend, renderTable, updatePanels, updatePerf, updateNotice, renderBanner, renderEngine } from './panels.js';
+import { showError } from './messages.js';
+import { syncPlanEditor } from './plan-editor.js';
 import { sizeCanvases, render, pointer } from './road.js';
 import { carCentre, corners } from './draw.js';
 import { currentChanges } from './changes.js';
+
+// ---------------------------------------------------------------- the views
+
+// The views render from the state after each change the store's actions and services emit.
+// While playing, the road view follows every frame, and the cards, the table and the
+// indicator at most every PANELS_MS (they cost the page's thread more than the drawing).
+const PANELS_MS = 250;
+let panelsTimer = 0, panelsAt = 0, tableDue = false;
+function panels(table) {
+  tableDue ||= table;
+  if (!state.playing) { clearTimeout(panelsTimer); panelsTimer = 0; return panelsNow(); }
+  if (panelsTimer) return;
+  panelsTimer = setTimeout(() => { panelsTimer = 0; panelsNow(); }, Math.max(0, PANELS_MS - (performance.now() - panelsAt)));
+}
+function panelsNow() {
+  panelsAt = performance.now();
+  if (tableDue) renderTable();
+  tableDue = false;
+  syncPlanEditor();
+  updatePanels();
+  renderKeepup();
+}
+subscribe((what) => {
+  if (what === 'state') {
+    syncControls();
+    updateNotice();
+    render();
+    panels(false);
+  } else if (what === 'prediction') {
+    updateNotice();
+    render();
+    panels(true); // the library's note on the plan comes with its prediction (syncPlanEditor)
+  } else if (what === 'controls') {
+    syncControls();
+    syncPlanEditor();
+  } else if (what === 'plan') {
+    syncPlanEditor();
+  } else if (what === 'perf') {
+    updatePerf();
+  } else if (what === 'notice') {
+    updateNotice();
+  } else if (what === 'engine') {
+    renderEngine();
+  } else if (what === 'banner') {
+    renderBanner();
+  } else if (what === 'keepup') {
+    panels(false);
+  }
+});
 
 // ---------------------------------------------------------------- test hook
 
@@ -99,10 +154,20 @@ window.mfrbpState = Object.freeze({
   get predictions() { return state.predictions; },
   get lastPredictMs() { return state.last && state.last.ms !== undefined ? state.last.ms : null; },
   get predictTimes() { return copy(state.times); },
-  get busy() { return !!state.inFlight; },
+  get busy() { return poolBusy(); },
+  /** The worker pool's size. */
+  get poolSize() { return state.pool.size; },
+  /** While playing (and after): { frames, onTime, predicted, lagFrames, lagS, workers }: the share of the recent frames whose prediction was ready when the replay reached them, and of those shown at all. */
+  get keepup() { return copy(state.keepup); },
+  /** Frames whose prediction was shown while playing, in the order shown (the last 500). */
+  shownFrames() { return shownFrames(); },
+  /** The worker (0: the primary) that made the shown prediction, and whether it was predicted ahead. */
+  get lastWorker() { return state.last ? state.last.worker ?? null : null; },
+  /** The one error banner: { title, message, op, count }, or null. */
+  get banner() { return state.banner ? { title: state.banner.title, message: state.banner.message, op: state.banner.op, count: state.banner.count } : null; },
   /** True when no prediction is in flight and the last one answers the current settings. */
   get settled() {
-    if (state.inFlight || !state.workerReady) return false;
+    if (poolBusy() || !state.workerReady) return false;
     const want = currentRequest();
     return !!want && want.key === state.requestedKey;
   },

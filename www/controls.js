@@ -4,9 +4,11 @@
 
 import { el } from './dom.js';
 import { state, view, CONFIGS, RANGE_MIN, RANGE_MAX, clamp, hashOf, parseHash } from './state.js';
-import { onStateChanged, setFrame, setEgo, setConfiguration, setRange, setMaxLevel, syncControls, pause, togglePlay, changeSpeed } from './actions.js';
+import { onStateChanged, setFrame, setEgo, setConfiguration, setRange, setMaxLevel, pause, togglePlay, changeSpeed } from './actions.js';
+import { syncControls } from './bar.js';
+import { toast } from './messages.js';
 import { loadScene, openFile, applyHash } from './replays.js';
-import { toast, renderTable } from './panels.js';
+import { renderTable } from './panels.js';
 import { download } from './exports.js';
 import { wireWeights } from './weights.js';
 import { pointer, render, resetView, defaultPpm, carAt, hoverAt, setHover, hideTooltip } from './road.js';

@@ -1,13 +1,14 @@
 // What the page says in words and numbers: the error banners and the engine status, the
 // notice over the road, the focused vehicle's card and tooltip, the RMSE card, the
 // prediction card (times, exports), the table of predicted agents and the legend. Each
-// renders from the state; none changes it (but for the toast and the error list).
+// renders from the state; none changes it (the banner's buttons call messages.js).
 
 import { el, esc, fmt } from './dom.js';
 import { state, shownPrediction } from './state.js';
+import { dismissBanner } from './messages.js';
 import { shownCars, refreshCars } from './cars.js';
 import { COLORS } from './paint.js';
-import { speedOf } from './scene.js';
+import { speedOf, GRID_REACH_M, GRID_HALF_WIDTH_M } from './scene.js';
 import { exportName } from './exports.js';
 import { LAT_NAMES, policyBadge, highlightRows } from './table.js';
 import { levelLegend, colorOf } from './levels.js';
@@ -28,55 +29,35 @@ const ROLE_TEXT = {
 
 // ---------------------------------------------------------------- errors and status
 
-/** An error banner (the same message again counts up); `action` ({ label, run }) adds a button that does what the message asks. */
-export function showError(title, message, action = null) {
-  console.warn(`${title}: ${message}`);
-  state.lastError = { title, message };
-  for (const node of el.errors.children) {
-    if (node.dataset.message === message) {
-      const n = Number(node.dataset.count || 1) + 1;
-      node.dataset.count = n;
-      node.querySelector('.count').textContent = `×${n}`;
-      return;
-    }
-  }
+/** The error banner (messages.js: one at a time), with its dismiss button and its action. */
+export function renderBanner() {
+  const b = state.banner;
+  el.errors.replaceChildren();
+  if (!b) return;
   const node = document.createElement('div');
   node.className = 'error';
-  node.dataset.message = message;
+  node.dataset.message = b.message;
+  node.dataset.op = b.op;
   node.innerHTML = '<strong></strong><span class="msg"></span><span class="count"></span><button type="button" aria-label="Dismiss">×</button>';
-  node.querySelector('strong').textContent = title;
-  node.querySelector('.msg').textContent = message;
-  node.querySelector('button').addEventListener('click', () => node.remove());
-  if (action) {
-    const b = document.createElement('button');
-    b.type = 'button';
-    b.className = 'action';
-    b.textContent = action.label;
-    b.addEventListener('click', action.run);
-    node.querySelector('.count').after(b);
+  node.querySelector('strong').textContent = b.title;
+  node.querySelector('.msg').textContent = b.message;
+  if (b.count > 1) node.querySelector('.count').textContent = `×${b.count}`;
+  node.querySelector('button').addEventListener('click', dismissBanner);
+  if (b.action) {
+    const btn = document.createElement('button');
+    btn.type = 'button';
+    btn.className = 'action';
+    btn.textContent = b.action.label;
+    btn.addEventListener('click', b.action.run);
+    node.querySelector('.count').after(btn);
   }
   el.errors.append(node);
-  while (el.errors.children.length > 4) el.errors.firstElementChild.remove();
 }
 
-export function setEngine(kind, text) {
-  el.engine.dataset.state = kind;
-  el.engineText.textContent = text;
-  el.engine.title = text; // the box keeps one width: a long text is cut short there
-}
-
-export function engineIdle() {
-  if (!state.workerReady) return;
-  const ms = state.load ? ` · loaded in ${Math.round(state.load.compileMs + state.load.modelMs)} ms` : '';
-  setEngine('ready', `Model ready${ms}`);
-}
-
-/** A short message over the road for a few seconds. */
-export function toast(text) {
-  state.toast = text;
-  clearTimeout(toast.timer);
-  toast.timer = setTimeout(() => { state.toast = null; updateNotice(); }, 3500);
-  updateNotice();
+export function renderEngine() {
+  el.engine.dataset.state = state.engine.kind;
+  el.engineText.textContent = state.engine.text;
+  el.engine.title = state.engine.text; // the box keeps one width: a long text is cut short there
 }
 
 export function updateNotice() {
@@ -247,8 +228,28 @@ export function updatePerf() {
   el.perf.innerHTML = rows.map(([k, v]) => `<dt>${k}</dt><dd>${v}</dd>`).join('');
 }
 
+/**
+ * Why every agent is CV, when the shown ego-centric prediction gave none the full level-k
+ * assignment (the library's roles): the sensor range is too small for any agent's neighbour
+ * grid, the ego's too, to lie within it.
+ */
+export function renderRangeWhy() {
+  const last = shownPrediction();
+  const preds = last && !last.notice && last.options && last.options.ego !== undefined ? last.predictions : null;
+  const none = preds && preds.length > 0 && !preds.some((p) => p.role === 'full');
+  el.rangeWhy.hidden = !none;
+  if (!none) return;
+  const r = last.options.rangeM;
+  const corner = Math.hypot(GRID_HALF_WIDTH_M, GRID_REACH_M); // the grid's far corner from its agent
+  const small = r <= corner;
+  el.rangeWhy.dataset.small = String(small);
+  const egoToo = preds.some((p) => p.id === last.options.ego && p.role === 'periphery') ? ', the ego too' : '';
+  el.rangeWhy.innerHTML = `<strong>Range ${r} m: every agent is CV</strong> (level 0, the periphery)${egoToo}. MFRBP gives the full level-k assignment only to an agent whose whole neighbour grid (±${fmt(GRID_HALF_WIDTH_M, 1)} m across, ±${fmt(GRID_REACH_M, 1)} m along the road) lies within the ego's sensor range${small ? `; its far corner is ${fmt(corner, 1)} m from the agent, more than ${r} m, so no grid fits, not even the ego's. Widen the range to ${Math.ceil(corner + 0.01)} m or more.` : '; at this frame none does. Widen the range.'}`;
+}
+
 /** The cards that follow the shown frame and settings (the table follows predictions only). */
 export function updatePanels() {
+  renderRangeWhy();
   refreshCars();
   renderFocus();
   renderAccuracy();

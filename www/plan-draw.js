@@ -3,7 +3,7 @@
 // plan by hand (its 5 s point and its 2.6 s point; while dragging, under the pointer).
 
 import { COLORS, label } from './paint.js';
-import { MID_INDEX } from './plan-editor.js';
+import { MID_INDEX } from './plan.js';
 
 const STEP_S = 0.2;
 

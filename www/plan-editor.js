@@ -8,12 +8,9 @@ import { el, esc } from './dom.js';
 import { state, view, clamp, shownPrediction } from './state.js';
 import { setPlan } from './actions.js';
 import { captureBase, holdBase } from './changes.js';
-import { PLAN_PARAMS, planOfKind, withParam, dragPlan, planText } from './plan.js';
+import { MID_INDEX, PLAN_PARAMS, planOfKind, withParam, dragPlan, planText } from './plan.js';
 import { pointer, render } from './road.js';
-import { toast } from './panels.js';
-
-/** Index of the plan's midpoint handle in the 25 points (t + 2.6 s, the library's `mid`). */
-export const MID_INDEX = 12;
+import { toast } from './messages.js';
 
 export function wirePlanEditor() {
   el.planKinds.addEventListener('click', (e) => {

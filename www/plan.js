@@ -4,6 +4,9 @@
 // position, so that a link restores it exactly; the library gets them in road metres
 // (its `Plan` type, see pkg/mfrbp.d.ts). No state here: state.js holds the plan.
 
+/** Index of the plan's midpoint handle in the 25 points (t + 2.6 s, the library's `mid`). */
+export const MID_INDEX = 12;
+
 /** Each maneuver's parameter: the library's bounds and default, the control's step. */
 export const PLAN_PARAMS = {
   laneChange: { name: 'durationS', label: 'Duration', unit: 's', min: 1, max: 10, step: 0.5, value: 4 },

@@ -1,17 +1,28 @@
-// The inference worker (worker.js, the wasm library) and its protocol: what the current state
-// asks of the library (the scene and options, or a notice why nothing can be predicted), one
-// request at a time and always for the latest state (while playing, frames are skipped rather
-// than queued), the answers, the running errors since the last change; and the parsing of
-// NGSIM files opened in the page; and the worker's life: a worker that crashes (an uncaught
-// exception, a wasm trap, no answer) is replaced, given the weights and the request in flight
-// again, and the replay goes on where it was. `window.mfrbpReady` resolves after the first prediction.
+// The worker pool, a service the store's actions call: what the current state asks of the
+// library (the scene and options, or a notice why nothing can be predicted), the answers
+// shown in the order of the replay, the running errors since the last change; the parsing
+// of NGSIM files opened in the page; and the workers' life.
+//
+// The pool: about navigator.hardwareConcurrency - 1 workers (at least 2, at most 6; `?workers=N`
+// sets it), each its own Predictor and weights. The first (the primary) also holds the plan
+// session (the low-latency path of plan edits), reads files and loads weights; the others
+// get the weights it runs. Paused, the shown frame is asked of the primary; playing, the
+// free workers predict the frames ahead (as far ahead as a prediction takes to come back at
+// the replay's speed) and each frame's prediction is shown when the replay reaches it; one
+// that comes late is shown if no later frame's has been. The replay never waits for the
+// model: the frames no prediction came for in time are counted (state.keepup, the indicator
+// under the timeline). No SharedArrayBuffer: any static host works.
+//
+// A primary that crashes (an uncaught exception, a wasm trap, no answer) is replaced, given
+// the weights and the request in flight again, and the replay goes on where it was; a helper
+// that does is replaced quietly (its frame is predicted again). `window.mfrbpReady`
+// resolves after the first prediction. This module imports no view: it changes the state
+// and emits (state.js).
 
 import { errorsOf } from './scene.js';
-import { state, ranged, currentKey, sceneSetting, scheduleHash } from './state.js';
+import { state, ranged, currentKey, sceneSetting, scheduleHash, emit, clamp, shownPrediction } from './state.js';
 import { libraryPlan } from './plan.js';
-import { showError, setEngine, engineIdle, renderTable, updatePanels, updateNotice, updatePerf } from './panels.js';
-import { render } from './road.js';
-import { syncPlanEditor } from './plan-editor.js';
+import { showError, clearBanner, setEngine, engineIdle } from './messages.js';
 
 let reqSeq = 0;
 let resolveReady;
@@ -26,87 +37,143 @@ const TEST = params.has('test');
 const WATCHDOG_MS = TEST && Number(params.get('watchdog')) > 0 ? Number(params.get('watchdog')) : 20_000;
 const CRASHES = 3, CRASH_WINDOW_MS = 30_000; // this many within the window: stop restarting
 const TIMES_KEPT = 2000; // prediction times kept per configuration (the card's medians use the last 20)
+const POOL_MAX = 6;
+/** The pool's size: about one worker per core but one (the page's own thread), at least 2. */
+export const POOL_SIZE = clamp(Math.round(Number(params.get('workers')) || (navigator.hardwareConcurrency || 2) - 1), 1, POOL_MAX) || 1;
+const POOL = Number(params.get('workers')) > 0 ? POOL_SIZE : Math.max(2, POOL_SIZE);
+const CACHE_KEPT = 400; // predictions of frames ahead (and just behind) kept
+const KEEPUP_KEPT = 200; // frames the indicator's share is over
 
-let worker = null;
-let watchdog = null;
-const crashes = []; // times of the recent crashes
+/** One worker of the pool: the primary is slots[0]. */
+const slots = [];
+const crashes = []; // times of the primary's recent crashes
 const parses = new Map(); // and weight loads: id -> { done, op, size?, bytes?, resume? }
-let kept = null; // the weight set the worker runs, when not the embedded one: its bytes, to give a new worker
+let kept = null; // the weight set the workers run, when not the embedded one: its bytes, to give a new worker
 let onLost = () => {};
+const cache = new Map(); // key -> { job, msg }: predictions made ahead, not yet shown
+const pending = new Map(); // key -> job: predictions in flight
+let played = []; // while playing, per frame the replay reached: { frame, key, ready, late }
+let lastPlayFrame = null; // the frame the replay was at when last seen playing
+const shownLog = []; // frames whose prediction was shown while playing (test hook), the last 500
+state.pool = { size: POOL, helperRestarts: 0 };
 
-/** Starts a worker; a new one replaces a crashed one (restart). */
-function startWorker() {
+/** Starts the worker of slot `k`; a new one replaces a crashed one (restart). */
+function startWorker(k) {
   const w = new Worker(new URL(`./worker.js${TEST ? '?test' : ''}`, import.meta.url), { type: 'module' });
-  w.onmessage = (ev) => { if (w === worker) onMessage(ev.data); };
+  const slot = slots[k] || (slots[k] = { k, w: null, job: null, watchdog: null, ready: false });
+  slot.w = w;
+  slot.job = null;
+  slot.ready = false;
+  w.onmessage = (ev) => { if (w === slot.w) onMessage(slot, ev.data); };
   w.onerror = (e) => {
     e.preventDefault();
-    if (w !== worker) return;
+    if (w !== slot.w) return;
+    if (k > 0) { helperCrashed(slot); return; }
     if (state.workerReady) crashed(`an uncaught exception: ${e.message || 'no message'}`);
     else if (state.workerRestarts) crashed(`it did not start: ${e.message || 'no message'}`);
     else fatal(e.message || 'the inference worker could not start');
   };
-  w.onmessageerror = () => { if (w === worker) crashed('a message from it could not be read'); };
-  worker = w;
+  w.onmessageerror = () => { if (w !== slot.w) return; if (k > 0) helperCrashed(slot); else crashed('a message from it could not be read'); };
+  if (k > 0 && kept) w.postMessage({ type: 'weights', id: 0, embedded: false, ...kept }); // copied: the page keeps them
 }
-startWorker();
+const primary = () => slots[0];
+startWorker(0);
+// The helpers start once the primary is ready (the page's first prediction comes first).
 
-function onMessage(msg) {
-  clearTimeout(watchdog);
-  watchdog = null;
+function onMessage(slot, msg) {
+  if (slot.k > 0) return onHelperMessage(slot, msg);
+  clearTimeout(slot.watchdog);
+  slot.watchdog = null;
   if (msg.wasmBytes) state.wasmBytes = msg.wasmBytes;
   if (msg.type === 'ready') {
+    slot.ready = true;
     state.workerReady = true;
     state.load = { compileMs: msg.compileMs, modelMs: msg.modelMs };
     if (state.workerRestarts) resume();
+    for (let k = 1; k < POOL; k++) if (!slots[k]) startWorker(k);
     engineIdle();
     requestPrediction();
-    updatePerf();
+    emit('perf');
   } else if (msg.type === 'fatal') {
     fatal(msg.message);
   } else if (msg.type === 'broken') {
     crashed(`a WebAssembly trap (${msg.message})`);
   } else if (msg.type === 'prediction' || (msg.type === 'error' && msg.op === 'predict')) {
-    onPrediction(msg);
+    onPrediction(slot, msg);
   } else if (msg.type === 'replays' || msg.type === 'weights' || (msg.type === 'error' && (msg.op === 'parse' || msg.op === 'weights'))) {
     const p = parses.get(msg.id);
     parses.delete(msg.id);
-    if (p && p.op === 'weights' && msg.type === 'weights') kept = p.bytes;
+    if (p && p.op === 'weights' && msg.type === 'weights') {
+      kept = p.bytes;
+      // The helpers run what the primary runs, before any frame is asked of them again.
+      for (const s of slots.slice(1)) if (s && s.w) s.w.postMessage(kept ? { type: 'weights', id: 0, embedded: false, ...kept } : { type: 'weights', id: 0, embedded: true });
+    }
     if (p) p.done(msg);
   }
-  if (!watchdog) arm();
+  if (!slot.watchdog) arm(slot);
 }
 
-/** Posts a request to the worker and (re)arms the watchdog. */
-function post(msg, transfer = []) {
-  worker.postMessage(msg, transfer);
-  clearTimeout(watchdog);
-  arm();
+function onHelperMessage(slot, msg) {
+  clearTimeout(slot.watchdog);
+  slot.watchdog = null;
+  if (msg.type === 'ready') {
+    slot.ready = true;
+    requestPrediction();
+  } else if (msg.type === 'broken' || msg.type === 'fatal') {
+    helperCrashed(slot);
+    return;
+  } else if (msg.type === 'prediction' || (msg.type === 'error' && msg.op === 'predict')) {
+    onPrediction(slot, msg);
+  }
+  if (!slot.watchdog) arm(slot);
 }
 
-/** The watchdog of the requests in flight: no message from the worker for WATCHDOG_MS (more for a big file) is a crash. */
-function arm() {
-  if (!state.inFlight && !parses.size) return;
-  const bytes = [...parses.values()].reduce((n, p) => n + (p.size || 0), 0);
+/** Posts a request to a slot's worker and (re)arms its watchdog. */
+function post(slot, msg, transfer = []) {
+  slot.w.postMessage(msg, transfer);
+  clearTimeout(slot.watchdog);
+  arm(slot);
+}
+
+/** The watchdog of a slot's requests in flight: no message from its worker for WATCHDOG_MS (more for a big file) is a crash. */
+function arm(slot) {
+  const mine = slot.k === 0 ? parses.size : 0;
+  if (!slot.job && !mine) return;
+  const bytes = slot.k === 0 ? [...parses.values()].reduce((n, p) => n + (p.size || 0), 0) : 0;
   const ms = WATCHDOG_MS + bytes / 1e4; // + 1 s per 10 MB being read
-  watchdog = setTimeout(() => crashed(`no answer for ${Math.round(ms / 1000)} s`), ms);
+  slot.watchdog = setTimeout(() => (slot.k === 0 ? crashed(`no answer for ${Math.round(ms / 1000)} s`) : helperCrashed(slot)), ms);
 }
 
 function fatal(message) {
   setEngine('error', 'Model not loaded');
   showError('The WebAssembly package could not be loaded',
-    `${message}\nBuild it with: wasm-pack build --release --target web --out-dir www/pkg --no-default-features (or run: cargo run --release -- serve)`);
+    `${message}\nBuild it with: wasm-pack build --release --target web --out-dir www/pkg --no-default-features (or run: cargo run --release -- serve)`, null, 'worker');
+}
+
+/** A helper died or is stuck: a new one, with the weights; its frame is asked again. */
+function helperCrashed(slot) {
+  clearTimeout(slot.watchdog);
+  slot.watchdog = null;
+  slot.w.terminate();
+  if (slot.job) pending.delete(slot.job.key);
+  state.pool.helperRestarts += 1;
+  if (state.workerDead) { slot.w = null; slot.job = null; return; }
+  startWorker(slot.k);
+  requestPrediction();
 }
 
 /**
- * The worker died or is unusable: a new one is started, given the weights the old one ran
+ * The primary died or is unusable: a new one is started, given the weights the old one ran
  * and the prediction it was asked for (resume). A file being read or weights being loaded
  * are reported as failed (they may be what crashed it). Past CRASHES within
- * CRASH_WINDOW_MS, no new worker: the page says so and how to start again.
+ * CRASH_WINDOW_MS, no new worker (and the helpers stop): the page says so and how to start again.
  */
 function crashed(reason) {
-  clearTimeout(watchdog);
-  watchdog = null;
-  worker.terminate();
+  const slot = primary();
+  clearTimeout(slot.watchdog);
+  slot.watchdog = null;
+  slot.w.terminate();
+  slot.ready = false;
   state.workerReady = false;
   state.lastCrash = reason;
   const now = performance.now();
@@ -120,22 +187,29 @@ function crashed(reason) {
   }
   if (crashes.length >= CRASHES) {
     state.workerDead = true;
-    worker = null;
+    slot.w = null;
+    if (slot.job) pending.delete(slot.job.key);
+    slot.job = null;
+    state.inFlight = null;
+    for (const s of slots.slice(1)) if (s && s.w) { clearTimeout(s.watchdog); s.w.terminate(); s.w = null; if (s.job) pending.delete(s.job.key); s.job = null; }
     setEngine('error', 'Inference stopped: reload the page');
     showError('The inference worker keeps crashing',
       `It crashed ${crashes.length} times in ${CRASH_WINDOW_MS / 1000} s (the last: ${reason}), so it is not restarted again and nothing more is predicted. `
       + `Reload the page to start again${kept ? ' (then choose the weights again)' : ''}; if it happens again, the replay's address (Copy link) and the browser's console tell us where.`,
-      { label: 'Reload the page', run: () => location.reload() });
+      { label: 'Reload the page', run: () => location.reload() }, 'worker');
     return;
   }
   state.workerRestarts += 1;
   setEngine('busy', 'Restarting the inference worker…');
-  showError('The inference worker crashed', `${reason}; restarting it (restart ${state.workerRestarts}). The replay goes on from frame ${state.frame} with the same settings${kept ? ' and weights' : ''}.`);
-  startWorker();
+  showError('The inference worker crashed', `${reason}; restarting it (restart ${state.workerRestarts}). The replay goes on from frame ${state.frame} with the same settings${kept ? ' and weights' : ''}.`, null, 'worker');
+  const job = slot.job;
+  startWorker(0);
+  slot.job = job; // given again once the new worker is ready (resume)
 }
 
-/** A new worker is ready: the weights the old one ran, then the prediction in flight (same id: its answer is awaited). */
+/** A new primary is ready: the weights the old one ran, then the prediction in flight (same id: its answer is awaited). */
 function resume() {
+  const slot = primary();
   if (kept) {
     const set = kept;
     const id = ++reqSeq;
@@ -143,13 +217,14 @@ function resume() {
       op: 'weights', bytes: set, resume: true, done: (msg) => {
         if (msg.type !== 'error') return;
         kept = null;
+        for (const s of slots.slice(1)) if (s && s.w) s.w.postMessage({ type: 'weights', id: 0, embedded: true });
         onLost(msg.message);
       },
     });
-    post({ type: 'weights', id, embedded: false, ...set }); // copied, kept here
+    post(slot, { type: 'weights', id, embedded: false, ...set }); // copied, kept here
   }
-  const req = state.inFlight;
-  if (req) post({ type: 'predict', id: req.id, scene: req.scene, options: req.options, session: req.session });
+  const req = slot.job;
+  if (req) post(slot, { type: 'predict', id: req.id, scene: req.scene, options: req.options, session: req.session });
 }
 
 /** `fn(message)` is called when the weights could not be given to a new worker (it runs the embedded ones). */
@@ -157,118 +232,258 @@ export function onWeightsLost(fn) {
   onLost = fn;
 }
 
-/** Test only (?test): crashes the worker ('throw', 'trap' or 'hang', worker.js). */
+/** Test only (?test): crashes the primary worker ('throw', 'trap' or 'hang', worker.js). */
 export function crashWorker(how) {
-  if (TEST && worker) worker.postMessage({ type: 'crash', how });
+  if (TEST && primary().w) primary().w.postMessage({ type: 'crash', how });
 }
 
-/** Asks the worker to read an NGSIM file; `done` gets { type: 'replays', replays, ms } or { type: 'error', message }. */
+/** Asks the primary worker to read an NGSIM file; `done` gets { type: 'replays', replays, ms } or { type: 'error', message }. */
 export function parse(name, bytes, done) {
-  if (!worker) return done({ type: 'error', message: 'the inference worker stopped: reload the page' });
+  if (!primary().w || state.workerDead) return done({ type: 'error', message: 'the inference worker stopped: reload the page' });
   const id = ++reqSeq;
   parses.set(id, { done, op: 'parse', size: bytes.byteLength });
-  post({ type: 'parse', id, name, bytes }, [bytes]);
+  post(primary(), { type: 'parse', id, name, bytes }, [bytes]);
 }
 
-/** Asks the worker to run other weights ({ embedded: true } or { config, csp, fccsp }); `done` gets { type: 'weights', ms } or { type: 'error', message }. */
+/** Asks the workers to run other weights ({ embedded: true } or { config, csp, fccsp }); `done` gets { type: 'weights', ms } or { type: 'error', message }. */
 export function sendWeights(set, done) {
-  if (!worker) return done({ type: 'error', message: 'the inference worker stopped: reload the page' });
+  if (!primary().w || state.workerDead) return done({ type: 'error', message: 'the inference worker stopped: reload the page' });
   const id = ++reqSeq;
   // The worker gets a copy and the page keeps the bytes: a new worker gets them again after a crash.
   const bytes = set.embedded ? null : { config: set.config, csp: set.csp, fccsp: set.fccsp };
   parses.set(id, { done, op: 'weights', bytes });
-  post(set.embedded ? { type: 'weights', id, embedded: true } : { type: 'weights', id, embedded: false, ...bytes }); // not transferred: copied
+  post(primary(), set.embedded ? { type: 'weights', id, embedded: true } : { type: 'weights', id, embedded: false, ...bytes }); // not transferred: copied
 }
 
 // ---------------------------------------------------------------- what to predict
 
 /** The request the current state calls for: { key, scene, options } or { key, notice }. */
 export function currentRequest() {
+  return requestAt(state.frame);
+}
+
+/** The request frame `f` calls for with the current settings (the ego as it is now). */
+export function requestAt(f) {
   const ix = state.index;
   if (!ix) return null;
-  const f = state.frame;
-  const key = currentKey();
+  const key = currentKey(f);
   let scene = ix.sceneAt(f);
-  if (!scene.agents.length) return { key, notice: 'No vehicle has 3 s of history at this frame: nothing to predict.' };
+  if (!scene.agents.length) return { key, frame: f, notice: 'No vehicle has 3 s of history at this frame: nothing to predict.' };
   // Every level's prediction of each agent (the levels drawn, the shift against the level below).
   const options = { configuration: state.configuration, maxLevel: state.maxLevel, allLevels: true };
   let session = null;
   if (ranged()) {
-    if (state.ego === null) return { key, notice: 'Click a vehicle to make it the ego.' };
+    if (state.ego === null) return { key, frame: f, notice: 'Click a vehicle to make it the ego.' };
     if (!ix.isPredictable(state.ego, f)) {
       const tr = ix.track(state.ego, f);
       const why = tr ? `it has ${(tr.i * ix.frameS).toFixed(1)} s of history (3 s needed)` : 'it is not on the road';
-      return { key, notice: `Ego ${state.ego} cannot be predicted at this frame: ${why}. Click another vehicle.` };
+      return { key, frame: f, notice: `Ego ${state.ego} cannot be predicted at this frame: ${why}. Click another vehicle.` };
     }
     options.ego = state.ego;
     options.rangeM = state.rangeM;
     if (state.configuration === 'planning') {
       if (state.plan.kind === 'recorded' && !ix.recordedPlan(state.ego, f).length) {
-        return { key, notice: `Ego ${state.ego} has no recorded future at this frame: choose a maneuver for its plan, or another ego.` };
+        return { key, frame: f, notice: `Ego ${state.ego} has no recorded future at this frame: choose a maneuver for its plan, or another ego.` };
       }
       const tr = ix.track(state.ego, f);
       scene = ix.planningSceneAt(f, state.ego);
       options.plan = libraryPlan(state.plan, [tr.v.x[tr.i], tr.v.y[tr.i]]);
-      // The worker keeps the scene's prediction: a new plan for it re-runs only what the plan reaches.
-      session = `${sceneSetting()}|${state.maxLevel}`;
+      // The primary keeps the scene's prediction: a new plan for it re-runs only what the plan reaches.
+      session = `${sceneSetting(f)}|${state.maxLevel}`;
     }
   }
   if (state.opts.showModes) options.allModes = true;
-  return { key, scene, options, session };
+  return { key, frame: f, scene, options, session };
 }
 
-/** Asks for the prediction the state calls for, unless one is in flight or it is already shown. */
+/** True while any worker of the pool has a prediction in flight. */
+export function poolBusy() {
+  return slots.some((s) => s && s.job);
+}
+
+/** Frames whose prediction was shown while playing (the last 500). */
+export function shownFrames() {
+  return [...shownLog];
+}
+
+/** Sends `want` (requestAt) to a slot: the primary keeps the plan session, a helper predicts it plainly. */
+function dispatch(slot, want, ahead) {
+  const id = ++reqSeq;
+  const session = slot.k === 0 ? want.session : null;
+  const job = {
+    id, key: want.key, frame: want.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options, ahead,
+    setting: sceneSetting(want.frame), maxLevel: state.maxLevel, plan: state.configuration === 'planning' ? state.plan : null, session, slot: slot.k, t0: performance.now(),
+  };
+  slot.job = job;
+  pending.set(job.key, job);
+  if (slot.k === 0) state.inFlight = job;
+  setEngine('busy', `Predicting frame ${want.frame} · ${want.scene.agents.length} agents…`);
+  post(slot, { type: 'predict', id, scene: want.scene, options: want.options, session });
+}
+
+/** The median time (ms, in the worker) of this configuration's recent predictions, or a guess. */
+function recentMs() {
+  const t = state.times[state.configuration].slice(-9).map((x) => x.ms).sort((a, b) => a - b);
+  return t.length ? t[t.length >> 1] : 100;
+}
+
+/**
+ * What the state calls for now: the shown frame's prediction (from what was predicted ahead,
+ * else asked of a free worker: paused, of the primary) or its notice; playing, the frames
+ * ahead for the free workers.
+ */
 export function requestPrediction() {
-  if (!state.workerReady || state.inFlight || !worker) return;
+  if (!state.workerReady || !primary().w || state.workerDead) return;
+  trackPlayback();
   const want = currentRequest();
-  if (!want || want.key === state.requestedKey) return;
-  state.requestedKey = want.key;
-  if (want.notice) {
-    state.last = { key: want.key, sceneKey: state.sceneKey, frame: state.frame, predictions: [], byId: new Map(), notice: want.notice, scene: null, options: null };
-    onNewPrediction();
+  if (!want) return;
+  if (want.key !== state.requestedKey) {
+    if (want.notice) {
+      state.requestedKey = want.key;
+      state.last = { key: want.key, sceneKey: state.sceneKey, frame: state.frame, predictions: [], byId: new Map(), notice: want.notice, scene: null, options: null };
+      emit('prediction');
+    } else if (cache.has(want.key)) {
+      const { job, msg } = cache.get(want.key);
+      cache.delete(want.key);
+      show(job, msg);
+    } else if (!pending.has(want.key)) {
+      const free = state.playing ? slots.find((s) => s && s.w && s.ready && !s.job) : (primary().job ? null : primary());
+      if (free) dispatch(free, want, false);
+    }
+  }
+  if (state.playing) predictAhead();
+}
+
+/** Playing: each free worker predicts the nearest frame ahead that its answer can reach in time. */
+function predictAhead() {
+  const ix = state.index;
+  if (!ix) return;
+  const perFrameMs = (ix.frameS * 1000) / state.speed;
+  const lead = Math.ceil((recentMs() + 15) / perFrameMs); // frames the replay moves while one is predicted
+  const span = lead + 3 * POOL + 4;
+  let f = state.frame + 1;
+  for (const slot of slots) {
+    if (!slot || !slot.w || !slot.ready || slot.job) continue;
+    // The nearest frame from `lead` on with nothing predicted or in flight for it.
+    let want = null;
+    for (let g = Math.max(f, state.frame + lead); g <= Math.min(state.frame + span, ix.frames - 1); g++) {
+      if (!ix.predictable[g]) continue;
+      const key = currentKey(g);
+      if (cache.has(key) || pending.has(key)) continue;
+      const r = requestAt(g);
+      if (r.notice) continue;
+      want = r;
+      f = g + 1;
+      break;
+    }
+    if (!want) break;
+    dispatch(slot, want, true);
+  }
+}
+
+/** The keep-up figures: each frame the replay reaches while playing, whether its prediction was ready. */
+function trackPlayback() {
+  if (!state.playing || !state.index) {
+    lastPlayFrame = null;
     return;
   }
-  const id = ++reqSeq;
-  state.inFlight = {
-    id, key: want.key, frame: state.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options,
-    setting: sceneSetting(), maxLevel: state.maxLevel, plan: state.configuration === 'planning' ? state.plan : null, session: want.session,
-  };
-  setEngine('busy', `Predicting frame ${state.frame} · ${want.scene.agents.length} agents…`);
-  post({ type: 'predict', id, scene: want.scene, options: want.options, session: want.session });
+  if (lastPlayFrame === null) {
+    if (!state.keepup || state.keepup.sceneKey !== state.sceneKey) played = [];
+    lastPlayFrame = state.frame;
+    return;
+  }
+  if (state.frame === lastPlayFrame) return;
+  if (state.frame < lastPlayFrame) { lastPlayFrame = state.frame; return; }
+  for (let g = lastPlayFrame + 1; g <= state.frame; g++) {
+    if (!state.index.predictable[g]) continue;
+    const key = currentKey(g);
+    played.push({ frame: g, key, ready: cache.has(key) || state.requestedKey === key, late: false });
+  }
+  if (played.length > KEEPUP_KEPT) played.splice(0, played.length - KEEPUP_KEPT);
+  lastPlayFrame = state.frame;
+  updateKeepup();
 }
 
-function onPrediction(msg) {
-  const req = state.inFlight;
-  state.inFlight = null;
-  if (!req || req.id !== msg.id) return;
-  engineIdle();
+function updateKeepup() {
+  const n = played.length;
+  const ready = played.filter((p) => p.ready).length, late = played.filter((p) => !p.ready && p.late).length;
+  const last = state.last;
+  const lagFrames = last && !last.notice && last.sceneKey === state.sceneKey ? Math.max(0, state.frame - last.frame) : 0;
+  state.keepup = { sceneKey: state.sceneKey, frames: n, onTime: n ? ready / n : 1, predicted: n ? (ready + late) / n : 1, lagFrames, lagS: state.index ? lagFrames * state.index.frameS : 0, workers: POOL, playing: state.playing };
+  emit('keepup');
+}
+
+function onPrediction(slot, msg) {
+  const job = slot.job;
+  if (!job || job.id !== msg.id) return;
+  slot.job = null;
+  if (slot.k === 0) state.inFlight = null;
+  pending.delete(job.key);
+  if (!poolBusy()) engineIdle();
+  if (msg.type !== 'error') {
+    const times = state.times[job.options.configuration];
+    times.push({ ms: msg.ms, op: msg.op, agents: job.scene.agents.length, predicted: msg.predictions.length, frame: job.frame, playing: state.playing, scene: job.sceneKey, worker: slot.k, ahead: job.ahead });
+    if (times.length > TIMES_KEPT) times.splice(0, times.length - TIMES_KEPT); // a page left playing for hours must not grow
+  }
+  const want = currentRequest();
+  if (want && job.key === want.key && want.key !== state.requestedKey) {
+    show(job, msg);
+  } else if (msg.type !== 'error' && job.sceneKey === state.sceneKey) {
+    // Ahead of the replay: kept until the replay reaches it. Just behind it, while playing:
+    // shown late when no later frame's prediction has been (the replay's order).
+    const shown = shownPrediction();
+    if (state.playing && job.frame < state.frame && job.key === currentKey(job.frame) && (!shown || shown.notice || shown.frame < job.frame)) {
+      const p = played.find((x) => x.key === job.key);
+      if (p) p.late = true;
+      show(job, msg);
+    } else if (job.frame >= state.frame) {
+      cache.set(job.key, { job, msg });
+      trimCache();
+    }
+  }
+  requestPrediction(); // the latest frame, and the frames ahead for the free worker
+}
+
+function trimCache() {
+  for (const [key, { job }] of cache) {
+    if (cache.size <= CACHE_KEPT && job.sceneKey === state.sceneKey && job.frame >= state.frame - 20) continue;
+    cache.delete(key);
+  }
+}
+
+/** Shows a job's answer: the prediction, or the library's refusal of a plan, or its error. */
+function show(job, msg) {
+  const req = job;
+  state.requestedKey = job.key;
   if (msg.type === 'error' && req.plan && req.plan.kind !== 'recorded') {
     onRefusal(req, msg.message);
   } else if (msg.type === 'error') {
-    showError('Prediction failed', msg.message);
+    showError('Prediction failed', msg.message, null, 'predict');
     state.last = { key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: [], byId: new Map(), notice: 'The prediction failed (see the message above).' };
   } else {
     const byId = new Map(msg.predictions.map((p) => [p.id, p]));
     state.predictions += 1;
     if (req.plan) state.refusal = null;
-    const times = state.times[req.options.configuration];
-    times.push({ ms: msg.ms, op: msg.op, agents: req.scene.agents.length, predicted: msg.predictions.length, frame: req.frame, playing: state.playing, scene: req.sceneKey });
-    if (times.length > TIMES_KEPT) times.splice(0, times.length - TIMES_KEPT); // a page left playing for hours must not grow
     state.last = {
       key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: msg.predictions, byId, ms: msg.ms, notice: null,
-      setting: req.setting, maxLevel: req.maxLevel, plan: req.plan, op: msg.op, recomputed: msg.recomputed || null,
+      setting: req.setting, maxLevel: req.maxLevel, plan: req.plan, op: msg.op, recomputed: msg.recomputed || null, worker: job.slot, ahead: job.ahead,
     };
     if (req.sceneKey === state.sceneKey && state.index) {
       state.last.errors = errorsOf(state.index, req.frame, msg.predictions);
       accumulate(state.last);
     }
+    if (state.playing) {
+      shownLog.push(req.frame);
+      if (shownLog.length > 500) shownLog.shift();
+    }
+    clearBanner('predict');
     if (state.predictions === 1) {
       document.documentElement.dataset.ready = 'true';
       resolveReady();
     }
   }
-  onNewPrediction();
-  requestPrediction(); // the latest frame, if the state moved on meanwhile
+  if (state.playing) updateKeepup();
+  emit('prediction');
 }
 
 /**
@@ -288,15 +503,7 @@ function onRefusal(req, message) {
   } else {
     state.last = { key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: [], byId: new Map(), notice: `The plan was refused: ${message}` };
   }
-  syncPlanEditor();
-}
-
-function onNewPrediction() {
-  syncPlanEditor(); // the library's note on the plan comes with its prediction
-  renderTable();
-  updatePanels();
-  updateNotice();
-  render();
+  emit('plan');
 }
 
 /** Running errors over the frames predicted since the scene, configuration, ego or range changed. */

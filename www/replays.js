@@ -4,12 +4,12 @@
 
 import { ReplayIndex } from './scene.js';
 import { el } from './dom.js';
-import { state, CONFIGS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp } from './state.js';
-import { showError, setEngine, engineIdle, toast } from './panels.js';
+import { state, CONFIGS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp, emit } from './state.js';
+import { showError, clearBanner, setEngine, engineIdle, toast } from './messages.js';
 import { parse } from './predict.js';
 import { resetView } from './road.js';
 import { markTimeline } from './timeline.js';
-import { onStateChanged, pause, syncControls } from './actions.js';
+import { onStateChanged, pause } from './actions.js';
 import { RECORDED } from './plan.js';
 
 function optionLabel(e) {
@@ -43,12 +43,12 @@ export async function fetchIndex() {
   try {
     res = await fetch('scenes/index.json', { cache: 'no-cache' });
   } catch (e) {
-    showError('Could not fetch scenes/index.json', e.message);
+    showError('Could not fetch scenes/index.json', e.message, null, 'load');
     return [];
   }
   if (res.status === 404) return [];
   if (!res.ok) {
-    showError('Could not fetch scenes/index.json', `HTTP ${res.status} ${res.statusText}`);
+    showError('Could not fetch scenes/index.json', `HTTP ${res.status} ${res.statusText}`, null, 'load');
     return [];
   }
   try {
@@ -56,7 +56,7 @@ export async function fetchIndex() {
     if (!Array.isArray(list)) throw new Error('expected an array of scenes');
     return list;
   } catch (e) {
-    showError('scenes/index.json is not valid', e.message);
+    showError('scenes/index.json is not valid', e.message, null, 'load');
     return [];
   }
 }
@@ -75,7 +75,7 @@ export async function loadScene(key, restore = null) {
       replay = await res.json();
       source = { kind: 'scene', key, label: entry ? optionLabel(entry) : path, simulated: !!replay.simulated };
     } catch (e) {
-      showError(`Could not load scenes/${path}`, e.message);
+      showError(`Could not load scenes/${path}`, e.message, null, 'load');
       engineIdle();
       return false;
     }
@@ -89,12 +89,19 @@ export async function loadScene(key, restore = null) {
   try {
     index = new ReplayIndex(replay, source);
   } catch (e) {
-    showError('Could not use the replay', e.message);
+    showError('Could not use the replay', e.message, null, 'load');
     engineIdle();
     return false;
   }
   state.index = index;
   state.sceneKey = key;
+  // A new scene or file starts from the recorded plan (a link brings its own, applyHash).
+  if (!restore || !restore.keepPlan) {
+    state.plan = RECORDED;
+    state.refusal = null;
+  }
+  state.base = null;
+  clearBanner('load', 'file', 'link', 'predict');
   el.empty.hidden = true;
   delete document.documentElement.dataset.state;
   state.acc = null;
@@ -128,23 +135,23 @@ export function tooLarge(file) {
 export function openFile(file) {
   if (!file) return;
   if (!/\.(csv|txt|gz)$/i.test(file.name)) {
-    showError('Not an NGSIM file', `${file.name}: expected the NGSIM CSV export (.csv) or a trajectories .txt file, plain or gzip (.gz)`);
+    showError('Not an NGSIM file', `${file.name}: expected the NGSIM CSV export (.csv) or a trajectories .txt file, plain or gzip (.gz)`, null, 'file');
     return;
   }
   // Before reading it: a file the library would refuse is never allocated (a 1 GB drop costs nothing).
   if (file.size > MAX_NGSIM_BYTES) {
-    showError(`${file.name} is too large`, tooLarge(file));
+    showError(`${file.name} is too large`, tooLarge(file), null, 'file');
     return;
   }
   if (!state.workerReady) {
-    showError('Not ready', state.workerDead ? 'the inference worker stopped after crashing: reload the page' : 'the model is still loading; open the file again in a moment');
+    showError('Not ready', state.workerDead ? 'the inference worker stopped after crashing: reload the page' : 'the model is still loading; open the file again in a moment', null, 'file');
     return;
   }
   setEngine('busy', `Reading ${file.name} (${(file.size / 1e6).toFixed(1)} MB)…`);
   file.arrayBuffer().then((bytes) => {
     parse(file.name, bytes, (msg) => onParsed(file.name, msg));
   }, (e) => {
-    showError(`Could not read ${file.name}`, e.message);
+    showError(`Could not read ${file.name}`, e.message, null, 'file');
     engineIdle();
   });
 }
@@ -152,11 +159,11 @@ export function openFile(file) {
 function onParsed(name, msg) {
   engineIdle();
   if (msg.type === 'error') {
-    showError(`Could not read ${name}`, msg.message);
+    showError(`Could not read ${name}`, msg.message, null, 'file');
     return;
   }
   if (!msg.replays.length) {
-    showError(`Could not read ${name}`, 'no recordings in the file');
+    showError(`Could not read ${name}`, 'no recordings in the file', null, 'file');
     return;
   }
   const keys = msg.replays.map((replay) => {
@@ -176,7 +183,7 @@ export async function applyHash(h, initial = false) {
   if (h.config && CONFIGS.includes(h.config)) state.configuration = h.config;
   if (h.range !== undefined) state.rangeM = clamp(Math.round(h.range), RANGE_MIN, RANGE_MAX);
   if (h.level !== undefined) state.maxLevel = clamp(Math.round(h.level), LEVEL_MIN, LEVEL_MAX);
-  if (h.plan instanceof Error) showError('The link\'s plan is not valid', `${h.plan.message}; the ego follows its recorded future`);
+  if (h.plan instanceof Error) showError('The link\'s plan is not valid', `${h.plan.message}; the ego follows its recorded future`, null, 'link');
   state.plan = h.plan && !(h.plan instanceof Error) ? h.plan : RECORDED;
   state.refusal = null;
   let key = null;
@@ -186,10 +193,10 @@ export async function applyHash(h, initial = false) {
     if (f) key = f.key;
     else if (initial) toast(`The link's scene was a file opened in the page (${h.scene.slice(5)}): open it again to replay it.`);
   } else if (h.scene && initial) {
-    showError('Scene not found', `the link names scene "${h.scene}", which scenes/index.json does not list; showing the first scene`);
+    showError('Scene not found', `the link names scene "${h.scene}", which scenes/index.json does not list; showing the first scene`, null, 'link');
   }
   if (!key && initial && state.scenes.length) key = `scene:${state.scenes[0].path}`;
-  const restore = { frame: h.frame, ego: h.ego };
+  const restore = { frame: h.frame, ego: h.ego, keepPlan: true };
   if (key && key !== state.sceneKey) {
     await loadScene(key, restore);
   } else if (state.index) {
@@ -197,6 +204,6 @@ export async function applyHash(h, initial = false) {
     if (h.ego !== undefined) state.ego = h.ego;
     onStateChanged();
   } else {
-    syncControls();
+    emit('controls');
   }
 }

@@ -1,10 +1,14 @@
-// The page's state: what is open and shown, the settings, the last prediction; the view's
-// mapping; the settings' constants; what identifies a prediction; and the settings' round
+// The page's store: the state (what is open and shown, the settings, the last prediction),
+// its subscribers (the views, wired in app.js, told what changed by `emit`), the view's
+// mapping, the settings' constants, what identifies a prediction, and the settings' round
 // trip through the address's hash (#scene=…&frame=…&ego=…&range=…&config=…&level=…&plan=…).
-// Everything else reads and changes this one object; actions.js holds the changes that
-// need the page to follow.
+// The modules flow one way: this one imports no page module but plan.js and view.js; the
+// services (predict.js: the worker pool) and the actions (actions.js, messages.js,
+// replays.js, weights.js) change the state and emit; the views (panels.js, road.js,
+// bar.js, plan-editor.js, table.js) render from it and call actions on input; nothing the
+// store or a service imports imports them back (tests/browser/imports.mjs checks it).
 
-import { View } from './draw.js';
+import { View } from './view.js';
 import { RECORDED, planToken, parsePlanToken } from './plan.js';
 
 export const CONFIGS = ['rbp', 'mfrbp', 'planning'];
@@ -34,7 +38,7 @@ export const state = {
   configuration: 'mfrbp',
   maxLevel: 1,
   plan: RECORDED, // the planning ego's plan (plan.js)
-  opts: { showTruth: true, showPaths: true, uncertainty: 'all', showModes: false, levels: 'focus' },
+  opts: { showTruth: true, showPaths: true, uncertainty: 'focus', showModes: false, levels: 'focus' }, // the focused vehicle's uncertainty by default: the others' on demand
   hover: null,
   follow: true, // the view follows the ego
   workerReady: false,
@@ -57,7 +61,29 @@ export const state = {
   refusal: null, // the library's refusal of the last plan asked for: { plan, message }
   sort: { key: 'id', dir: 1 }, // the table's order
   weights: EMBEDDED, // the weights the worker runs (weights.js): { key, kind, label, summary, provenance }
+  banner: null, // the one error banner (messages.js): { title, message, op, count, action }
+  engine: { kind: 'busy', text: 'Loading the model…' }, // the header's status
+  pool: { size: 1 }, // the worker pool (predict.js): its size
+  keepup: null, // while playing: { shown, predicted, onTime, lagFrames } over the recent frames (predict.js)
+  hint: null, // the first-visit line (app.js), until dismissed
 };
+
+// ---------------------------------------------------------------- subscribers
+
+const subscribers = [];
+
+/** `fn(what)` is called after each change, with what changed: 'state' (scene, frame, ego, a
+ * setting), 'prediction' (a new prediction or notice shown), 'controls', 'plan' (the plan
+ * editor's message or note), 'perf' (the prediction card), 'notice', 'engine', 'banner',
+ * 'keepup' (the playback indicator). */
+export function subscribe(fn) {
+  subscribers.push(fn);
+}
+
+/** Tells the subscribers what changed (synchronously, in the order they subscribed). */
+export function emit(what) {
+  for (const fn of subscribers) fn(what);
+}
 
 /** The road view's mapping between metres and canvas pixels (draw.js). */
 export const view = new View();
@@ -73,17 +99,17 @@ export function ranged(configuration = state.configuration) {
 
 /** What identifies a prediction but for the plan and the level: the predictions a plan or
  * level change compares (changes.js), and (with the level) the worker's plan session. */
-export function sceneSetting() {
+export function sceneSetting(frame = state.frame) {
   if (!state.index) return null;
-  let key = `${state.sceneKey}|${state.frame}|${state.configuration}|${state.opts.showModes}|${state.weights.key}`;
+  let key = `${state.sceneKey}|${frame}|${state.configuration}|${state.opts.showModes}|${state.weights.key}`;
   if (ranged()) key += `|${state.ego}|${state.rangeM}`;
   return key;
 }
 
-/** What identifies a prediction: scene, frame and every setting it depends on. */
-export function currentKey() {
+/** What identifies a prediction: scene, frame (the shown one unless given) and every setting it depends on. */
+export function currentKey(frame = state.frame) {
   if (!state.index) return null;
-  let key = `${sceneSetting()}|${state.maxLevel}`;
+  let key = `${sceneSetting(frame)}|${state.maxLevel}`;
   if (state.configuration === 'planning') key += `|${planToken(state.plan)}`;
   return key;
 }

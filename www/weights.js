@@ -5,9 +5,9 @@
 // says it was built, and whenever it fails, the weights that ran before keep running.
 
 import { el, esc } from './dom.js';
-import { state, EMBEDDED } from './state.js';
+import { state, EMBEDDED, emit } from './state.js';
 import { sendWeights, requestPrediction, onWeightsLost } from './predict.js';
-import { showError, setEngine, engineIdle, updatePerf } from './panels.js';
+import { showError, clearBanner, setEngine, engineIdle } from './messages.js';
 
 const CSP_ONLY = 'a CSP-only set (csp.safetensors without fccsp.safetensors) cannot make a predictor: every configuration runs FC-CSP at level 1. '
   + 'Choose the rbp/ directory made by `mfrbp import-torch FILE --out DIR --with-fccsp` (its FC-CSP is built from the imported CSP).';
@@ -22,7 +22,7 @@ export function wireWeights() {
   el.weightsEmbedded.addEventListener('click', () => switchTo(EMBEDDED, null));
   // A new worker (after a crash) that refuses the set the old one ran runs the embedded weights.
   onWeightsLost((message) => {
-    showError(`Weights lost in the restart (${state.weights.label})`, `${message}\nNow running: ${EMBEDDED.summary}. Choose the weights again.`);
+    showError(`Weights lost in the restart (${state.weights.label})`, `${message}\nNow running: ${EMBEDDED.summary}. Choose the weights again.`, null, 'weights');
     seq += 1; // a choice still in flight no longer answers
     state.weights = EMBEDDED;
     showWeights();
@@ -38,7 +38,7 @@ export async function loadWeightFiles(files) {
   try {
     set = await readSet(files, where);
   } catch (e) {
-    showError(`Weights not loaded (${where})`, `${e.message}\nStill running: ${state.weights.summary}.`);
+    showError(`Weights not loaded (${where})`, `${e.message}\nStill running: ${state.weights.summary}.`, null, 'weights');
     return;
   }
   switchTo(set.weights, set.bytes);
@@ -46,7 +46,7 @@ export async function loadWeightFiles(files) {
 
 function switchTo(weights, bytes) {
   if (!state.workerReady) {
-    showError('Not ready', state.workerDead ? 'the inference worker stopped after crashing: reload the page' : 'the model is still loading; choose the weights again in a moment');
+    showError('Not ready', state.workerDead ? 'the inference worker stopped after crashing: reload the page' : 'the model is still loading; choose the weights again in a moment', null, 'weights');
     return;
   }
   if (!bytes && state.weights.kind === 'embedded') return;
@@ -56,10 +56,11 @@ function switchTo(weights, bytes) {
     if (id !== seq) return; // a later choice answers
     engineIdle();
     if (msg.type === 'error') {
-      showError(`Weights not loaded (${weights.label})`, `${msg.message}\nStill running: ${state.weights.summary}.`);
+      showError(`Weights not loaded (${weights.label})`, `${msg.message}\nStill running: ${state.weights.summary}.`, null, 'weights');
       return;
     }
     state.weights = { ...weights, key: bytes ? `set${id}` : EMBEDDED.key, loadMs: msg.ms }; // each set loaded is a new key: predicted afresh
+    clearBanner('weights');
     showWeights();
     requestPrediction(); // the key names the weights: every setting is predicted again
   });
@@ -132,5 +133,5 @@ function showWeights() {
   el.weightsName.title = w.summary;
   el.weightsName.dataset.kind = w.kind;
   el.weightsEmbedded.hidden = w.kind === 'embedded';
-  updatePerf();
+  emit('perf');
 }
