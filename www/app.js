@@ -23,14 +23,14 @@
 //   dom.js       the page's elements; scene.js: replays indexed
 //   draw.js      the canvas drawing (forecast.js: one agent's forecast; paint.js: primitives)
 // This module starts the page and exposes window.mfrbpState, a read-only view for tests
-// (and, opened with ?test, window.mfrbpTest: crashing the worker).
+// (and, opened with ?test, window.mfrbpTest: crashing the worker, the predictions shown).
 
 import { el } from './dom.js';
 import { state, view, parseHash, subscribe } from './state.js';
 import { syncControls, renderKeepup } from './bar.js';
 import { wireControls } from './controls.js';
 import { fetchIndex, fillSceneMenu, applyHash } from './replays.js';
-import { currentRequest, crashWorker, poolBusy, shownFrames } from './predict.js';
+import { currentRequest, crashWorker, poolBusy, shownFrames, shownPredictions } from './predict.js';
 import { shownCars } from './cars.js';
 import { buildLegend, renderTable, updatePanels, updatePerf, updateNotice, renderBanner, renderEngine } from './panels.js';
 import { showError } from './messages.js';
@@ -213,7 +213,7 @@ window.mfrbpState = Object.freeze({
 });
 
 // Opened with ?test only: the tests' way to crash the inference worker ('throw', 'trap', 'hang').
-if (new URLSearchParams(location.search).has('test')) window.mfrbpTest = Object.freeze({ crashWorker });
+if (new URLSearchParams(location.search).has('test')) window.mfrbpTest = Object.freeze({ crashWorker, shownPredictions });
 
 // ---------------------------------------------------------------- start
 

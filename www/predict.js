@@ -301,9 +301,16 @@ export function poolBusy() {
   return slots.some((s) => s && s.job);
 }
 
-/** Frames whose prediction was shown while playing (the last 500). */
+/** Frames whose prediction was shown while playing, since play last began (the last 500). */
 export function shownFrames() {
   return [...shownLog];
+}
+
+const testLog = []; // ?test: every prediction shown, with its frame, key and worker (the last 400)
+
+/** Test only (?test): the predictions shown, in order: { frame, key, playing, worker, ahead, predictions }. */
+export function shownPredictions() {
+  return TEST ? testLog.map((x) => ({ ...x })) : [];
 }
 
 /** Sends `want` (requestAt) to a slot: the primary keeps the plan session, a helper predicts it plainly. */
@@ -321,10 +328,12 @@ function dispatch(slot, want, ahead) {
   post(slot, { type: 'predict', id, scene: want.scene, options: want.options, session });
 }
 
-/** The median time (ms, in the worker) of this configuration's recent predictions, or a guess. */
+const trips = []; // the recent round trips (ms, from the request to its answer on the page's thread)
+
+/** How long a prediction now takes to come back: the median of the recent round trips, or a guess. */
 function recentMs() {
-  const t = state.times[state.configuration].slice(-9).map((x) => x.ms).sort((a, b) => a - b);
-  return t.length ? t[t.length >> 1] : 100;
+  const t = [...trips].sort((a, b) => a - b);
+  return t.length ? t[t.length >> 1] : 150;
 }
 
 /**
@@ -359,7 +368,7 @@ function predictAhead() {
   const ix = state.index;
   if (!ix) return;
   const perFrameMs = (ix.frameS * 1000) / state.speed;
-  const lead = Math.ceil((recentMs() + 15) / perFrameMs); // frames the replay moves while one is predicted
+  const lead = Math.ceil((recentMs() * 1.2) / perFrameMs); // frames the replay moves while one is predicted
   const span = lead + 3 * POOL + 4;
   let f = state.frame + 1;
   for (const slot of slots) {
@@ -388,7 +397,8 @@ function trackPlayback() {
     return;
   }
   if (lastPlayFrame === null) {
-    if (!state.keepup || state.keepup.sceneKey !== state.sceneKey) played = [];
+    played = []; // each play is measured afresh
+    shownLog.length = 0;
     lastPlayFrame = state.frame;
     return;
   }
@@ -397,7 +407,9 @@ function trackPlayback() {
   for (let g = lastPlayFrame + 1; g <= state.frame; g++) {
     if (!state.index.predictable[g]) continue;
     const key = currentKey(g);
-    played.push({ frame: g, key, ready: cache.has(key) || state.requestedKey === key, late: false });
+    const ready = cache.has(key) || state.requestedKey === key;
+    const shown = shownPrediction();
+    played.push({ frame: g, key, ready, late: false, lag: ready || !shown || shown.notice ? 0 : g - shown.frame });
   }
   if (played.length > KEEPUP_KEPT) played.splice(0, played.length - KEEPUP_KEPT);
   lastPlayFrame = state.frame;
@@ -407,8 +419,8 @@ function trackPlayback() {
 function updateKeepup() {
   const n = played.length;
   const ready = played.filter((p) => p.ready).length, late = played.filter((p) => !p.ready && p.late).length;
-  const last = state.last;
-  const lagFrames = last && !last.notice && last.sceneKey === state.sceneKey ? Math.max(0, state.frame - last.frame) : 0;
+  const recent = played.slice(-20);
+  const lagFrames = recent.length ? recent.reduce((s, p) => s + p.lag, 0) / recent.length : 0; // the shown prediction behind the replay, on average
   state.keepup = { sceneKey: state.sceneKey, frames: n, onTime: n ? ready / n : 1, predicted: n ? (ready + late) / n : 1, lagFrames, lagS: state.index ? lagFrames * state.index.frameS : 0, workers: POOL, playing: state.playing };
   emit('keepup');
 }
@@ -420,6 +432,8 @@ function onPrediction(slot, msg) {
   if (slot.k === 0) state.inFlight = null;
   pending.delete(job.key);
   if (!poolBusy()) engineIdle();
+  trips.push(performance.now() - job.t0);
+  if (trips.length > 9) trips.shift();
   if (msg.type !== 'error') {
     const times = state.times[job.options.configuration];
     times.push({ ms: msg.ms, op: msg.op, agents: job.scene.agents.length, predicted: msg.predictions.length, frame: job.frame, playing: state.playing, scene: job.sceneKey, worker: slot.k, ahead: job.ahead });
@@ -471,6 +485,10 @@ function show(job, msg) {
     if (req.sceneKey === state.sceneKey && state.index) {
       state.last.errors = errorsOf(state.index, req.frame, msg.predictions);
       accumulate(state.last);
+    }
+    if (TEST) {
+      testLog.push({ frame: req.frame, key: req.key, playing: state.playing, worker: job.slot, ahead: job.ahead, predictions: msg.predictions });
+      if (testLog.length > 400) testLog.shift();
     }
     if (state.playing) {
       shownLog.push(req.frame);
