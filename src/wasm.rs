@@ -132,6 +132,21 @@ export interface LevelPrediction {
   /** As AgentPrediction.reaction, for this level. */
   reaction: Reaction | null;
 }
+/** A plan's risk against the others' predictions (`planRisk`): metres, seconds after now. */
+export interface PlanRisk {
+  /** The smallest gap, bumper to bumper along the road, to a vehicle sharing the ego's lane
+   * corridor (their footprints overlap laterally) at that time; 0 where they overlap; null
+   * when none ever shares it. */
+  minGapM: number | null;
+  minGapWith: number | null;
+  minGapTS: number | null;
+  /** The smallest time to collision: that gap over the speed at which it closes; null when none closes. */
+  ttcS: number | null;
+  ttcWith: number | null;
+  ttcTS: number | null;
+  /** The others whose footprint meets the ego's, first when. */
+  overlaps: Overlap[];
+}
 export interface PlanUpdate {
   /** Every predicted agent, as `predict` returns them for the new plan. */
   agents: AgentPrediction[];
@@ -254,6 +269,20 @@ fn inputs(scene: JsValue, options: JsValue) -> Result<(SceneInput, Options), JsE
 
 fn to_js(value: &impl serde::Serialize) -> Result<JsValue, JsError> {
     value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(js_error)
+}
+
+/// The risk of agent `ego`'s predicted mean against the other predictions (as `predict`
+/// returns them; only `id` and `mean` are read), with the sizes and positions of `scene`:
+/// the smallest gap, the smallest time to collision and the overlaps (see `PlanRisk`).
+#[wasm_bindgen(js_name = planRisk, unchecked_return_type = "PlanRisk")]
+pub fn plan_risk(
+    #[wasm_bindgen(unchecked_param_type = "SceneInput")] scene: JsValue,
+    #[wasm_bindgen(unchecked_param_type = "AgentPrediction[]")] predictions: JsValue,
+    ego: u32,
+) -> Result<JsValue, JsError> {
+    let scene: SceneInput = api::limits::js::from_js(scene, "scene").map_err(js_error)?;
+    let predictions: Vec<api::RiskAgent> = api::limits::js::from_js(predictions, "predictions").map_err(js_error)?;
+    to_js(&api::risk(&scene, &predictions, ego).map_err(js_error)?)
 }
 
 #[wasm_bindgen]

@@ -29,11 +29,11 @@ import { el } from './dom.js';
 import { state, view, parseHash, subscribe } from './state.js';
 import { syncControls, renderKeepup } from './bar.js';
 import { wireControls } from './controls.js';
-import { fetchIndex, fillSceneMenu, applyHash } from './replays.js';
+import { fetchIndex, fetchCoverage, fillSceneMenu, applyHash } from './replays.js';
 import { currentRequest, crashWorker, poolBusy, shownFrames, shownPredictions } from './predict.js';
 import { shownCars } from './cars.js';
-import { buildLegend, renderTable, updatePanels, updatePerf, updateNotice, renderBanner, renderEngine } from './panels.js';
-import { showError } from './messages.js';
+import { buildLegend, renderTable, updatePanels, updatePerf, updateNotice, renderBanner, renderEngine, renderHint } from './panels.js';
+import { showError, showHint } from './messages.js';
 import { syncPlanEditor } from './plan-editor.js';
 import { sizeCanvases, render, pointer } from './road.js';
 import { carCentre, corners } from './draw.js';
@@ -62,6 +62,7 @@ function panelsNow() {
 }
 subscribe((what) => {
   if (what === 'state') {
+    buildLegend(); // what the ellipses hold depends on the configuration
     syncControls();
     updateNotice();
     render();
@@ -76,6 +77,7 @@ subscribe((what) => {
   } else if (what === 'plan') {
     syncPlanEditor();
   } else if (what === 'perf') {
+    buildLegend(); // the weights: the measured coverage is the embedded weights'
     updatePerf();
   } else if (what === 'notice') {
     updateNotice();
@@ -85,6 +87,8 @@ subscribe((what) => {
     renderBanner();
   } else if (what === 'keepup') {
     panels(false);
+  } else if (what === 'hint') {
+    renderHint();
   }
 });
 
@@ -163,6 +167,8 @@ window.mfrbpState = Object.freeze({
   shownFrames() { return shownFrames(); },
   /** The worker (0: the primary) that made the shown prediction, and whether it was predicted ahead. */
   get lastWorker() { return state.last ? state.last.worker ?? null : null; },
+  /** The plan's risk as the panel shows it (the library's planRisk): { key, pending, current, buttons: { token: { risk | refused } } }, or null. */
+  get risk() { return copy(state.risk); },
   /** The one error banner: { title, message, op, count }, or null. */
   get banner() { return state.banner ? { title: state.banner.title, message: state.banner.message, op: state.banner.op, count: state.banner.count } : null; },
   /** True when no prediction is in flight and the last one answers the current settings. */
@@ -218,6 +224,8 @@ if (new URLSearchParams(location.search).has('test')) window.mfrbpTest = Object.
 // ---------------------------------------------------------------- start
 
 async function main() {
+  showHint();
+  renderHint();
   buildLegend();
   wireControls();
   syncControls();
@@ -226,6 +234,7 @@ async function main() {
   sizeCanvases();
   render();
   const h = parseHash();
+  fetchCoverage().then((c) => { state.coverage = c; buildLegend(); });
   state.scenes = await fetchIndex();
   fillSceneMenu();
   if (!state.scenes.length) {

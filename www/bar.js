@@ -3,6 +3,8 @@
 
 import { el } from './dom.js';
 import { state, ranged } from './state.js';
+import { COLORS } from './paint.js';
+import { colorOf, dashOf } from './levels.js';
 
 /** The controls show the state: configuration, level, range, playback, time. */
 export function syncControls() {
@@ -22,6 +24,7 @@ export function syncControls() {
     : state.configuration === 'mfrbp'
       ? `Ego-centric: only vehicles within the ego's sensor range are predicted. Those whose neighbour grid reaches beyond it (outside the dashed region) get level 0 and CV; the rest level ${k}.`
       : `As L${k}-MFRBP, and the ego's plan (below: its recorded future, a maneuver, or dragged on the road) is its level-0 prediction: the others are conditioned on it.`;
+  syncLevelToggles();
   el.speed.value = String(state.speed);
   el.play.dataset.playing = String(state.playing);
   el.play.setAttribute('aria-label', state.playing ? 'Pause' : 'Play');
@@ -54,4 +57,19 @@ export function renderKeepup() {
   el.keepup.textContent = all
     ? `${head}every frame predicted in time (the last ${k.frames}) · ${k.workers} workers`
     : `${head}skipping frames: ${pct(k.onTime)} predicted in time${late} · lag ${k.lagS.toFixed(1)} s · ${k.workers} workers`;
+}
+
+/** One toggle per level below the top (the levels the Levels option draws), in its colour and dash. */
+function syncLevelToggles() {
+  const k = state.maxLevel;
+  const want = Array.from({ length: k }, (_, l) => l).join(',');
+  el.levelToggles.hidden = state.opts.levels === 'off';
+  if (el.levelToggles.dataset.levels !== want) {
+    el.levelToggles.dataset.levels = want;
+    el.levelToggles.innerHTML = Array.from({ length: k }, (_, l) => {
+      const color = l === 0 ? COLORS.CSP : colorOf({ policy: 'FC-CSP', level: l });
+      return `<label class="level-toggle" title="Draw level ${l}'s path and its 5 s point"><input type="checkbox" data-level="${l}" checked><svg viewBox="0 0 20 10" aria-hidden="true"><line x1="1" y1="5" x2="19" y2="5" stroke="${color}" stroke-width="2.6" stroke-dasharray="${dashOf(l).join(' ')}"/></svg>L${l}</label>`;
+    }).join('') + `<span class="sub">L${k}: top</span>`;
+  }
+  for (const c of el.levelToggles.querySelectorAll('input[data-level]')) c.checked = !state.opts.hiddenLevels.includes(Number(c.dataset.level));
 }

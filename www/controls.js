@@ -6,7 +6,7 @@ import { el } from './dom.js';
 import { state, view, CONFIGS, RANGE_MIN, RANGE_MAX, clamp, hashOf, parseHash } from './state.js';
 import { onStateChanged, setFrame, setEgo, setConfiguration, setRange, setMaxLevel, pause, togglePlay, changeSpeed } from './actions.js';
 import { syncControls } from './bar.js';
-import { toast } from './messages.js';
+import { toast, dismissHint } from './messages.js';
 import { loadScene, openFile, applyHash } from './replays.js';
 import { renderTable } from './panels.js';
 import { download } from './exports.js';
@@ -71,7 +71,14 @@ function wireViewOptions() {
   el.showPaths.addEventListener('change', () => { state.opts.showPaths = el.showPaths.checked; render(); });
   el.uncertainty.addEventListener('change', () => { state.opts.uncertainty = el.uncertainty.value; render(); });
   el.showModes.addEventListener('change', () => { state.opts.showModes = el.showModes.checked; onStateChanged(); });
-  el.levels.addEventListener('change', () => { state.opts.levels = el.levels.value; render(); });
+  el.levels.addEventListener('change', () => { state.opts.levels = el.levels.value; syncControls(); render(); });
+  el.levelToggles.addEventListener('change', (e) => {
+    const box = e.target.closest('input[data-level]');
+    if (!box) return;
+    const l = Number(box.dataset.level);
+    state.opts.hiddenLevels = box.checked ? state.opts.hiddenLevels.filter((x) => x !== l) : [...state.opts.hiddenLevels, l];
+    render();
+  });
   el.latScale.addEventListener('change', () => {
     view.lat = Number(el.latScale.value);
     view.ppm = defaultPpm();
@@ -163,6 +170,7 @@ function wireKeyboard() {
  */
 function zoomTo(ppm, x, y, wy, wx) {
   view.ppm = clamp(ppm, 1, 80);
+  view.userZoomed = true; // the view no longer zooms itself to fit the plan (road.js)
   if (!state.follow) {
     view.cy = wy - (x - view.w / 2) / view.ppm;
     view.cx = wx - (y - view.h / 2) / (view.ppm * view.lat);
@@ -264,6 +272,7 @@ function wireRoadView() {
       return;
     }
     setEgo(car.id);
+    dismissHint(); // the first-visit line said just that
   });
   canvas.addEventListener('pointerleave', () => {
     if (drag && (drag.moved || drag.plan)) return;

@@ -301,6 +301,13 @@ function drawGutter(ctx, view, index, cars, egoId, focus) {
   }
 }
 
+/** The scale bar's box (drawScale), which labels keep clear of. */
+export function scaleBox(view) {
+  const px = nice(110 / view.ppm) * view.ppm;
+  const x0 = view.w - px - 16, y0 = view.h - 12;
+  return { x: x0 - 8, y: y0 - 22, w: px + 16, h: 28 };
+}
+
 function drawScale(ctx, view) {
   const m = nice(110 / view.ppm);
   const px = m * view.ppm;
@@ -346,14 +353,14 @@ export function drawRoadView(ctx, view, m) {
     for (const car of m.cars) if (car !== focus && car.status === 'pred') drawTruth(ctx, view, car, false);
   }
   const levelPaths = []; // { id, level, policy } of each level path drawn below an agent's top level
-  const noteLevels = (car) => { for (const lv of car.pred.levels || []) if (lv.level < car.pred.level) levelPaths.push({ id: car.id, level: lv.level, policy: lv.policy }); };
+  const noteLevels = (car) => { for (const lv of car.pred.levels || []) if (lv.level < car.pred.level && !m.opts.hiddenLevels.includes(lv.level)) levelPaths.push({ id: car.id, level: lv.level, policy: lv.policy }); };
   ctx.save();
   if (m.stale) ctx.globalAlpha = 0.55;
   for (const car of m.cars) {
     if (!car.pred || car === focus) continue;
     drawPrediction(ctx, view, car, car.pred, m.opts, false);
     // The lower levels over the top one: where they run close, both still show.
-    if (m.opts.levels === 'all') { drawLevels(ctx, view, car, car.pred, false); noteLevels(car); }
+    if (m.opts.levels === 'all') { drawLevels(ctx, view, car, car.pred, false, m.opts); noteLevels(car); }
   }
   ctx.restore();
   const ghosts = m.changes && !m.stale ? drawChanges(ctx, view, m.cars, m.changes) : [];
@@ -364,7 +371,7 @@ export function drawRoadView(ctx, view, m) {
     if (m.stale) ctx.globalAlpha = 0.55;
     if (m.opts.showModes) modeEnds = drawModes(ctx, view, focus, focus.pred);
     drawPrediction(ctx, view, focus, focus.pred, m.opts, true);
-    if (m.opts.levels !== 'off') { levelTags = drawLevels(ctx, view, focus, focus.pred, true); noteLevels(focus); }
+    if (m.opts.levels !== 'off') { levelTags = drawLevels(ctx, view, focus, focus.pred, true, m.opts); noteLevels(focus); }
     ctx.restore();
   }
   let plan = { handles: null, extension: null };
@@ -391,7 +398,14 @@ export function drawRoadView(ctx, view, m) {
   const movedTags = m.changes && !m.stale ? markMoved(ctx, view, m.cars, m.changes, m.egoId) : [];
   // A single level (the ego's plan, a peripheral CV) needs no tag.
   const tags = levelTags.length > 1 ? levelTags : [];
-  const labels = drawEndLabels(ctx, view, [...overlaps.labels, ...modeLabelItems(modeEnds), ...tags, ...movedTags], GUTTER);
+  // Clear of the vehicles on screen and of the scale bar (bottom right).
+  const avoid = m.cars.map((car) => {
+    const pts = corners(car.x, car.y, car.heading, car.len, car.wid).map(([x, y]) => [view.sx(y), view.sy(x)]);
+    const xs = pts.map((q) => q[0]), ys = pts.map((q) => q[1]);
+    return { x: Math.min(...xs), y: Math.min(...ys), w: Math.max(...xs) - Math.min(...xs), h: Math.max(...ys) - Math.min(...ys) };
+  }).filter((b) => b.x + b.w > 0 && b.x < view.w && b.y + b.h > 0 && b.y < view.h);
+  avoid.push(scaleBox(view));
+  const labels = drawEndLabels(ctx, view, [...overlaps.labels, ...modeLabelItems(modeEnds), ...tags, ...movedTags], GUTTER, avoid);
   drawGutter(ctx, view, m.index, m.cars, m.egoId, focus);
   drawScale(ctx, view);
   return {

@@ -91,7 +91,7 @@ export function drawPrediction(ctx, view, car, p, opts, strong) {
 
 /**
  * The 6 maneuver modes' mean paths of the focused agent (white, dashed, bolder when likelier).
- * Returns where their probability labels go (modes of 5 % or more): see drawModeLabels.
+ * Returns where their labels go (all 6, the likeliest first): see modeLabelItems.
  */
 export function drawModes(ctx, view, car, p) {
   if (!p.modes) return [];
@@ -102,26 +102,33 @@ export function drawModes(ctx, view, car, p) {
     drawPath(ctx, view, start, md.mean, 'rgba(15, 18, 22, 0.45)', 3 + 2 * md.probability);
     drawPath(ctx, view, start, md.mean, `rgba(255, 255, 255, ${a})`, 1.4 + 2 * md.probability, [5, 4]);
     const end = md.mean[md.mean.length - 1];
-    if (end && md.probability >= 0.05) ends.push({ p: md.probability, px: view.sx(end[1]), py: view.sy(end[0]) });
+    if (end) ends.push({ p: md.probability, lat: md.lat, lon: md.lon, px: view.sx(end[1]), py: view.sy(end[0]) });
   }
   return ends.sort((a, b) => b.p - a.p);
 }
 
-/** drawModes' ends as labels for drawEndLabels: their probabilities. */
+const MODE_LAT = ['keep', 'left', 'right'];
+
+/** drawModes' ends as labels for drawEndLabels: every mode, named, with its probability ("left · brake 3%"). */
 export function modeLabelItems(ends) {
-  return ends.map(({ p, px, py }) => ({ kind: 'mode', px, py, text: `${(p * 100).toFixed(0)}%`, bg: 'rgba(20, 25, 31, 0.88)', fg: '#fff' }));
+  const pct = (p) => (p < 0.005 ? '<1%' : `${(p * 100).toFixed(0)}%`);
+  return ends.map(({ p, lat, lon, px, py }) => ({
+    kind: 'mode', px, py, text: `${MODE_LAT[lat] ?? lat}${lon ? ' · brake' : ''} ${pct(p)}`,
+    bg: p >= 0.05 ? 'rgba(20, 25, 31, 0.88)' : 'rgba(20, 25, 31, 0.6)', fg: '#fff',
+  }));
 }
 
 /**
  * Labels at paths' ends ({ kind, px, py, text, bg, fg }, the most important first: the modes'
  * probabilities, the level tags), right of the end where they do not collide, else moved up
- * or down (with a leader line), all inside the view right of `left`. Returns the labels
+ * or down (with a leader line), all inside the view right of `left`, clear of the boxes of
+ * `avoid` (vehicles, the scale bar) where there is room. Returns the labels
  * drawn: { kind, x, y, w, h, text }.
  */
-export function drawEndLabels(ctx, view, ends, left) {
+export function drawEndLabels(ctx, view, ends, left, avoid = []) {
   const texts = ends.map((e) => e.text);
   const boxes = ends.map(({ px, py }, k) => labelBox(ctx, px + 6, py, texts[k], 'left'));
-  const placed = placeBoxes(boxes, { x: left + 2, y: 2, w: view.w - left - 4, h: view.h - 4 });
+  const placed = placeBoxes(boxes, { x: left + 2, y: 2, w: view.w - left - 4, h: view.h - 4 }, avoid);
   return placed.map((b, k) => {
     const { px, py, bg, fg, kind } = ends[k];
     if (b.x !== boxes[k].x || b.y !== boxes[k].y) {

@@ -47,12 +47,16 @@ export function levelLegend() {
  * The mean paths of every level below the top of `car`'s prediction (`p.levels`, from the
  * library with allLevels), each in its level's colour and dash, and where their tags go:
  * labels for drawEndLabels (forecast.js) at each level's 5 s point, the top level's too.
+ * The strong (focused) vehicle's 5 s points are marked, one shape per level. The levels in
+ * `opts.hiddenLevels` (the level toggles) are left out, but for the top one.
  */
-export function drawLevels(ctx, view, car, p, strong) {
+export function drawLevels(ctx, view, car, p, strong, opts = null) {
   if (!p.levels || !p.levels.length) return [];
   const start = car.predStart || [car.x, car.y];
   const tags = [];
+  const hidden = opts && opts.hiddenLevels ? opts.hiddenLevels : [];
   for (const lv of p.levels) {
+    if (lv.level < p.level && hidden.includes(lv.level)) continue;
     const color = colorOf(lv);
     if (lv.level < p.level) {
       // Drawn over the top level's path: a dashed casing, so that the gaps show the path beneath.
@@ -60,6 +64,7 @@ export function drawLevels(ctx, view, car, p, strong) {
       drawPath(ctx, view, start, lv.mean, strong ? withAlpha(color, 1, 0.15) : withAlpha(color, 0.8), strong ? 2.6 : 1.2, dashOf(lv.level));
     }
     const end = lv.mean[lv.mean.length - 1];
+    if (end && strong) endMark(ctx, view.sx(end[1]), view.sy(end[0]), lv.level, color);
     if (end) tags.push({ kind: 'level', level: lv.level, policy: lv.policy, px: view.sx(end[1]), py: view.sy(end[0]), text: `L${lv.level} ${lv.policy}`, bg: color, fg: inkOn(color) });
   }
   return tags;
@@ -79,4 +84,20 @@ export function levelShift(predictions, k, minM = 0.01) {
     if (p.shiftM > max) { max = p.shiftM; id = p.id; }
   }
   return { k, n: top.length, moved, max, id };
+}
+
+/** A level's 5 s point: level 0 a square, 1 a circle, 2 a diamond, 3 and above a triangle, in its colour with a dark rim. */
+export function endMark(ctx, x, y, level, color) {
+  const r = 4.5;
+  ctx.beginPath();
+  if (level === 0) ctx.rect(x - r, y - r, 2 * r, 2 * r);
+  else if (level === 1) ctx.arc(x, y, r, 0, 2 * Math.PI);
+  else if (level === 2) { ctx.moveTo(x, y - r - 1); ctx.lineTo(x + r + 1, y); ctx.lineTo(x, y + r + 1); ctx.lineTo(x - r - 1, y); ctx.closePath(); }
+  else { ctx.moveTo(x, y - r - 1); ctx.lineTo(x + r + 1, y + r); ctx.lineTo(x - r - 1, y + r); ctx.closePath(); }
+  ctx.fillStyle = color;
+  ctx.fill();
+  ctx.lineWidth = 1.5;
+  ctx.strokeStyle = 'rgba(15, 18, 22, 0.9)';
+  ctx.setLineDash([]);
+  ctx.stroke();
 }

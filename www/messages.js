@@ -52,3 +52,20 @@ export function engineIdle() {
   const ms = state.load ? ` · loaded in ${Math.round(state.load.compileMs + state.load.modelMs)} ms` : '';
   setEngine('ready', `Model ready${ms}`);
 }
+
+const HINT_KEY = 'mfrbp.hint.dismissed';
+
+/** The first-visit line over the road, until dismissed (or a vehicle is clicked): remembered in the browser. */
+export function showHint() {
+  let seen = false;
+  try { seen = localStorage.getItem(HINT_KEY) === '1'; } catch { /* storage off: shown every visit */ }
+  state.hint = seen ? null : 'Click a vehicle to make it the ego; edit its plan under Planning-aware.';
+  emit('hint');
+}
+
+export function dismissHint() {
+  if (!state.hint) return;
+  state.hint = null;
+  try { localStorage.setItem(HINT_KEY, '1'); } catch { /* not remembered */ }
+  emit('hint');
+}

@@ -102,19 +102,27 @@ export function overlaps(a, b, gap = 0) {
 
 /**
  * Places boxes ({ x, y, w, h }, the most important first) inside `bounds` so that none
- * overlaps another: each is kept inside, then moved up or down by whole label heights to the
- * nearest free place. Returns the placed boxes (same order, new objects).
+ * overlaps another, nor (where there is room) a box of `avoid`: each is kept inside, then
+ * moved up or down by whole label heights to the nearest free place. Returns the placed
+ * boxes (same order, new objects).
  */
-export function placeBoxes(boxes, bounds) {
+export function placeBoxes(boxes, bounds, avoid = []) {
   const placed = [];
+  const steps = Math.min(80, 2 * (boxes.length + avoid.length) + 2);
+  const free = (c, all) => !placed.some((p) => overlaps(p, c, 1)) && (!all || !avoid.some((p) => overlaps(p, c, 1)));
   for (const b of boxes) {
     const x = Math.min(Math.max(b.x, bounds.x), bounds.x + bounds.w - b.w);
     const clampY = (y) => Math.min(Math.max(y, bounds.y), bounds.y + bounds.h - b.h);
     let best = null;
-    for (let k = 0; k <= 2 * boxes.length + 2 && !best; k++) {
-      const step = (k % 2 ? 1 : -1) * Math.ceil(k / 2) * (b.h + 2);
-      const c = { ...b, x, y: clampY(b.y + step) };
-      if (!placed.some((p) => overlaps(p, c, 1))) best = c;
+    // Clear of the other labels and of what they must not cover (`avoid`: vehicles, the
+    // scale bar), else at least of the other labels.
+    for (const all of [true, false]) {
+      for (let k = 0; k <= steps && !best; k++) {
+        const step = (k % 2 ? 1 : -1) * Math.ceil(k / 2) * (b.h + 2);
+        const c = { ...b, x, y: clampY(b.y + step) };
+        if (free(c, all)) best = c;
+      }
+      if (best) break;
     }
     placed.push(best || { ...b, x, y: clampY(b.y) });
   }

@@ -5,7 +5,7 @@
 
 import { el, esc, fmt } from './dom.js';
 import { state, shownPrediction } from './state.js';
-import { dismissBanner } from './messages.js';
+import { dismissBanner, dismissHint } from './messages.js';
 import { shownCars, refreshCars } from './cars.js';
 import { COLORS } from './paint.js';
 import { speedOf, GRID_REACH_M, GRID_HALF_WIDTH_M } from './scene.js';
@@ -54,6 +54,14 @@ export function renderBanner() {
   el.errors.append(node);
 }
 
+/** The first-visit line (messages.js), with its dismiss button. */
+export function renderHint() {
+  el.hint.hidden = !state.hint;
+  if (!state.hint) return;
+  el.hint.innerHTML = `<span>${esc(state.hint)}</span><button type="button" aria-label="Dismiss the hint">×</button>`;
+  el.hint.querySelector('button').addEventListener('click', dismissHint);
+}
+
 export function renderEngine() {
   el.engine.dataset.state = state.engine.kind;
   el.engineText.textContent = state.engine.text;
@@ -94,7 +102,7 @@ export function renderFocus() {
   const role = car.role ? `<dt>Role</dt><dd data-role="${esc(car.role)}">${esc(ROLE_TEXT[car.role] || car.role)}</dd>` : '';
   // How far each level's 5 s point moved from the level below (the library's shiftM).
   const lv = car.pred && car.pred.levels && car.pred.levels.length > 1 ? car.pred.levels.filter((l) => l.level > 0) : null;
-  const shifts = lv ? `<dt title="How far each level's 5 s point moved from the level below">Level shift</dt><dd data-shifts>${lv.map((l) => `L${l.level} ${fmt(l.shiftM, 2)} m`).join(' · ')}</dd>` : '';
+  const shifts = lv ? `<dt title="How far each level's 5 s point moved from the level below">Level shift</dt><dd data-shifts>${lv.map((l) => `L${l.level} ${fmt(l.shiftM, 2)} m`).join(' · ')}${shiftChart(lv)}</dd>` : '';
   // The reactive step: whom it answered (per level where the library gives each level) and the predicted overlaps.
   const answered = car.pred ? (lv || [car.pred]).filter((l) => l.reaction) : [];
   const answers = answered.length ? `<dt title="The reactive step: the vehicle ahead this prediction answered (car following), from when, how hard it brakes, how far back its 5 s point is from the learned one">Answers</dt><dd data-answers>${answered.map((l) => `${lv ? `L${l.level} ` : ''}${esc(reactionText(l.reaction, state.ego))}`).join('<br>')}</dd>` : '';
@@ -128,6 +136,23 @@ export function renderFocus() {
     html += `<p class="note">Displacement error at 1–5 s: ${errs.map((e) => fmt(e, 2)).join(' · ')} m</p>`;
   }
   el.focusBody.innerHTML = html;
+}
+
+/**
+ * Each level's shift at 5 s (the library's shiftM) as bars, magnified to the largest (at
+ * least 10 cm full scale), so that a shift of 0.1 m, a hair on the road, reads here.
+ */
+function shiftChart(levels) {
+  const max = Math.max(0.1, ...levels.map((l) => l.shiftM || 0));
+  const rowH = 14, w = 150;
+  const rows = levels.map((l, k) => {
+    const v = l.shiftM || 0;
+    const bw = Math.max(v > 0 ? 1.5 : 0, (v / max) * w);
+    const c = colorOf(l);
+    const text = v < 1 ? `${fmt(v * 100, 0)} cm` : `${fmt(v, 2)} m`;
+    return `<text x="0" y="${k * rowH + 10}">L${l.level}</text><rect x="22" y="${k * rowH + 2}" width="${bw.toFixed(1)}" height="9" fill="${c}" stroke="rgba(15,18,22,.7)" stroke-width=".8"/><text x="${(26 + bw).toFixed(1)}" y="${k * rowH + 10}">${text}</text>`;
+  }).join('');
+  return `<svg class="shift-chart" data-max="${max}" viewBox="0 0 ${w + 80} ${levels.length * rowH + 4}" width="${w + 80}" height="${levels.length * rowH + 4}" role="img" aria-label="Shift of each level's 5 s point from the level below, full scale ${fmt(max, 2)} m">${rows}</svg>`;
 }
 
 /** The tooltip's HTML for a vehicle (cars.js) under the pointer. */
@@ -268,26 +293,63 @@ function weightsRow() {
 
 // ---------------------------------------------------------------- legend
 
+/** The evaluation's column of a configuration (coverage.json, from the model card's evaluation). */
+const COVERAGE_COLUMN = { rbp: 'L1-RBP', mfrbp: 'L1-MFRBP', planning: 'L1-MFRBP (planning)' };
+
+/** What the ellipses hold, as measured: the 2σ and 1σ coverage at 5 s on the test split of the configuration shown, or ''. */
+export function coverageText() {
+  const c = state.coverage;
+  const col = COVERAGE_COLUMN[state.configuration];
+  const at5 = c && c.horizons ? c.horizons.find((h) => h.horizonS === 5) : null;
+  const v = at5 ? at5.columns[col] : null;
+  if (!v) return '';
+  const pct = (x) => `${Math.round(x * 100)} %`;
+  const which = state.weights.kind === 'embedded' ? '' : ', with the embedded weights';
+  return `2σ: holds the truth ${pct(v['2σ'])} of the time at 5 s on the ${c.split} split (1σ: ${pct(v['1σ'])}; ${col}${which})`;
+}
+
+let legendKey = null;
+
+/** The legend, grouped (vehicles, paths and levels, uncertainty and range, answers and changes), each group collapsible. */
 export function buildLegend() {
+  const key = `${state.configuration}|${state.weights.kind}|${!!state.coverage}`;
+  if (key === legendKey) return;
+  const open = new Map([...el.legend.querySelectorAll('details[data-group]')].map((d) => [d.dataset.group, d.open]));
+  legendKey = key;
   const sw = (color, label, style = '') => `<span class="item"><span class="sw" style="background:${color};${style}"></span>${label}</span>`;
-  el.legend.innerHTML = [
-    sw(COLORS.CV, 'CV (level 0, periphery)'),
-    sw(COLORS.CSP, 'CSP'),
-    sw(COLORS['FC-CSP'], 'FC-CSP level 1'),
-    sw(colorOf({ policy: 'FC-CSP', level: 2 }), 'level 2'),
-    sw(colorOf({ policy: 'FC-CSP', level: 3 }), 'level ≥ 3'),
-    sw(COLORS.plan, "ego's plan"),
-    sw('transparent', 'ego', `border:2.5px solid ${COLORS.ego}`),
-    sw(COLORS.none, 'no prediction (history < 3 s)'),
-    sw(COLORS.pending, 'awaiting its prediction'),
-    sw('#5b636c', 'out of sensor range', 'border:1.5px dashed #ccd3da'),
-    `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="25" y2="7" stroke="${COLORS.truth}" stroke-width="2" stroke-dasharray="4 3"/></svg>ground truth</span>`,
-    ...levelLegend(),
-    `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="13" y2="7" stroke="${COLORS.plan}" stroke-width="2.4"/><line x1="13" y1="7" x2="25" y2="7" stroke="${COLORS.plan}" stroke-width="2" stroke-dasharray="4 3"/></svg>plan past its record (extended)</span>`,
-    `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="10" x2="25" y2="10" stroke="#777" stroke-width="1.5" stroke-dasharray="3 3"/><path d="M4 5 L22 5 M17 2 L22 5 L17 8" fill="none" stroke="#40474f" stroke-width="1.5"/></svg>before the last change, and where it moved</span>`,
-    `<span class="item"><svg viewBox="0 0 26 14"><path d="M2 11 Q13 1 23 10 M18.5 9.5 L23 10 L21.5 5.5" fill="none" stroke="#40474f" stroke-width="1.5"/></svg>answers (brakes for) the vehicle ahead</span>`,
-    `<span class="item"><svg viewBox="0 0 26 14"><rect x="1.5" y="3" width="10" height="8" fill="rgba(227,36,43,.28)" stroke="${OVERLAP_COLOR}" stroke-width="1.6"/><rect x="9" y="4" width="15" height="8" fill="rgba(227,36,43,.28)" stroke="${OVERLAP_COLOR}" stroke-width="1.6"/></svg>predicted overlap (footprints where they meet)</span>`,
-    `<span class="item"><svg viewBox="0 0 26 14"><ellipse cx="13" cy="7" rx="11" ry="5.5" fill="none" stroke="#56B4E9" stroke-dasharray="2 2"/><ellipse cx="13" cy="7" rx="6" ry="3" fill="rgba(86,180,233,.35)" stroke="#56B4E9"/></svg>1σ / 2σ at 1…5 s</span>`,
-    `<span class="item"><svg viewBox="0 0 26 14"><circle cx="13" cy="7" r="6" fill="none" stroke="#40474f" stroke-width="1.3"/><circle cx="13" cy="7" r="3" fill="none" stroke="#40474f" stroke-dasharray="2 1.5"/></svg>sensor range / full-fidelity region</span>`,
-  ].join('');
+  const cover = coverageText();
+  const groups = [
+    ['vehicles', 'Vehicles', [
+      sw(COLORS.CV, 'CV (level 0, periphery)'),
+      sw(COLORS.CSP, 'CSP'),
+      sw(COLORS['FC-CSP'], 'FC-CSP level 1'),
+      sw(colorOf({ policy: 'FC-CSP', level: 2 }), 'level 2'),
+      sw(colorOf({ policy: 'FC-CSP', level: 3 }), 'level ≥ 3'),
+      sw(COLORS.plan, "ego's plan"),
+      sw('transparent', 'ego', `border:2.5px solid ${COLORS.ego}`),
+      sw(COLORS.none, 'no prediction (history < 3 s)'),
+      sw(COLORS.pending, 'awaiting its prediction'),
+      sw('#5b636c', 'out of sensor range', 'border:1.5px dashed #ccd3da'),
+    ]],
+    ['paths', 'Paths and levels', [
+      `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="25" y2="7" stroke="${COLORS.truth}" stroke-width="2" stroke-dasharray="4 3"/></svg>ground truth</span>`,
+      ...levelLegend(),
+      `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="7" x2="13" y2="7" stroke="${COLORS.plan}" stroke-width="2.4"/><line x1="13" y1="7" x2="25" y2="7" stroke="${COLORS.plan}" stroke-width="2" stroke-dasharray="4 3"/></svg>plan past its record (extended)</span>`,
+    ]],
+    ['uncertainty', 'Uncertainty and range', [
+      `<span class="item" data-coverage="${cover ? 'measured' : 'none'}"><svg viewBox="0 0 26 14"><ellipse cx="13" cy="7" rx="11" ry="5.5" fill="none" stroke="#56B4E9" stroke-dasharray="2 2"/><ellipse cx="13" cy="7" rx="6" ry="3" fill="rgba(86,180,233,.35)" stroke="#56B4E9"/></svg>1σ / 2σ ellipses at 1…5 s${cover ? `<span class="coverage">${esc(cover)}</span>` : ''}</span>`,
+      `<span class="item"><svg viewBox="0 0 26 14"><circle cx="13" cy="7" r="6" fill="none" stroke="#40474f" stroke-width="1.3"/><circle cx="13" cy="7" r="3" fill="none" stroke="#40474f" stroke-dasharray="2 1.5"/></svg>sensor range / full-fidelity region</span>`,
+    ]],
+    ['answers', 'Answers and changes', [
+      `<span class="item"><svg viewBox="0 0 26 14"><path d="M2 11 Q13 1 23 10 M18.5 9.5 L23 10 L21.5 5.5" fill="none" stroke="#40474f" stroke-width="1.5"/></svg>answers (brakes for) the vehicle ahead</span>`,
+      `<span class="item"><svg viewBox="0 0 26 14"><rect x="1.5" y="3" width="10" height="8" fill="rgba(227,36,43,.28)" stroke="${OVERLAP_COLOR}" stroke-width="1.6"/><rect x="9" y="4" width="15" height="8" fill="rgba(227,36,43,.28)" stroke="${OVERLAP_COLOR}" stroke-width="1.6"/></svg>predicted overlap (footprints where they meet)</span>`,
+      `<span class="item"><svg viewBox="0 0 26 14"><line x1="1" y1="10" x2="25" y2="10" stroke="#777" stroke-width="1.5" stroke-dasharray="3 3"/><path d="M4 5 L22 5 M17 2 L22 5 L17 8" fill="none" stroke="#40474f" stroke-width="1.5"/></svg>before the last change, and where it moved</span>`,
+    ]],
+  ];
+  // Open at first: the vehicles and the uncertainty (what the ellipses hold); on a phone, none.
+  const phone = matchMedia('(max-width: 720px)').matches;
+  el.legend.innerHTML = groups.map(([id, name, items]) => {
+    const isOpen = open.has(id) ? open.get(id) : !phone && (id === 'vehicles' || id === 'uncertainty');
+    return `<details class="legend-group" data-group="${id}"${isOpen ? ' open' : ''}><summary>${name} <span class="n">${items.length}</span></summary><div class="items">${items.join('')}</div></details>`;
+  }).join('');
 }

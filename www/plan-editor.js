@@ -4,11 +4,11 @@
 // once (the worker's plan session recomputes only what the plan reaches); a plan the
 // library refuses is named in the editor's message and the plan goes back to the last one.
 
-import { el, esc } from './dom.js';
+import { el, esc, fmt } from './dom.js';
 import { state, view, clamp, shownPrediction } from './state.js';
 import { setPlan } from './actions.js';
 import { captureBase, holdBase } from './changes.js';
-import { MID_INDEX, PLAN_PARAMS, planOfKind, withParam, dragPlan, planText } from './plan.js';
+import { MID_INDEX, PLAN_PARAMS, MANEUVER_BUTTONS, buttonPlan, withParam, dragPlan, planText, planToken } from './plan.js';
 import { pointer, render } from './road.js';
 import { toast } from './messages.js';
 
@@ -21,9 +21,7 @@ export function wirePlanEditor() {
     const same = state.plan.kind === kind && (kind !== 'laneChange' || state.plan.direction === b.dataset.direction);
     if (same) return;
     captureBase();
-    const next = planOfKind(kind, b.dataset.direction);
-    const keep = PLAN_PARAMS[kind] && state.plan.kind === kind ? withParam(next, state.plan[PLAN_PARAMS[kind].name]) : next;
-    setPlan(keep);
+    setPlan(buttonPlan(kind, b.dataset.direction, state.plan));
   });
   let sliding = false;
   el.planValue.addEventListener('input', () => {
@@ -124,9 +122,48 @@ export function syncPlanEditor() {
   const note = ego && ego.policy === 'plan' ? ego.planNote : null;
   el.planNote.hidden = !note;
   el.planNote.textContent = note ? note.replace(/m\/s\^2/g, 'm/s²') : '';
+  renderRisk();
   const r = state.refusal;
   el.planMsg.dataset.kind = r ? 'refused' : 'hint';
   el.planMsg.innerHTML = r
     ? `<strong>Refused (${esc(planText(r.plan))}):</strong> ${esc(r.message)}`
     : `Plan: ${esc(planText(plan))}. Drag the round handle at the end of the ego's plan (or the small one at 2.6 s) to draw it by hand.`;
+}
+
+const BUTTON_NAMES = { recorded: 'Recorded', keepLane: 'Keep lane', 'laneChange:left': '← Change left', 'laneChange:right': 'Change right →', brake: 'Brake', speedUp: 'Speed up' };
+
+/** One plan's risk in words: the smallest gap, the time to collision, the first overlap. */
+function riskCells(r) {
+  if (!r) return '<td colspan="3" class="muted">–</td>';
+  const who = (id) => (id === state.ego ? `ego ${id}` : `${id}`);
+  const gap = r.minGapM === null ? '<td data-gap="none">no one in its lane</td>' : `<td data-gap="${r.minGapM}">${fmt(r.minGapM, 1)} m <span class="sub">to ${who(r.minGapWith)} at ${fmt(r.minGapTS, 1)} s</span></td>`;
+  const ttc = r.ttcS === null ? '<td data-ttc="none">never closing</td>' : `<td data-ttc="${r.ttcS}"${r.ttcS < 2 ? ' class="warn"' : ''}>${fmt(r.ttcS, 1)} s <span class="sub">${who(r.ttcWith)} at ${fmt(r.ttcTS, 1)} s</span></td>`;
+  const ov = r.overlaps.length ? `<td class="overlap" data-overlaps="${r.overlaps.length}">${r.overlaps.map((o) => `${who(o.with)} at ${fmt(o.tS, 1)} s`).join(', ')}</td>` : '<td data-overlaps="0">none</td>';
+  return gap + ttc + ov;
+}
+
+/** The risk panel beside the buttons: for the shown plan and each maneuver button, the library's planRisk against the others' answers. */
+function renderRisk() {
+  const last = shownPrediction();
+  const rk = state.risk;
+  // The figures of this scene, frame and ego; dimmed while those of the shown plan are being computed.
+  const on = state.configuration === 'planning' && !state.playing && last && !last.notice && rk && rk.setting === last.setting && (rk.current || rk.error);
+  el.planRisk.hidden = !on;
+  if (!on) return;
+  el.planRisk.dataset.key = rk.key;
+  if (rk.pending || rk.key !== last.key) { el.planRisk.dataset.state = 'pending'; return; } // the last figures stay until the new ones come
+  el.planRisk.dataset.state = rk.error ? 'error' : 'ready';
+  if (rk.error) { el.planRisk.innerHTML = `<p class="muted">Risk not computed: ${esc(rk.error)}</p>`; return; }
+  const shown = planToken(state.plan);
+  const rows = [`<tr class="current" data-plan="current"><th scope="row">This plan <span class="sub">(${esc(planText(state.plan))})</span></th>${riskCells(rk.current)}</tr>`];
+  for (const b of MANEUVER_BUTTONS) {
+    const p = buttonPlan(b.kind, b.direction, state.plan);
+    const t = planToken(p);
+    const a = rk.buttons[t];
+    if (!a) continue;
+    const name = BUTTON_NAMES[b.direction ? `${b.kind}:${b.direction}` : b.kind];
+    const cells = a.refused ? `<td colspan="3" class="muted" title="${esc(a.refused)}">refused: ${esc(a.refused.split(':').slice(-1)[0].trim().slice(0, 80))}</td>` : riskCells(a.risk);
+    rows.push(`<tr data-plan="${esc(t)}"${t === shown ? ' class="is-shown"' : ''}><th scope="row">${esc(name)}${PLAN_PARAMS[p.kind] ? ` <span class="sub">${p[PLAN_PARAMS[p.kind].name]} ${PLAN_PARAMS[p.kind].unit}</span>` : ''}</th>${cells}</tr>`);
+  }
+  el.planRisk.innerHTML = `<table class="risk"><caption>Risk against the others' answers (predicted means; the library's planRisk)</caption><thead><tr><th></th><th scope="col" title="The smallest gap, bumper to bumper along the road, to a vehicle in the ego's lane corridor">smallest gap</th><th scope="col" title="The smallest time to collision: the gap over the speed at which it closes">time to collision</th><th scope="col" title="Predicted footprints that meet the ego's">overlap</th></tr></thead><tbody>${rows.join('')}</tbody></table>`;
 }

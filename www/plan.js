@@ -25,6 +25,17 @@ export function planOfKind(kind, direction = 'left') {
 }
 
 /** The plan with its maneuver's parameter set to `v` (within the library's bounds). */
+/** The plan a maneuver button asks for, given the current plan: of its kind, keeping the current parameter where the kind is the same. */
+export function buttonPlan(kind, direction, current) {
+  const next = planOfKind(kind, direction);
+  return PLAN_PARAMS[kind] && current.kind === kind ? withParam(next, current[PLAN_PARAMS[kind].name]) : next;
+}
+
+/** The maneuver buttons ({ kind, direction }) whose plans the risk panel compares. */
+export const MANEUVER_BUTTONS = Object.freeze([
+  { kind: 'recorded' }, { kind: 'keepLane' }, { kind: 'laneChange', direction: 'left' }, { kind: 'laneChange', direction: 'right' }, { kind: 'brake' }, { kind: 'speedUp' },
+]);
+
 export function withParam(plan, v) {
   const p = PLAN_PARAMS[plan.kind];
   if (!p || !Number.isFinite(v)) return plan;

@@ -21,7 +21,7 @@
 
 import { errorsOf } from './scene.js';
 import { state, ranged, currentKey, sceneSetting, scheduleHash, emit, clamp, shownPrediction } from './state.js';
-import { libraryPlan } from './plan.js';
+import { libraryPlan, buttonPlan, planToken, MANEUVER_BUTTONS } from './plan.js';
 import { showError, clearBanner, setEngine, engineIdle } from './messages.js';
 
 let reqSeq = 0;
@@ -100,6 +100,8 @@ function onMessage(slot, msg) {
     crashed(`a WebAssembly trap (${msg.message})`);
   } else if (msg.type === 'prediction' || (msg.type === 'error' && msg.op === 'predict')) {
     onPrediction(slot, msg);
+  } else if (msg.type === 'risks' || (msg.type === 'error' && msg.op === 'risk')) {
+    onRisk(slot, msg);
   } else if (msg.type === 'replays' || msg.type === 'weights' || (msg.type === 'error' && (msg.op === 'parse' || msg.op === 'weights'))) {
     const p = parses.get(msg.id);
     parses.delete(msg.id);
@@ -224,7 +226,8 @@ function resume() {
     post(slot, { type: 'weights', id, embedded: false, ...set }); // copied, kept here
   }
   const req = slot.job;
-  if (req) post(slot, { type: 'predict', id: req.id, scene: req.scene, options: req.options, session: req.session });
+  if (req && req.kind === 'risk') { slot.job = null; requestPrediction(); } // asked again (the session is gone with the old worker)
+  else if (req) post(slot, { type: 'predict', id: req.id, scene: req.scene, options: req.options, session: req.session });
 }
 
 /** `fn(message)` is called when the weights could not be given to a new worker (it runs the embedded ones). */
@@ -346,12 +349,17 @@ export function requestPrediction() {
   trackPlayback();
   const want = currentRequest();
   if (!want) return;
+  // Paused in planning, the shown plan's session must be the primary's (plan edits, the
+  // risk): a prediction a helper made ahead is asked of the primary again (the same answer).
+  const planningPaused = !state.playing && !!want.session;
+  const last = state.last;
+  if (planningPaused && want.key === state.requestedKey && last && last.key === want.key && !last.notice && last.worker !== 0 && !pending.has(want.key)) state.requestedKey = null;
   if (want.key !== state.requestedKey) {
     if (want.notice) {
       state.requestedKey = want.key;
       state.last = { key: want.key, sceneKey: state.sceneKey, frame: state.frame, predictions: [], byId: new Map(), notice: want.notice, scene: null, options: null };
       emit('prediction');
-    } else if (cache.has(want.key)) {
+    } else if (cache.has(want.key) && !planningPaused) {
       const { job, msg } = cache.get(want.key);
       cache.delete(want.key);
       show(job, msg);
@@ -361,6 +369,56 @@ export function requestPrediction() {
     }
   }
   if (state.playing) predictAhead();
+  else requestRisk();
+}
+
+/**
+ * Paused, in planning: the risk panel's figures for the shown plan and each maneuver
+ * button (the library's planRisk, asked of the primary, which holds the plan session).
+ */
+const RISK_QUIET_MS = 250;
+let riskTimer = 0, lastShownAt = 0;
+
+function requestRisk() {
+  const last = shownPrediction();
+  const slot = primary();
+  if (state.configuration !== 'planning' || !last || last.notice || !last.session || last.worker !== 0 || slot.job || !slot.ready) return;
+  if (last.key !== state.requestedKey || last.key !== currentKey() || (state.risk && state.risk.key === last.key) || state.planDrag) return;
+  // Not while the plan is being edited: the edits keep the primary's low-latency path.
+  const quiet = performance.now() - lastShownAt;
+  if (quiet < RISK_QUIET_MS) {
+    clearTimeout(riskTimer);
+    riskTimer = setTimeout(requestPrediction, RISK_QUIET_MS - quiet + 5);
+    return;
+  }
+  const ix = state.index;
+  const tr = ix.track(state.ego, last.frame);
+  if (!tr) return;
+  const at = [tr.v.x[tr.i], tr.v.y[tr.i]];
+  const alternatives = [];
+  for (const b of MANEUVER_BUTTONS) {
+    if (b.kind === 'recorded' && !ix.recordedPlan(state.ego, last.frame).length) continue;
+    const p = buttonPlan(b.kind, b.direction, state.plan);
+    alternatives.push({ token: planToken(p), plan: libraryPlan(p, at) });
+  }
+  const id = ++reqSeq;
+  slot.job = { id, kind: 'risk', key: last.key, frame: last.frame, t0: performance.now() };
+  state.risk = state.risk && state.risk.setting === last.setting ? { ...state.risk, key: last.key, pending: true } : { key: last.key, setting: last.setting, pending: true, current: null, buttons: {} };
+  post(slot, { type: 'risk', id, session: last.session, scene: last.scene, ego: state.ego, plan: last.options.plan, alternatives });
+}
+
+function onRisk(slot, msg) {
+  const job = slot.job;
+  if (!job || job.id !== msg.id) return;
+  slot.job = null;
+  if (state.risk && state.risk.key === job.key) {
+    const setting = state.risk.setting;
+    if (msg.type === 'error') state.risk = { key: job.key, setting, pending: false, error: msg.message, current: null, buttons: {} };
+    else state.risk = { key: job.key, setting, pending: false, current: msg.current, buttons: Object.fromEntries(msg.alternatives.map((a) => [a.token, a])), ms: msg.ms };
+    emit('plan');
+  }
+  if (!poolBusy()) engineIdle();
+  requestPrediction();
 }
 
 /** Playing: each free worker predicts the nearest frame ahead that its answer can reach in time. */
@@ -427,7 +485,7 @@ function updateKeepup() {
 
 function onPrediction(slot, msg) {
   const job = slot.job;
-  if (!job || job.id !== msg.id) return;
+  if (!job || job.id !== msg.id || job.kind === 'risk') return;
   slot.job = null;
   if (slot.k === 0) state.inFlight = null;
   pending.delete(job.key);
@@ -468,6 +526,7 @@ function trimCache() {
 /** Shows a job's answer: the prediction, or the library's refusal of a plan, or its error. */
 function show(job, msg) {
   const req = job;
+  lastShownAt = performance.now();
   state.requestedKey = job.key;
   if (msg.type === 'error' && req.plan && req.plan.kind !== 'recorded') {
     onRefusal(req, msg.message);
@@ -480,7 +539,7 @@ function show(job, msg) {
     if (req.plan) state.refusal = null;
     state.last = {
       key: req.key, sceneKey: req.sceneKey, frame: req.frame, scene: req.scene, options: req.options, predictions: msg.predictions, byId, ms: msg.ms, notice: null,
-      setting: req.setting, maxLevel: req.maxLevel, plan: req.plan, op: msg.op, recomputed: msg.recomputed || null, worker: job.slot, ahead: job.ahead,
+      setting: req.setting, maxLevel: req.maxLevel, plan: req.plan, op: msg.op, recomputed: msg.recomputed || null, worker: job.slot, ahead: job.ahead, session: req.session,
     };
     if (req.sceneKey === state.sceneKey && state.index) {
       state.last.errors = errorsOf(state.index, req.frame, msg.predictions);

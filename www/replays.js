@@ -12,9 +12,23 @@ import { markTimeline } from './timeline.js';
 import { onStateChanged, pause } from './actions.js';
 import { RECORDED } from './plan.js';
 
+/**
+ * A scene's name as a person reads it: where ("US-101"), when (the recording's period,
+ * "7:50–8:05", from NGSIM's file name), "simulated" where it is, and how many vehicles
+ * are on the road on average; the file's own name stays in the option's title.
+ */
+export function sceneLabel(name, location, meanVehicles, simulated) {
+  const where = String(location || '').toUpperCase() || 'NGSIM';
+  const t = /(?:^|\D)(\d{2})(\d{2})-(\d{2})(\d{2})(?:\D|$)/.exec(name || '');
+  const when = t ? `${Number(t[1])}:${t[2]}–${Number(t[3])}:${t[4]}` : null;
+  const variant = /commonroad/i.test(name) ? 'CommonRoad' : /pairs/i.test(name) ? 'pairs' : null;
+  const parts = [where, simulated ? 'simulated' : when, `${Math.round(meanVehicles)} vehicles`];
+  if (variant && !simulated) parts.push(variant);
+  return parts.filter(Boolean).join(' · ');
+}
+
 function optionLabel(e) {
-  const sim = e.simulated ? ' [simulated]' : '';
-  return `${e.name}${sim} · ${e.location} · ${e.meanVehicles} veh/frame`;
+  return sceneLabel(e.name, e.location, e.meanVehicles, e.simulated);
 }
 
 export function fillSceneMenu() {
@@ -23,7 +37,11 @@ export function fillSceneMenu() {
   if (state.scenes.length) {
     const g = document.createElement('optgroup');
     g.label = 'Exported scenes';
-    for (const e of state.scenes) g.append(new Option(optionLabel(e), `scene:${e.path}`));
+    for (const e of state.scenes) {
+      const o = new Option(optionLabel(e), `scene:${e.path}`);
+      o.title = `${e.name}: ${e.frames} frames, ${e.vehicles} vehicles in all`;
+      g.append(o);
+    }
     sel.append(g);
   }
   if (state.files.length) {
@@ -58,6 +76,16 @@ export async function fetchIndex() {
   } catch (e) {
     showError('scenes/index.json is not valid', e.message, null, 'load');
     return [];
+  }
+}
+
+/** The ellipses' measured coverage (coverage.json, made from the model card's evaluation by tests/browser/coverage.mjs), or null. */
+export async function fetchCoverage() {
+  try {
+    const res = await fetch('coverage.json');
+    return res.ok ? await res.json() : null;
+  } catch {
+    return null;
   }
 }
 
@@ -169,8 +197,7 @@ function onParsed(name, msg) {
   const keys = msg.replays.map((replay) => {
     const key = `file:${state.files.length}`;
     const mean = replay.vehicles.reduce((n, v) => n + v.x.length, 0) / Math.max(1, replay.frames);
-    const sim = replay.simulated ? ' [simulated]' : '';
-    state.files.push({ key, label: `${replay.name}${sim} · ${replay.location} · ${mean.toFixed(1)} veh/frame`, replay });
+    state.files.push({ key, label: `${sceneLabel(replay.name, replay.location, mean, replay.simulated)} · ${replay.name}`, replay });
     return key;
   });
   fillSceneMenu();

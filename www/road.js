@@ -46,6 +46,8 @@ export function resetView() {
   sizeCanvases();
   const ix = state.index;
   view.ppm = defaultPpm();
+  view.userZoomed = false;
+  fitted = null;
   if (ix) {
     view.cx = (ix.roadLeft + ix.roadRight) / 2;
     const cars = ix.present(state.frame);
@@ -68,7 +70,7 @@ function renderNow() {
   sizeCanvases();
   const cars = refreshCars();
   const egoCar = cars.find((c) => c.id === state.ego) || null;
-  if (state.follow && egoCar) view.cy = egoCar.y - egoCar.len / 2 + 0.17 * view.spanM;
+  if (state.follow && egoCar) follow(egoCar);
   const focusId = state.hover ?? state.ego;
   const m = {
     index: state.index, cars, egoCar, egoId: state.ego, rangeM: state.rangeM, ranged: ranged(),
@@ -87,6 +89,28 @@ function renderNow() {
   pointer.overview = drawOverview(octx, r.width, r.height, m, view);
   el.follow.setAttribute('aria-pressed', String(state.follow));
   if (pointer.mouse && !el.road.classList.contains('panning')) hoverAt(pointer.mouse.x, pointer.mouse.y);
+}
+
+let fitted = null; // the ego whose plan the narrow view was zoomed out to fit
+
+/**
+ * The view follows the ego: a third from the left. On a narrow screen in planning, the ego
+ * goes further left and, unless the user zoomed, the view zooms out (once per ego) so that
+ * the plan's 5 s point, its handle, starts in view.
+ */
+function follow(egoCar) {
+  const narrow = view.w < 600 && state.configuration === 'planning';
+  view.cy = egoCar.y - egoCar.len / 2 + (narrow ? 0.3 : 0.17) * view.spanM;
+  if (!narrow || view.userZoomed) return;
+  const p = egoCar.pred && egoCar.pred.policy === 'plan' ? egoCar.pred : null;
+  const end = p ? p.mean[p.mean.length - 1] : null;
+  const key = `${state.sceneKey}|${state.ego}`;
+  if (!end || fitted === key) return;
+  fitted = key;
+  const ahead = end[1] - egoCar.y;
+  const room = view.w * 0.72; // from the ego (a fifth in) to the handle, clear of the right edge
+  if (ahead * view.ppm > room) view.ppm = clamp(room / Math.max(ahead, 1), 1.5, view.ppm);
+  view.cy = egoCar.y - egoCar.len / 2 + 0.3 * view.spanM;
 }
 
 /** The car under a canvas point (CSS pixels), the nearest when several. A touch (a coarse

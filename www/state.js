@@ -38,7 +38,7 @@ export const state = {
   configuration: 'mfrbp',
   maxLevel: 1,
   plan: RECORDED, // the planning ego's plan (plan.js)
-  opts: { showTruth: true, showPaths: true, uncertainty: 'focus', showModes: false, levels: 'focus' }, // the focused vehicle's uncertainty by default: the others' on demand
+  opts: { showTruth: true, showPaths: true, uncertainty: 'focus', showModes: false, levels: 'focus', hiddenLevels: [] }, // the focused vehicle's uncertainty by default: the others' on demand
   hover: null,
   follow: true, // the view follows the ego
   workerReady: false,
@@ -66,6 +66,8 @@ export const state = {
   pool: { size: 1 }, // the worker pool (predict.js): its size
   keepup: null, // while playing: { shown, predicted, onTime, lagFrames } over the recent frames (predict.js)
   hint: null, // the first-visit line (app.js), until dismissed
+  risk: null, // the plan's risk (predict.js: the library's planRisk): { key, pending, current, buttons: { token: { risk | refused } } }
+  coverage: null, // www/coverage.json: the ellipses' measured coverage (the legend)
 };
 
 // ---------------------------------------------------------------- subscribers

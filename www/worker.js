@@ -3,6 +3,8 @@
 //   { type: 'predict', id, scene, options, session } -> { type: 'prediction', id, predictions, ms, op, recomputed, wasmBytes }
 //   { type: 'parse', id, name, bytes }               -> { type: 'replays', id, replays, ms, wasmBytes }
 //   { type: 'weights', id, embedded, config, csp, fccsp } -> { type: 'weights', id, ms, wasmBytes }
+//   { type: 'risk', id, session, scene, ego, plan, alternatives } -> { type: 'risks', id, current, alternatives, ms }
+//     (the plan's risk, planRisk, for the session's plan and each alternative plan)
 // (a weight set's config.json text and safetensors bytes, or back to the embedded weights)
 // and { type: 'error', id, op, message } when the library throws. `ms` is measured here,
 // around the library call only (no messaging, no serialisation to the page); `wasmBytes` is
@@ -16,7 +18,7 @@
 // the page (predict.js) replaces it. Opened with ?test (worker.js?test), it also takes
 // { type: 'crash', how: 'throw' | 'trap' | 'hang' }, the page tests' way to crash it.
 
-import init, { Predictor, readNgsim } from './pkg/mfrbp.js';
+import init, { Predictor, readNgsim, planRisk } from './pkg/mfrbp.js';
 
 const TEST = new URLSearchParams(self.location.search).has('test');
 
@@ -83,6 +85,8 @@ self.onmessage = async (ev) => {
     answer(msg, 'predict', () => ({ type: 'prediction', ...predict(msg) }));
   } else if (msg.type === 'weights') {
     answer(msg, 'weights', () => { useWeights(msg); return { type: 'weights' }; }); // a refused set leaves the predictor in use
+  } else if (msg.type === 'risk') {
+    answer(msg, 'risk', () => ({ type: 'risks', ...risks(msg) }));
   } else if (msg.type === 'parse') {
     // The library's message names the file and line.
     answer(msg, 'parse', () => ({ type: 'replays', name: msg.name, replays: readNgsim(new Uint8Array(msg.bytes), msg.name, { maxSeconds: 120 }) }));
@@ -116,6 +120,34 @@ function predict({ scene, options, session: key }) {
   const plans = predictor.prepare(scene, options);
   session = { key, plans };
   return { predictions: plans.predictions(), op: 'prepare', recomputed: null };
+}
+
+/**
+ * The plan's risk (the library's planRisk) for the session's current plan and for each
+ * alternative ({ token, plan }): each alternative through the session's updatePlan, the
+ * session's plan put back after. A plan the library refuses is named, not an error.
+ */
+function risks({ session: key, scene, ego, plan, alternatives }) {
+  if (!session || session.key !== key) throw new Error('risk: the plan session is not this scene\'s');
+  const slim = (agents) => agents.map((a) => ({ id: a.id, mean: a.mean }));
+  const current = planRisk(scene, slim(session.plans.predictions()), ego);
+  const out = [];
+  try {
+    for (const alt of alternatives) {
+      let agents;
+      try {
+        agents = session.plans.updatePlan(alt.plan).agents;
+      } catch (e) {
+        if (isTrap(e)) throw e;
+        out.push({ token: alt.token, refused: messageOf(e) });
+        continue;
+      }
+      out.push({ token: alt.token, risk: planRisk(scene, slim(agents), ego) });
+    }
+  } finally {
+    session.plans.updatePlan(plan); // the shown plan again (a trap propagates: the worker is broken)
+  }
+  return { current, alternatives: out };
 }
 
 /** Switches the predictor; a set the library refuses throws before anything changes. */

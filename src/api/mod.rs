@@ -11,10 +11,12 @@ use serde::{Deserialize, Serialize};
 pub mod limits;
 mod plan;
 mod predictor;
+mod risk;
 mod session;
 
 pub use plan::{Direction, LaneInput, PlanInput, PlanJson};
 pub use predictor::{Models, Predictor};
+pub use risk::{risk, RiskAgent, RiskOutput};
 pub use session::{PlanSession, PlanUpdate};
 
 use crate::error::{Error, Result};

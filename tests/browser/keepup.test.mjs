@@ -251,6 +251,177 @@ test('a range too small for any neighbour grid says why every agent is CV', asyn
   assert.equal(await page.isVisible('#range-why'), false, 'gone once some agent gets the full assignment');
 });
 
+test('levels: a toggle per level, each level\'s 5 s point marked, tags clear of each other, of the vehicles and of the scale bar', async () => {
+  await page.click('#config button[data-config="rbp"]');
+  await page.selectOption('#max-level', '3');
+  await settled();
+  await page.mouse.move(5, 5);
+  const toggles = await page.$$eval('#level-toggles input[data-level]', (xs) => xs.map((x) => Number(x.dataset.level)));
+  assert.deepEqual(toggles, [0, 1, 2], 'one toggle per level below the top');
+  await page.waitForTimeout(200);
+  const drawn = await get(() => window.mfrbpState.drawn());
+  const ego = await get(() => window.mfrbpState.ego);
+  const levelsOf = (d) => [...new Set(d.levelPaths.filter((p) => p.id === ego).map((p) => p.level))].sort();
+  assert.deepEqual(levelsOf(drawn), [0, 1, 2], 'levels 0 to 2 are drawn under the top one');
+  await shot('k07-levels-all', page, false);
+  // Tags: inside the road view, apart, clear of the scale bar and (where there is room) the vehicles.
+  const road = await page.locator('#road').boundingBox();
+  const tags = drawn.levelTags;
+  assert.ok(tags.length >= 2, `level tags drawn (${tags.length})`);
+  for (const [k, a] of tags.entries()) {
+    assert.ok(a.x >= road.x && a.y >= road.y && a.x + a.w <= road.x + road.width && a.y + a.h <= road.y + road.height, `${a.text} inside the canvas`);
+    for (const b of tags.slice(k + 1)) assert.ok(a.x + a.w <= b.x || b.x + b.w <= a.x || a.y + a.h <= b.y || b.y + b.h <= a.y, `${a.text} and ${b.text} apart`);
+  }
+  const scale = { x: road.x + road.width - 150, y: road.y + road.height - 40 };
+  assert.ok(tags.every((a) => a.y + a.h <= scale.y || a.x + a.w <= scale.x), 'no tag under the scale bar');
+  // Level 1 off: its path goes, the others stay.
+  await page.uncheck('#level-toggles input[data-level="1"]');
+  await page.waitForTimeout(200);
+  assert.deepEqual(levelsOf(await get(() => window.mfrbpState.drawn())), [0, 2], 'level 1 hidden');
+  await shot('k08-levels-1-off', page, false);
+  await page.check('#level-toggles input[data-level="1"]');
+  // The vehicle card charts each level's shift, magnified (at least 10 cm full scale).
+  assert.equal(await page.locator('#focus-body svg.shift-chart').count(), 1, 'the shift chart');
+  const rects = await page.$$eval('#focus-body svg.shift-chart rect', (rs) => rs.length);
+  assert.equal(rects, 3, 'one bar per level 1 to 3');
+  await page.selectOption('#max-level', '1');
+  await settled();
+});
+
+test('modes: all six drawn with their names and probabilities', async () => {
+  await page.click('#config button[data-config="rbp"]');
+  await page.check('#show-modes');
+  await settled();
+  await page.mouse.move(5, 5);
+  await page.waitForTimeout(200);
+  const p = await get(() => window.mfrbpState.lastPredictions.find((q) => q.id === window.mfrbpState.ego));
+  const labels = await get(() => window.mfrbpState.modeLabels());
+  if (p.modes) {
+    assert.equal(labels.length, 6, `six mode labels: ${labels.map((l) => l.text)}`);
+    for (const md of p.modes) {
+      const pct = md.probability < 0.005 ? '<1%' : `${(md.probability * 100).toFixed(0)}%`;
+      const name = `${['keep', 'left', 'right'][md.lat]}${md.lon ? ' · brake' : ''} ${pct}`;
+      assert.ok(labels.some((l) => l.text === name), `the label "${name}"`);
+    }
+  }
+  await shot('k09-modes', page, false);
+  await page.uncheck('#show-modes');
+  await settled();
+});
+
+test('readable scene names, the first-visit line and a grouped legend with the measured coverage', async () => {
+  const options = await page.$$eval('#scene option', (os) => os.map((o) => ({ text: o.textContent, title: o.title })));
+  for (const [k, e] of index.entries()) {
+    const o = options[k];
+    assert.match(o.text, new RegExp(`^${e.location.toUpperCase()} · `), `${o.text}: the location first`);
+    assert.match(o.text, new RegExp(`${Math.round(e.meanVehicles)} vehicles`));
+    if (e.simulated) assert.match(o.text, /simulated/);
+    else if (/\d{4}-\d{4}/.test(e.name)) assert.match(o.text, /\d{1,2}:\d{2}–\d{1,2}:\d{2}/, `${o.text}: the period`);
+    assert.ok(o.title.startsWith(e.name), 'the file name on hover');
+  }
+  const fresh = await open();
+  assert.match(await fresh.textContent('#hint'), /Click a vehicle to make it the ego; edit its plan under Planning-aware\./);
+  await fresh.click('#hint button');
+  assert.equal(await fresh.isVisible('#hint'), false);
+  await fresh.reload();
+  await fresh.waitForFunction(() => document.documentElement.dataset.ready === 'true');
+  assert.equal(await fresh.isVisible('#hint'), false, 'dismissed for good');
+  await fresh.close();
+  const groups = await page.$$eval('#legend details[data-group]', (ds) => ds.map((d) => d.dataset.group));
+  assert.deepEqual(groups, ['vehicles', 'paths', 'uncertainty', 'answers']);
+  // What the ellipses hold, from the evaluation (weights/eval-uncertainty-embedded-test.json), for the configuration shown.
+  const ev = JSON.parse(fs.readFileSync(path.join(ROOT, 'weights/eval-uncertainty-embedded-test.json'), 'utf8'));
+  const at5 = ev.table.find((r) => r.horizon_s === 5);
+  for (const [config, column] of [['mfrbp', 'L1-MFRBP'], ['rbp', 'L1-RBP'], ['planning', 'L1-MFRBP (planning)']]) {
+    await page.click(`#config button[data-config="${config}"]`);
+    await settled();
+    const text = await page.textContent('#legend .coverage');
+    const want = Math.round(at5.columns[column].coverage['2σ'].observed * 100);
+    assert.ok(text.startsWith(`2σ: holds the truth ${want} % of the time at 5 s on the ${ev.split} split`), `${config}: ${text}`);
+    assert.match(text, new RegExp(column.replace(/[()]/g, '\\$&')));
+  }
+  await page.click('#config button[data-config="mfrbp"]');
+  await settled();
+});
+
+test('the plan\'s risk panel: for the plan and each maneuver button, the library\'s smallest gap, time to collision and overlaps', async () => {
+  await page.click('#config button[data-config="planning"]');
+  await settled();
+  await longEgo();
+  await page.click('#plan-kinds button[data-plan="brake"]');
+  await settled();
+  await page.waitForFunction(() => { const r = window.mfrbpState.risk; return r && !r.pending && r.key && document.getElementById('plan-risk').dataset.state === 'ready'; }, null, { timeout: TIMEOUT });
+  await settled();
+  const { risk, scene, options, ego } = await get(() => ({ risk: window.mfrbpState.risk, scene: window.mfrbpState.lastScene, options: window.mfrbpState.lastOptions, ego: window.mfrbpState.ego }));
+  const near = (a, b, what) => {
+    if (a === null || b === null) return assert.equal(a, b, what);
+    assert.ok(Math.abs(a - b) < 1e-3, `${what}: ${a} vs ${b}`);
+  };
+  const same = (got, want, what) => {
+    for (const k of ['minGapM', 'minGapTS', 'ttcS', 'ttcTS']) near(got[k], want[k], `${what} ${k}`);
+    assert.equal(got.minGapWith, want.minGapWith, `${what} with`);
+    assert.equal(got.ttcWith, want.ttcWith, `${what} ttc with`);
+    assert.deepEqual(got.overlaps.map((o) => o.with), want.overlaps.map((o) => o.with), `${what} overlaps`);
+  };
+  const libRisk = (plan) => lib.planRisk(scene, predictor.predict(scene, { ...options, plan }), ego);
+  same(risk.current, libRisk(options.plan), 'the shown plan');
+  const rows = await page.$$eval('#plan-risk tbody tr[data-plan]', (rs) => rs.map((r) => r.dataset.plan));
+  assert.ok(rows.length >= 5, `a row per maneuver button and the plan (${rows})`);
+  // Each button: the plan it asks for, predicted by the library, and its risk.
+  const tr = await get(() => { const s = window.mfrbpState; return s.lastScene.agents.find((a) => a.id === s.ego).history.at(-1); });
+  let compared = 0;
+  for (const [token, a] of Object.entries(risk.buttons)) {
+    if (a.refused) continue;
+    const plan = token === 'recorded' ? { kind: 'recorded' } : token === 'keepLane' ? { kind: 'keepLane' }
+      : token.startsWith('laneChange_') ? { kind: 'laneChange', direction: token.split('_')[1], durationS: Number(token.split('_')[2]) }
+        : { kind: token.split('_')[0], accelMps2: Number(token.split('_')[1]) };
+    same(a.risk, libRisk(plan), token);
+    compared += 1;
+  }
+  assert.ok(compared >= 4, `compared ${compared} buttons`);
+  assert.ok(tr, 'the ego is in the scene');
+  // The panel's words are those figures.
+  const cur = await page.$eval('#plan-risk tr.current', (r) => ({ gap: r.querySelector('[data-gap]').dataset.gap, text: r.textContent }));
+  if (risk.current.minGapM !== null) assert.equal(Number(cur.gap), risk.current.minGapM);
+  await page.locator('#plan-editor').screenshot({ path: path.join(SHOTS, 'k10-risk-panel.png') });
+  await page.click('#plan-kinds button[data-plan="recorded"]');
+  await settled();
+  await page.click('#config button[data-config="mfrbp"]');
+  await settled();
+});
+
+test('on a phone (390 x 844): the road and Play in the first screen, the plan\'s handle in view, every touch target at least 44 px', async () => {
+  const ctx = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true, deviceScaleFactor: 2 });
+  const phone = await ctx.newPage();
+  watch(phone);
+  await phone.goto(new URL('index.html', URL_).href);
+  await phone.waitForFunction(() => document.documentElement.dataset.ready === 'true', null, { timeout: TIMEOUT });
+  await settled(phone);
+  await shot('k11-phone-first-screen', phone, false);
+  const road = await phone.locator('#road').boundingBox();
+  const play = await phone.locator('#play').boundingBox();
+  assert.ok(road.y + road.height <= 844, `the road (${road.y.toFixed(0)}–${(road.y + road.height).toFixed(0)} px) fits the first screen`);
+  assert.ok(play.y + play.height <= 844, `Play (at ${play.y.toFixed(0)} px) is in the first screen`);
+  const small = await phone.evaluate(() => {
+    const sel = 'button, select, input:not([type="checkbox"]):not([type="file"]), label:has(> input[type="checkbox"]), summary, [role="radio"], .file-button';
+    return [...document.querySelectorAll(sel)].filter((e) => e.getClientRects().length && getComputedStyle(e).visibility !== 'hidden' && !e.closest('[hidden], .visually-hidden'))
+      .map((e) => { const r = e.getBoundingClientRect(); return { what: e.id || e.textContent.trim().slice(0, 30) || e.tagName, w: Math.round(r.width), h: Math.round(r.height) }; })
+      .filter((b) => b.h < 44 || b.w < 44);
+  });
+  assert.deepEqual(small, [], 'every touch target is at least 44 × 44 px');
+  // Planning: the plan's 5 s handle starts in the road view.
+  await phone.evaluate(() => { location.hash = '#config=planning'; });
+  await phone.waitForFunction(() => window.mfrbpState.configuration === 'planning');
+  await settled(phone);
+  await phone.waitForTimeout(300);
+  const h = await get(() => window.mfrbpState.drawn().handles, phone);
+  const road2 = await phone.locator('#road').boundingBox();
+  assert.ok(h && h.end, 'the plan\'s handles are drawn');
+  assert.ok(h.end.x > road2.x && h.end.x < road2.x + road2.width && h.end.y > road2.y && h.end.y < road2.y + road2.height, `the 5 s handle (${h.end.x.toFixed(0)}, ${h.end.y.toFixed(0)}) is in the road view`);
+  await shot('k12-phone-planning-handle', phone, false);
+  await ctx.close();
+});
+
 test('no console errors or page errors', () => {
   assert.deepEqual(problems, []);
 });

@@ -929,7 +929,9 @@ test('prediction times while playing, per configuration (first scene)', async ()
     console.log(`# timing ${config}: ${JSON.stringify(timings[config])}`);
   }
   // Playing skips frames rather than queueing them: at 4x (a frame every 25 ms) L1-RBP
-  // answers fewer frames than are shown, always a later one than the last.
+  // answers fewer frames than are shown (unless the pool keeps up, and the indicator says
+  // so); the predictions shown are each of a later frame than the last, though the pool's
+  // workers answer out of order.
   await page.click('#config button[data-config="rbp"]');
   await page.fill('#timeline', String(best));
   await settled();
@@ -941,11 +943,12 @@ test('prediction times while playing, per configuration (first scene)', async ()
   await page.click('#play');
   await settled();
   const f1 = (await state()).frame;
-  const runs = (await page.evaluate(() => window.mfrbpState.predictTimes.rbp)).slice(n0);
-  const frames = runs.map((t) => t.frame);
+  const frames = await page.evaluate(() => window.mfrbpState.shownFrames());
+  const keepup = await page.evaluate(() => window.mfrbpState.keepup);
   assert.ok(f1 - f0 >= 30, `4x advanced the replay (${f1 - f0} frames)`);
-  assert.ok(runs.length < f1 - f0, `frames were skipped: ${runs.length} predictions for ${f1 - f0} frames`);
-  assert.ok(frames.every((f, k) => k === 0 || f > frames[k - 1]), `each prediction is of a later frame: ${frames}`);
+  assert.ok(frames.length > 3, `predictions were shown (${frames.length})`);
+  if (keepup.onTime < 1) assert.ok(frames.length < f1 - f0, `frames were skipped: ${frames.length} predictions shown for ${f1 - f0} frames`);
+  assert.ok(frames.every((f, k) => k === 0 || f > frames[k - 1]), `each prediction shown is of a later frame: ${frames}`);
   await page.selectOption('#speed', '1');
   await page.click('#config button[data-config="mfrbp"]');
   await settled();
