@@ -322,7 +322,7 @@ function dispatch(slot, want, ahead) {
   const session = slot.k === 0 ? want.session : null;
   const job = {
     id, key: want.key, frame: want.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options, ahead,
-    setting: sceneSetting(want.frame), maxLevel: state.maxLevel, plan: state.configuration === 'planning' ? state.plan : null, session, slot: slot.k, t0: performance.now(),
+    setting: sceneSetting(want.frame), maxLevel: state.maxLevel, plan: state.configuration === 'planning' ? state.plan : null, session, slot: slot.k, t0: performance.now(), from: state.frame,
   };
   slot.job = job;
   pending.set(job.key, job);
@@ -333,10 +333,10 @@ function dispatch(slot, want, ahead) {
 
 const trips = []; // the recent round trips (ms, from the request to its answer on the page's thread)
 
-/** How long a prediction now takes to come back: the median of the recent round trips, or a guess. */
+/** How long a prediction now takes to come back: the longest of the recent round trips
+ * (predicting a frame a little early costs nothing; a little late, the frame), or a guess. */
 function recentMs() {
-  const t = [...trips].sort((a, b) => a - b);
-  return t.length ? t[t.length >> 1] : 150;
+  return trips.length ? Math.max(...trips) : 150;
 }
 
 /**
@@ -363,9 +363,13 @@ export function requestPrediction() {
       const { job, msg } = cache.get(want.key);
       cache.delete(want.key);
       show(job, msg);
-    } else if (!pending.has(want.key)) {
-      const free = state.playing ? slots.find((s) => s && s.w && s.ready && !s.job) : (primary().job ? null : primary());
-      if (free) dispatch(free, want, false);
+    } else if (state.playing && showPassed()) {
+      // The replay jumped over a frame predicted ahead (at 4x it moves two frames in some
+      // animation frames): that one is shown, the latest such, in the replay's order.
+    } else if (!state.playing && !pending.has(want.key)) {
+      // Paused: the shown frame, of the primary. (Playing, the frame the replay is at would
+      // come back late: the workers predict the frames ahead instead, predictAhead.)
+      if (!primary().job) dispatch(primary(), want, false);
     }
   }
   if (state.playing) predictAhead();
@@ -421,12 +425,27 @@ function onRisk(slot, msg) {
   requestPrediction();
 }
 
+/** Playing: shows the latest prediction made ahead for a frame the replay has passed since the shown one; false when there is none. */
+function showPassed() {
+  const shown = shownPrediction();
+  const after = shown && !shown.notice ? shown.frame : -1;
+  let best = null;
+  for (const [key, e] of cache) {
+    const f = e.job.frame;
+    if (f > after && f < state.frame && e.job.sceneKey === state.sceneKey && (!best || f > best.job.frame) && key === currentKey(f)) best = e;
+  }
+  if (!best) return false;
+  cache.delete(best.job.key);
+  show(best.job, best.msg);
+  return true;
+}
+
 /** Playing: each free worker predicts the nearest frame ahead that its answer can reach in time. */
 function predictAhead() {
   const ix = state.index;
   if (!ix) return;
   const perFrameMs = (ix.frameS * 1000) / state.speed;
-  const lead = Math.ceil((recentMs() * 1.2) / perFrameMs); // frames the replay moves while one is predicted
+  const lead = Math.ceil((recentMs() * 1.25) / perFrameMs); // frames the replay moves while one is predicted
   const span = lead + 3 * POOL + 4;
   let f = state.frame + 1;
   for (const slot of slots) {
@@ -494,7 +513,8 @@ function onPrediction(slot, msg) {
   if (trips.length > 9) trips.shift();
   if (msg.type !== 'error') {
     const times = state.times[job.options.configuration];
-    times.push({ ms: msg.ms, op: msg.op, agents: job.scene.agents.length, predicted: msg.predictions.length, frame: job.frame, playing: state.playing, scene: job.sceneKey, worker: slot.k, ahead: job.ahead });
+    // ahead: frames ahead of the replay when asked; back: frames the replay had moved past it when answered (negative: in time).
+    times.push({ ms: msg.ms, op: msg.op, agents: job.scene.agents.length, predicted: msg.predictions.length, frame: job.frame, playing: state.playing, scene: job.sceneKey, worker: slot.k, ahead: job.frame - job.from, back: state.frame - job.frame, tripMs: Math.round(performance.now() - job.t0) });
     if (times.length > TIMES_KEPT) times.splice(0, times.length - TIMES_KEPT); // a page left playing for hours must not grow
   }
   const want = currentRequest();
