@@ -149,7 +149,11 @@ function renderRisk() {
   // The figures of this scene, frame and ego; dimmed while those of the shown plan are being computed.
   const on = state.configuration === 'planning' && !state.playing && last && !last.notice && rk && rk.setting === last.setting && (rk.current || rk.error);
   el.planRisk.hidden = !on;
-  if (!on) return;
+  if (!on) {
+    delete el.planRisk.dataset.key;
+    delete el.planRisk.dataset.state;
+    return;
+  }
   el.planRisk.dataset.key = rk.key;
   if (rk.pending || rk.key !== last.key) { el.planRisk.dataset.state = 'pending'; return; } // the last figures stay until the new ones come
   el.planRisk.dataset.state = rk.error ? 'error' : 'ready';

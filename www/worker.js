@@ -130,7 +130,8 @@ function predict({ scene, options, session: key }) {
 function risks({ session: key, scene, ego, plan, alternatives }) {
   if (!session || session.key !== key) throw new Error('risk: the plan session is not this scene\'s');
   const slim = (agents) => agents.map((a) => ({ id: a.id, mean: a.mean }));
-  const current = planRisk(scene, slim(session.plans.predictions()), ego);
+  // The shown plan's predictions, as the session computes them (the session is at that plan).
+  const current = planRisk(scene, slim(session.plans.updatePlan(plan).agents), ego);
   const out = [];
   try {
     for (const alt of alternatives) {

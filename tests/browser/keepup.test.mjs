@@ -150,7 +150,7 @@ test('the keep-up indicator says the share of frames predicted in time and the l
   await page.selectOption('#speed', '4');
   await page.click('#play');
   await page.waitForTimeout(3000);
-  const during = await get(() => ({ k: window.mfrbpState.keepup, text: document.getElementById('keepup').textContent, hidden: document.getElementById('keepup').hidden, st: document.getElementById('keepup').dataset.state }));
+  const during = await get(() => { const e = document.getElementById('keepup'); return { k: { frames: window.mfrbpState.keepup.frames, onTime: Number(e.dataset.onTime) }, text: e.textContent, hidden: e.hidden, st: e.dataset.state }; }); // the figures the indicator shows (it is redrawn 4 times a second)
   await shot('k02-skipping-frames');
   await page.click('#play');
   await settled();
@@ -364,6 +364,11 @@ test('the plan\'s risk panel: for the plan and each maneuver button, the library
     assert.deepEqual(got.overlaps.map((o) => o.with), want.overlaps.map((o) => o.with), `${what} overlaps`);
   };
   const libRisk = (plan) => lib.planRisk(scene, predictor.predict(scene, { ...options, plan }), ego);
+  const shown = await get(() => ({ key: document.getElementById('plan-risk').dataset.key, preds: window.mfrbpState.lastPredictions }));
+  assert.equal(shown.key, risk.key, 'the panel shows the risk of the shown prediction');
+  // The library's planRisk of the shown predictions, and of the library's own prediction of the shown plan.
+  assert.ok(risk.key.endsWith(`|${ego}|60|1|brake_3`) && risk.key.startsWith(await get(() => window.mfrbpState.sceneKey)), `the risk of this scene, ego and plan: ${risk.key}`);
+  same(risk.current, lib.planRisk(scene, shown.preds, ego), 'the shown plan (the shown predictions)');
   same(risk.current, libRisk(options.plan), 'the shown plan');
   const rows = await page.$$eval('#plan-risk tbody tr[data-plan]', (rs) => rs.map((r) => r.dataset.plan));
   assert.ok(rows.length >= 5, `a row per maneuver button and the plan (${rows})`);

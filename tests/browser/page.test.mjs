@@ -1277,7 +1277,9 @@ test('on a phone (390 and 360 px wide) nothing scrolls sideways, the controls fi
   await shot('14-phone-390', phone);
   await phone.locator('.weights-control').screenshot({ path: path.join(SHOTS, '14b-phone-weights.png') });
   // A tap a few pixels in front of a car (a finger is larger than a car) makes it the ego;
-  // a car is chosen that no other car's margin reaches there.
+  // a car is chosen that no other car's margin reaches there. (The weights' screenshot
+  // scrolled to the settings, which on a phone follow the road: back to the top.)
+  await phone.evaluate(() => window.scrollTo(0, 0));
   const target = await phone.evaluate(() => {
     const s = window.mfrbpState;
     const ids = new Set(s.lastScene.agents.map((a) => a.id));
