@@ -41,6 +41,14 @@ export function toast(text) {
   emit('notice');
 }
 
+/** Clears the notice over the road (a new scene: what it said was about the last one). */
+export function clearToast() {
+  if (!state.toast) return;
+  clearTimeout(toastTimer);
+  state.toast = null;
+  emit('notice');
+}
+
 /** The header's engine status ('busy', 'ready', 'error'). */
 export function setEngine(kind, text) {
   state.engine = { kind, text };

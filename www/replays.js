@@ -5,7 +5,7 @@
 import { ReplayIndex } from './scene.js';
 import { el } from './dom.js';
 import { state, CONFIGS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp, emit } from './state.js';
-import { showError, clearBanner, setEngine, engineIdle, toast } from './messages.js';
+import { showError, clearBanner, clearToast, setEngine, engineIdle, toast } from './messages.js';
 import { parse } from './predict.js';
 import { resetView } from './road.js';
 import { markTimeline } from './timeline.js';
@@ -130,6 +130,7 @@ export async function loadScene(key, restore = null) {
   }
   state.base = null;
   clearBanner('load', 'file', 'link', 'predict');
+  clearToast();
   el.empty.hidden = true;
   delete document.documentElement.dataset.state;
   state.acc = null;
@@ -201,8 +202,8 @@ function onParsed(name, msg) {
     return key;
   });
   fillSceneMenu();
+  loadScene(keys[0]); // a file's replay opens at once (no fetch): the notice below is about it
   toast(`${name}: ${msg.replays.length} recording${msg.replays.length > 1 ? 's' : ''} read in ${Math.round(msg.ms)} ms`);
-  loadScene(keys[0]);
 }
 
 /** Applies a link's settings (parseHash); loads its scene when it names another. */
@@ -213,12 +214,12 @@ export async function applyHash(h, initial = false) {
   if (h.plan instanceof Error) showError('The link\'s plan is not valid', `${h.plan.message}; the ego follows its recorded future`, null, 'link');
   state.plan = h.plan && !(h.plan instanceof Error) ? h.plan : RECORDED;
   state.refusal = null;
-  let key = null;
+  let key = null, fileGone = null;
   if (h.scene && state.scenes.some((e) => e.path === h.scene)) key = `scene:${h.scene}`;
   else if (h.scene && h.scene.startsWith('file:')) {
     const f = state.files.find((x) => `file:${x.replay.name}` === h.scene);
     if (f) key = f.key;
-    else if (initial) toast(`The link's scene was a file opened in the page (${h.scene.slice(5)}): open it again to replay it.`);
+    else if (initial) fileGone = `The link's scene was a file opened in the page (${h.scene.slice(5)}): open it again to replay it.`;
   } else if (h.scene && initial) {
     showError('Scene not found', `the link names scene "${h.scene}", which scenes/index.json does not list; showing the first scene`, null, 'link');
   }
@@ -233,4 +234,5 @@ export async function applyHash(h, initial = false) {
   } else {
     emit('controls');
   }
+  if (fileGone) toast(fileGone); // after the scene shown instead has loaded (a new scene clears the notice)
 }
