@@ -333,10 +333,12 @@ function dispatch(slot, want, ahead) {
 
 const trips = []; // the recent round trips (ms, from the request to its answer on the page's thread)
 
-/** How long a prediction now takes to come back: the longest of the recent round trips
+/** How long a prediction now takes to come back: near the longest of the recent round trips
  * (predicting a frame a little early costs nothing; a little late, the frame), or a guess. */
 function recentMs() {
-  return trips.length ? Math.max(...trips) : 150;
+  if (!trips.length) return 150;
+  const t = [...trips].sort((a, b) => a - b);
+  return t[Math.min(t.length - 1, Math.ceil(t.length * 0.8))]; // the longest but one of nine: one stall does not count
 }
 
 /**
@@ -445,7 +447,9 @@ function predictAhead() {
   const ix = state.index;
   if (!ix) return;
   const perFrameMs = (ix.frameS * 1000) / state.speed;
-  const lead = Math.ceil((recentMs() * 1.25) / perFrameMs); // frames the replay moves while one is predicted
+  // Frames the replay moves while one is predicted; at most 2 s of replay ahead (a stalled
+  // moment must not leave the shown prediction far behind while the replay catches up).
+  const lead = Math.min(Math.ceil((recentMs() * 1.25) / perFrameMs), Math.ceil(2 / ix.frameS));
   const span = lead + 3 * POOL + 4;
   let f = state.frame + 1;
   for (const slot of slots) {
