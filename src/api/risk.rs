@@ -16,6 +16,7 @@ use crate::units::{DT_S, FUT_LEN, M_PER_FT};
 #[derive(Debug, Clone, Deserialize)]
 #[serde(rename_all = "camelCase")]
 pub struct RiskAgent {
+    /// The agent's vehicle id.
     pub id: u32,
     /// Up to 25 points at 5 Hz from t + 0.2 s, metres.
     pub mean: Vec<[f64; 2]>,
@@ -29,13 +30,16 @@ pub struct RiskOutput {
     /// shares the ego's lane corridor (they overlap laterally) at that time; 0 where they
     /// overlap; None when no vehicle ever shares it.
     pub min_gap_m: Option<f32>,
-    /// With whom, and when (s after now).
+    /// With whom the smallest gap is.
     pub min_gap_with: Option<u32>,
+    /// When it is (s after now).
     pub min_gap_t_s: Option<f32>,
     /// The smallest time to collision (s): at each step, that gap over the speed at which it
     /// closes (from the two means' last step); None when no gap ever closes.
     pub ttc_s: Option<f32>,
+    /// With whom the smallest time to collision is.
     pub ttc_with: Option<u32>,
+    /// When it is (s after now).
     pub ttc_t_s: Option<f32>,
     /// The others whose footprint meets the ego's, first when (pairs overlapping already now
     /// are left out, as in `overlaps`).
