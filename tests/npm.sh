@@ -19,18 +19,8 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cargo build --release --bin mfrbp
 export MFRBP_BIN="${CARGO_TARGET_DIR:-$root/target}/release/mfrbp" MFRBP_ROOT="$root"
-export CHROMIUM=${CHROMIUM:-/usr/bin/chromium}
-if [ ! -x "$CHROMIUM" ]; then
-  # As tests/browser/serve-page.sh does: the bundler pages run in headless Chromium.
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "== installing chromium (apt-get)"
-    apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium
-  else
-    echo "$0 needs Chromium at $CHROMIUM: install it (apt-get install chromium, as root) or set CHROMIUM=/path/to/chromium" >&2
-    exit 1
-  fi
-fi
+# The bundler pages run in headless Chromium.
+source tests/chromium.sh
 cp tests/npm/*.test.cjs tests/npm/*.test.mjs tests/npm/soak.cjs tests/npm/wasm-memory.cjs tests/npm/usage.cts tests/npm/usage.mts tests/npm/browser.ts "$tmp/"
 cp -r tests/npm/page "$tmp/page"
 cd "$tmp"

@@ -54,7 +54,7 @@ pub struct Trainer {
     /// Where the run is: epochs, phase, generator, log (what a checkpoint resumes).
     pub state: TrainState,
     device: Device,
-    threads: usize,
+    /// The run's threads: [`Trainer::threads`] is its size.
     pool: rayon::ThreadPool,
 }
 
@@ -127,7 +127,7 @@ impl Trainer {
             log: Vec::new(),
             finished: false,
         };
-        Ok(Trainer { cfg, csp_vars, fc_vars, csp, fc, adam, state, device, threads: 1, pool: shard::pool(1)? })
+        Ok(Trainer { cfg, csp_vars, fc_vars, csp, fc, adam, state, device, pool: shard::pool(1)? })
     }
 
     /// Trains, evaluates and prepares samples on `threads` threads (see [`thread_count`]
@@ -139,13 +139,12 @@ impl Trainer {
             return Err(Error::invalid("a training run needs at least 1 thread"));
         }
         self.pool = shard::pool(threads)?;
-        self.threads = threads;
         Ok(())
     }
 
     /// The threads (and shards per batch) the run trains on.
     pub fn threads(&self) -> usize {
-        self.threads
+        self.pool.current_num_threads()
     }
 
     /// CSP as it is now (level 0).
@@ -295,7 +294,7 @@ impl Trainer {
     /// loss and its number of loss targets.
     fn backward(&mut self, parts: &[PartData], phase: Phase) -> Result<(Vec<GradStore>, f64, usize)> {
         let dropout = (self.cfg.dropout > 0.0).then(|| DropoutSeeds { csp: self.state.rng.next_u64(), fccsp: self.state.rng.next_u64() });
-        let (shards, n) = self.shard_losses(parts, phase, dropout, self.threads, &|l| Ok((l.to_scalar::<f32>()? as f64, l.backward()?)))?;
+        let (shards, n) = self.shard_losses(parts, phase, dropout, self.threads(), &|l| Ok((l.to_scalar::<f32>()? as f64, l.backward()?)))?;
         let loss = shards.iter().map(|s| s.0).sum();
         Ok((shards.into_iter().map(|s| s.1).collect(), loss, n))
     }
@@ -340,7 +339,7 @@ impl Trainer {
             val_loss,
             samples_per_s: n as f64 / train_secs,
             seconds: start.elapsed().as_secs_f64(),
-            threads: self.threads,
+            threads: self.threads(),
         })
     }
 

@@ -6,17 +6,8 @@
 root=$(pwd)
 export PATH="$HOME/.cargo/bin:$PATH"
 
-chromium=${CHROMIUM:-/usr/bin/chromium}
-if [ ! -x "$chromium" ]; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "== installing chromium (apt-get)"
-    apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium
-  else
-    echo "$0 needs Chromium at $chromium: install it (apt-get install chromium, as root) or set CHROMIUM=/path/to/chromium" >&2
-    exit 1
-  fi
-fi
+source tests/chromium.sh
+chromium=$CHROMIUM
 command -v node >/dev/null || { echo "$0 needs node (>= 18) and npm" >&2; exit 1; }
 
 echo "== web package (wasm-pack) and the CLI"
