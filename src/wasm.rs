@@ -106,6 +106,10 @@ export interface AgentPrediction {
   mean: Point[];
   /** Per point: sigma_x, sigma_y (metres), rho. */
   sigma: [number, number, number][];
+  /** Per point: the radii, in sigma, of the ellipses that hold the truth 39.3 % ("1σ") and
+   * 86.5 % ("2σ") of the time: [1, 2] for a Gaussian, the inner one other under a radius
+   * calibration. The modes share them. */
+  radii: [number, number][];
   latProbs: [number, number, number] | null;
   lonProbs: [number, number] | null;
   modes: ModePrediction[] | null;
@@ -127,6 +131,8 @@ export interface LevelPrediction {
   policy: "CV" | "CSP" | "FC-CSP" | "plan";
   mean: Point[];
   sigma: [number, number, number][];
+  /** As AgentPrediction.radii, for this level. */
+  radii: [number, number][];
   /** As AgentPrediction.shiftM, for this level. */
   shiftM: number | null;
   /** As AgentPrediction.reaction, for this level. */

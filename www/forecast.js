@@ -27,14 +27,16 @@ export function drawTruth(ctx, view, car, strong) {
   ctx.restore();
 }
 
-/** 1σ (solid) and 2σ (dashed) ellipses at 1..5 s, the farthest first. */
+/** 1σ (solid) and 2σ (dashed) ellipses at 1..5 s, the farthest first: the regions that
+ * hold 39.3 % and 86.5 %, at the radii the prediction gives (p.radii; [1, 2] for a Gaussian). */
 function drawUncertainty(ctx, view, p, color, strong) {
   for (let s = SECOND_INDICES.length - 1; s >= 0; s--) {
     const k = SECOND_INDICES[s];
     const m = p.mean[k], sg = p.sigma[k];
     if (!m || !sg) continue;
-    const e2 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], 2);
-    const e1 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], 1);
+    const [r1, r2] = (p.radii && p.radii[k]) || [1, 2];
+    const e2 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], r2);
+    const e1 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], r1);
     traceEllipse(ctx, e2);
     ctx.fillStyle = withAlpha(color, strong ? 0.13 : 0.03, strong ? 0.3 : 0);
     ctx.fill();

@@ -175,6 +175,10 @@ pub struct AgentOutput {
     pub mean: Vec<[f64; 2]>,
     /// Per point: sigma_x, sigma_y (metres), rho.
     pub sigma: Vec<[f32; 3]>,
+    /// Per point: the radii, in σ, of the ellipses that hold the truth 39.3 % ("1σ") and
+    /// 86.5 % ("2σ") of the time: [1, 2] for a Gaussian; under a radius calibration the inner
+    /// one differs (see [`crate::policy::Prediction::radial_power`]). Every mode shares them.
+    pub radii: Vec<[f32; 2]>,
     /// Lateral maneuver probabilities (keep lane, left, right); None for CV and plans.
     pub lat_probs: Option<[f32; 3]>,
     /// Longitudinal maneuver probabilities (normal, braking); None for CV and plans.
@@ -241,6 +245,8 @@ pub struct LevelOutput {
     pub mean: Vec<[f64; 2]>,
     /// Per point: sigma_x, sigma_y (metres), rho.
     pub sigma: Vec<[f32; 3]>,
+    /// As [`AgentOutput::radii`], for this level.
+    pub radii: Vec<[f32; 2]>,
     /// As [`AgentOutput::shift_m`], for this level.
     pub shift_m: Option<f64>,
     /// As [`AgentOutput::reaction`], for this level.
@@ -367,6 +373,11 @@ fn steps_m(steps: &[Gaussian], y0: f64) -> (Vec<[f64; 2]>, Vec<[f32; 3]>) {
     (mean, sigma)
 }
 
+/// The radii of the 39.3 % and 86.5 % ellipses at each step of `p`.
+fn radii(p: &Prediction) -> Vec<[f32; 2]> {
+    (0..p.steps.len()).map(|k| p.ellipse_radii(k)).collect()
+}
+
 /// The 5 s mean's distance (metres) between two predictions.
 fn shift_m(a: &Prediction, b: &Prediction) -> Option<f64> {
     let (p, q) = (a.steps.last()?.mean, b.steps.last()?.mean);
@@ -423,7 +434,7 @@ fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> Agen
             .enumerate()
             .map(|(k, pk)| {
                 let (mean, sigma) = steps_m(&pk.steps, y0);
-                LevelOutput { level: k, policy: a.policies[k].clone(), mean, sigma, shift_m: shift(k), reaction: pk.reaction.map(Into::into) }
+                LevelOutput { level: k, policy: a.policies[k].clone(), mean, sigma, radii: radii(pk), shift_m: shift(k), reaction: pk.reaction.map(Into::into) }
             })
             .collect()
     });
@@ -438,6 +449,7 @@ fn output(a: &AgentPrediction, role: EgoRole, y0: f64, include: Include) -> Agen
         role,
         mean,
         sigma,
+        radii: radii(p),
         lat_probs: p.lat_probs,
         lon_probs: p.lon_probs,
         modes,

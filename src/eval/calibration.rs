@@ -9,7 +9,7 @@
 
 use serde::Serialize;
 
-use super::uncertainty::{regions, scaled_mahalanobis_sq, Region};
+use super::uncertainty::{radial_d2, radial_nll, regions, scaled_mahalanobis_sq, Region};
 use super::{eval_ego_pass, eval_policy, eval_rbp, Errors, HORIZON_STEPS};
 use crate::error::Result;
 use crate::ngsim::{Scene, Split};
@@ -36,26 +36,55 @@ pub enum Method {
     /// One factor c and a power β of the most likely mode's probability p per step (σ times
     /// c p^β), chosen as `coverage`: a prediction's own confidence sets how much wider it gets.
     Confidence,
+    /// A factor on σ and a map of the Mahalanobis radius per step: σ scaled so that the 2σ
+    /// ellipse holds 86.5 % of the samples, the radius d mapped to 2 (d/2)^β with β such that
+    /// the 1σ region holds 39.3 % (β = ln 2 / ln(r₂ / r₁), r the radii holding those shares):
+    /// both ellipses hold, whatever the tail.
+    Radius,
 }
 
-/// One step's fitted factors: [σx, σy] and the confidence power β (0: none).
+/// One step's fitted factors: [σx, σy], the confidence power β (0: none) and the radius
+/// map's power (1: none).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepFit {
     /// Factors of σx and σy.
     pub scale: [f64; 2],
     /// The confidence power β (0: none).
     pub beta: f64,
+    /// The radius map's power (1: none).
+    pub power: f64,
 }
 
 impl StepFit {
     fn of(scale: [f64; 2]) -> Self {
-        StepFit { scale, beta: 0.0 }
+        StepFit { scale, beta: 0.0, power: 1.0 }
     }
 
-    /// The squared Mahalanobis distance of a sample once calibrated.
-    fn d2(&self, z: &[f32; 4]) -> f64 {
-        let t = if self.beta == 0.0 { 1.0 } else { confidence_factor(z[3], self.beta as f32) as f64 };
+    /// The confidence factor of a sample (1 without a confidence power).
+    fn confidence(&self, z: &[f32; 4]) -> f64 {
+        if self.beta == 0.0 {
+            1.0
+        } else {
+            confidence_factor(z[3], self.beta as f32) as f64
+        }
+    }
+
+    /// The squared Mahalanobis distance of a sample under the calibrated σ, before the radius map.
+    fn scaled_d2(&self, z: &[f32; 4]) -> f64 {
+        let t = self.confidence(z);
         scaled_mahalanobis_sq([z[0], z[1], z[2]], self.scale.map(|s| s * t))
+    }
+
+    /// The squared radius a sample's regions are measured in, once calibrated.
+    fn d2(&self, z: &[f32; 4]) -> f64 {
+        radial_d2(self.scaled_d2(z), self.power)
+    }
+
+    /// How much the calibration adds to a sample's NLL (nats).
+    fn nll_shift(&self, z: &[f32; 4]) -> f64 {
+        let t = self.confidence(z);
+        // σx, σy times a t, b t add ln(a b t²); the radius map changes the radial term.
+        radial_nll(self.scaled_d2(z), self.power) - 0.5 * StepFit::of([1.0, 1.0]).d2(z) + (self.scale[0] * self.scale[1] * t * t).ln()
     }
 }
 
@@ -91,6 +120,14 @@ pub fn fit_step(z: &[[f32; 4]], method: Method) -> StepFit {
             let d2 = z.iter().map(|z| StepFit::of([1.0, 1.0]).d2(z)).sum::<f64>() / z.len() as f64;
             StepFit::of([(d2 / 2.0).sqrt(); 2])
         }
+        Method::Radius => {
+            let [one, two] = [regions()[0], regions()[1]];
+            let [r1, r2] = [one.nominal, two.nominal].map(|p| radius_holding(z, p));
+            if !(r1 > 0.0 && r2 > r1) {
+                return StepFit::of([1.0, 1.0]);
+            }
+            StepFit { scale: [r2 / 2.0; 2], beta: 0.0, power: (2f64.ln() / (r2 / r1).ln()).clamp(0.2, 5.0) }
+        }
         Method::Coverage => {
             let coarse = best(&mut grid(centre, half, 400).map(|s| StepFit::of([s, s])));
             best(&mut grid(coarse.scale[0], 0.02, 200).map(|s| StepFit::of([s, s])))
@@ -101,10 +138,17 @@ pub fn fit_step(z: &[[f32; 4]], method: Method) -> StepFit {
         }
         Method::Confidence => {
             let betas = |centre: f64, half: f64, n: usize| (0..=n).map(move |i| centre + half * (2.0 * i as f64 / n as f64 - 1.0));
-            let coarse = best(&mut grid(centre, half, 60).flat_map(|s| betas(0.0, 2.0, 40).map(move |beta| StepFit { scale: [s, s], beta })));
-            best(&mut grid(coarse.scale[0], step, 24).flat_map(|s| betas(coarse.beta, 0.1, 20).map(move |beta| StepFit { scale: [s, s], beta })))
+            let coarse = best(&mut grid(centre, half, 60).flat_map(|s| betas(0.0, 2.0, 40).map(move |beta| StepFit { scale: [s, s], beta, power: 1.0 })));
+            best(&mut grid(coarse.scale[0], step, 24).flat_map(|s| betas(coarse.beta, 0.1, 20).map(move |beta| StepFit { scale: [s, s], beta, power: 1.0 })))
         }
     }
+}
+
+/// The raw Mahalanobis radius that holds the share `p` of the samples (their p-quantile).
+pub fn radius_holding(z: &[[f32; 4]], p: f64) -> f64 {
+    let mut d2: Vec<f64> = z.iter().map(|z| StepFit::of([1.0, 1.0]).d2(z)).collect();
+    d2.sort_by(f64::total_cmp);
+    d2.get(((d2.len().max(1) - 1) as f64 * p).round() as usize).map_or(f64::NAN, |x| x.sqrt())
 }
 
 /// The factors [σx, σy] of one step by `method`, as stored.
@@ -118,13 +162,18 @@ pub fn fit(errors: &Errors, method: Method) -> Calibration {
     Calibration {
         sigma_scale: steps.iter().map(|f| f.scale.map(|s| s as f32)).collect(),
         confidence_power: (method == Method::Confidence).then(|| steps.iter().map(|f| f.beta as f32).collect()),
+        radial_power: (method == Method::Radius).then(|| steps.iter().map(|f| f.power as f32).collect()),
     }
 }
 
 impl StepFit {
     /// Step k of a stored calibration.
     pub fn of_calibration(c: &Calibration, k: usize) -> Self {
-        StepFit { scale: c.sigma_scale[k].map(f64::from), beta: c.confidence_power.as_ref().map_or(0.0, |b| b[k] as f64) }
+        StepFit {
+            scale: c.sigma_scale[k].map(f64::from),
+            beta: c.confidence_power.as_ref().map_or(0.0, |b| b[k] as f64),
+            power: c.radial_power.as_ref().map_or(1.0, |b| b[k] as f64),
+        }
     }
 }
 
@@ -172,6 +221,8 @@ pub struct HorizonReport {
     pub sigma_scale: [f32; 2],
     /// The confidence power β (0: none).
     pub confidence_power: f32,
+    /// The radius map's power (1: none).
+    pub radial_power: f32,
     /// Per region (1σ, 2σ, 50 %, 90 %, 95 %): raw and calibrated.
     pub raw: Vec<f64>,
     /// Coverage per region after the calibration.
@@ -194,26 +245,16 @@ fn report(network: &str, e: &Errors, c: &Calibration) -> NetworkReport {
         .map(|(h, &k)| {
             let z = &e.standardized[k];
             let (fit, raw) = (StepFit::of_calibration(c, k), StepFit::of([1.0, 1.0]));
-            let mut d2: Vec<f64> = z.iter().map(|z| raw.d2(z)).collect();
-            d2.sort_by(f64::total_cmp);
-            let quantile = |p: f64| d2.get(((d2.len().max(1) - 1) as f64 * p).round() as usize).map_or(f64::NAN, |x| x.sqrt());
-            // Scaling σx, σy by a t, b t adds (d'² - d²)/2 + ln(a b t²) to a sample's NLL.
-            let nll_shift = z
-                .iter()
-                .map(|z| {
-                    let t = if fit.beta == 0.0 { 1.0 } else { confidence_factor(z[3], fit.beta as f32) as f64 };
-                    0.5 * (fit.d2(z) - raw.d2(z)) + (fit.scale[0] * fit.scale[1] * t * t).ln()
-                })
-                .sum::<f64>()
-                / z.len().max(1) as f64;
+            let nll_shift = z.iter().map(|z| fit.nll_shift(z)).sum::<f64>() / z.len().max(1) as f64;
             HorizonReport {
                 horizon_s: h + 1,
                 sigma_scale: c.sigma_scale[k],
                 confidence_power: fit.beta as f32,
+                radial_power: fit.power as f32,
                 raw: regions().iter().map(|r| coverage_of(z, r, raw)).collect(),
                 calibrated: regions().iter().map(|r| coverage_of(z, r, fit)).collect(),
-                radius_1s: quantile(regions()[0].nominal),
-                radius_2s: quantile(regions()[1].nominal),
+                radius_1s: radius_holding(z, regions()[0].nominal),
+                radius_2s: radius_holding(z, regions()[1].nominal),
                 nll_raw: e.mean_nll(k),
                 nll_calibrated: e.mean_nll(k) + nll_shift,
             }
@@ -272,6 +313,9 @@ pub fn fit_set(set: &WeightSet, scenes: &[Scene], data: &str, method: Method, op
             "confidence (per step, σ times c p^β, p the most likely mode's probability, c and β bringing the 1σ and 2σ ellipses closest to 39.3 % and 86.5 %)"
         }
         Method::Nll => "nll (per step, the maximum-likelihood factor on σ)",
+        Method::Radius => {
+            "radius (per step, σ scaled so that the 2σ ellipse holds 86.5 % and the radius d mapped to 2 (d/2)^β so that the 1σ region holds 39.3 %)"
+        }
     };
     let fitted_on = format!(
         "validation split of {data} ({} CSP samples at 5 s), raw {} weights; {protocol}; method {method_name}",
@@ -319,6 +363,26 @@ mod tests {
         assert!((f.beta - 3f64.ln() / 0.1f64.ln()).abs() < 0.1 && (f.scale[0] - 1.0).abs() < 0.05, "{f:?}");
         assert!(ellipse_miss(&z, f) < 0.01 && ellipse_miss(&z, fit_step(&z, Method::Coverage)) > 0.03);
         assert_eq!(fit_scale(&[], Method::Coverage), [1.0, 1.0]);
+    }
+
+    #[test]
+    fn the_radius_map_holds_both_ellipses_where_no_factor_can() {
+        // Heavy-tailed errors: 70 % as predicted, 30 % three times wider.
+        let (near, far) = (draws(14_000, [1.0; 2]), draws(6_000, [3.0; 2]));
+        let z: Vec<[f32; 4]> = near.into_iter().chain(far).collect();
+        let f = fit_step(&z, Method::Radius);
+        assert!(f.power < 0.9 && ellipse_miss(&z, f) < 0.005, "{f:?}: miss {}", ellipse_miss(&z, f));
+        for method in [Method::Coverage, Method::Nll] {
+            assert!(ellipse_miss(&z, fit_step(&z, method)) > 0.03, "{method:?} holds both");
+        }
+        // On a Gaussian's own errors it is the identity.
+        let g = fit_step(&draws(20_000, [1.0; 2]), Method::Radius);
+        assert!((g.power - 1.0).abs() < 0.05 && (g.scale[0] - 1.0).abs() < 0.03, "{g:?}");
+        // Its NLL is the Kotz-type density's: lower than the Gaussian's maximum-likelihood one here.
+        let nll = |f: StepFit| z.iter().map(|z| f.nll_shift(z)).sum::<f64>() / z.len() as f64;
+        assert!(nll(f) < nll(fit_step(&z, Method::Nll)), "{} against {}", nll(f), nll(fit_step(&z, Method::Nll)));
+        let c = fit(&Errors { standardized: vec![z; FUT_LEN], ..Default::default() }, Method::Radius).checked().unwrap();
+        assert!(c.radial_power.is_some_and(|b| b.len() == FUT_LEN) && c.confidence_power.is_none());
     }
 
     fn synth_scenes() -> Vec<Scene> {

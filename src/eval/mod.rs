@@ -102,10 +102,11 @@ impl Errors {
             vehicle.count[k] += 1;
             // NLL in metres, so that it does not depend on the unit of the data.
             let z = uncertainty::standardized(g, *truth);
-            let d2 = uncertainty::scaled_mahalanobis_sq(z, [1.0, 1.0]);
-            self.nll[k] += 0.5 * d2 + uncertainty::log_norm_m(g);
+            let (d2, power) = (uncertainty::scaled_mahalanobis_sq(z, [1.0, 1.0]), pred.radial_power_at(k));
+            self.nll[k] += uncertainty::radial_nll(d2, power) + uncertainty::log_norm_m(g);
             self.nll_mixture[k] += uncertainty::mixture_nll_m(pred, k, *truth);
             self.standardized[k].push([z[0], z[1], z[2], p_best]);
+            let d2 = uncertainty::radial_d2(d2, power);
             for (j, region) in regions.iter().enumerate() {
                 let inside = u64::from(d2 <= region.d2);
                 self.within[k][j] += inside;

@@ -5,7 +5,9 @@
 //!   squared Mahalanobis distance d² is at most the χ²(2) quantile -2 ln(1 - p); the kσ
 //!   ellipse (d ≤ k) holds 1 - exp(-k²/2): 39.3 % for 1σ, 86.5 % for 2σ.
 //! - NLL: -ln N(truth; μ, Σ) with positions in metres, every constant term in:
-//!   d²/2 + ln(σx σy sqrt(1 - ρ²)) + ln 2π.
+//!   d²/2 + ln(σx σy sqrt(1 - ρ²)) + ln 2π. Under a radius map (d' = 2 (d/2)^β, see
+//!   [`crate::policy::Prediction::radial_power`]) the density is the elliptical one whose
+//!   radius has that law, and d²/2 becomes d'²/2 - ln β - ln(d'²/d²) ([`radial_nll`]).
 //! - ADE / FDE: mean displacement (metres) over the steps up to a horizon / at it;
 //!   minADE / minFDE: the least over the modes (K = 6 for CSP and FC-CSP decoding all),
 //!   each minimised on its own; a miss is a minFDE above [`MISS_M`].
@@ -78,20 +80,49 @@ pub fn log_norm_m(g: &Gaussian) -> f64 {
     (g.sigma_x as f64 * m * g.sigma_y as f64 * m * (1.0 - r * r).sqrt()).ln() + (2.0 * std::f64::consts::PI).ln()
 }
 
+/// The squared radius d'² a region is measured in once the squared Mahalanobis distance d²
+/// is mapped by d' = 2 (d/2)^β (β = 1: d² itself).
+pub fn radial_d2(d2: f64, power: f64) -> f64 {
+    if power == 1.0 {
+        d2
+    } else {
+        4.0 * (d2 / 4.0).powf(power)
+    }
+}
+
+/// The radial part of the NLL under the map d' = 2 (d/2)^β: d'²/2 - ln β - ln(d'²/d²)
+/// (d²/2 at β = 1). With P(D <= s) = 1 - exp(-d'(s)²/2), the density in the plane is
+/// f_D(d) / (2π d |Σ|^½) = β d'² exp(-d'²/2) / (2π d² |Σ|^½): the symmetric Kotz-type
+/// elliptical distribution.
+pub fn radial_nll(d2: f64, power: f64) -> f64 {
+    if power == 1.0 {
+        return 0.5 * d2;
+    }
+    let d2 = d2.max(1e-12);
+    let mapped = radial_d2(d2, power);
+    0.5 * mapped - power.ln() - (mapped / d2).ln()
+}
+
 /// -ln N(truth; g) with positions in metres (every constant in); `g` and `truth` in feet.
 pub fn nll_m(g: &Gaussian, truth: [f32; 2]) -> f64 {
-    0.5 * mahalanobis_sq(g, truth) + log_norm_m(g)
+    radial_nll_m(g, truth, 1.0)
+}
+
+/// The NLL (metres) of the distribution `g` stands for under the radius map of power `power`.
+pub fn radial_nll_m(g: &Gaussian, truth: [f32; 2], power: f64) -> f64 {
+    radial_nll(mahalanobis_sq(g, truth), power) + log_norm_m(g)
 }
 
 /// -ln of the mixture of `pred`'s modes (weights: their probabilities, renormalised) at
 /// step k, metres; the prediction's own Gaussian where it has no modes.
 pub fn mixture_nll_m(pred: &Prediction, k: usize, truth: [f32; 2]) -> f64 {
+    let power = pred.radial_power_at(k);
     if pred.modes.is_empty() {
-        return nll_m(&pred.steps[k], truth);
+        return radial_nll_m(&pred.steps[k], truth, power);
     }
     let total: f64 = pred.modes.iter().map(|m| m.probability as f64).sum();
     // log-sum-exp of ln w_m - nll_m.
-    let terms: Vec<f64> = pred.modes.iter().map(|m| (m.probability as f64 / total).ln() - nll_m(&m.steps[k], truth)).collect();
+    let terms: Vec<f64> = pred.modes.iter().map(|m| (m.probability as f64 / total).ln() - radial_nll_m(&m.steps[k], truth, power)).collect();
     let top = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     -(top + terms.iter().map(|t| (t - top).exp()).sum::<f64>().ln())
 }
@@ -155,6 +186,27 @@ mod tests {
     }
 
     #[test]
+    fn the_radius_map_is_a_density_whose_ellipses_hold_their_nominal_shares() {
+        // Integrate the radial density of a unit Gaussian's plane, ∫ exp(-NLL) 2π d dd.
+        let mass = |power: f64, upto: f64| {
+            let n = 200_000;
+            let h = upto / n as f64;
+            (0..n).map(|i| (i as f64 + 0.5) * h).map(|d| (-radial_nll(d * d, power)).exp() * d * h).sum::<f64>()
+        };
+        for power in [1.0, 0.8, 0.6, 1.3] {
+            assert!((mass(power, 40.0) - 1.0).abs() < 1e-3, "β {power}: total {}", mass(power, 40.0));
+            let r1 = 2.0 * 0.5f64.powf(1.0 / power);
+            for (radius, nominal) in [(r1, regions()[0].nominal), (2.0, regions()[1].nominal)] {
+                assert!((mass(power, radius) - nominal).abs() < 1e-3, "β {power}: {} inside {radius}", mass(power, radius));
+                assert!((radial_d2(radius * radius, power) - [1.0, 4.0][(radius == 2.0) as usize]).abs() < 1e-9);
+            }
+        }
+        assert_eq!(radial_nll(3.0, 1.0), 1.5);
+        let p = Prediction { radial_power: Some(vec![0.8; 25]), ..Prediction::of_steps(vec![]) };
+        assert!((p.ellipse_radii(3)[0] as f64 - 2.0 * 0.5f64.powf(1.25)).abs() < 1e-6 && Prediction::of_steps(vec![]).ellipse_radii(0) == [1.0, 2.0]);
+    }
+
+    #[test]
     fn draws_from_the_predicted_gaussian_give_the_nominal_coverage() {
         let g = Gaussian { mean: [3.0, -20.0], sigma_x: 1.5, sigma_y: 6.0, rho: 0.6 };
         let n = 40_000;
@@ -193,7 +245,7 @@ mod tests {
         assert!((nll_m(&g, [ft, 0.0]) - (2.0 * std::f64::consts::PI).ln() - 0.5).abs() < 1e-5);
         // A mixture of two equal modes that are the same Gaussian is that Gaussian.
         let mode = |lat| Mode { lat, lon: 0, probability: 0.5, steps: vec![g] };
-        let p = Prediction { steps: vec![g], lat_probs: None, lon_probs: None, modes: vec![mode(0), mode(1)], reaction: None };
+        let p = Prediction { steps: vec![g], lat_probs: None, lon_probs: None, modes: vec![mode(0), mode(1)], reaction: None, radial_power: None };
         assert!((mixture_nll_m(&p, 0, [ft, 0.0]) - nll_m(&g, [ft, 0.0])).abs() < 1e-9);
     }
 
@@ -207,7 +259,8 @@ mod tests {
         let b: Vec<Gaussian> = (1..=4).map(|k| at(1.5 * k as f32)).collect();
         let c: Vec<Gaussian> = vec![at(1.0), at(2.0), at(3.0), at(10.0)]; // exact, then 6 ft off
         let mode = |steps: &Vec<Gaussian>| Mode { lat: 0, lon: 0, probability: 1.0 / 3.0, steps: steps.clone() };
-        let p = Prediction { steps: a.clone(), lat_probs: None, lon_probs: None, modes: vec![mode(&a), mode(&b), mode(&c)], reaction: None };
+        let p =
+            Prediction { steps: a.clone(), lat_probs: None, lon_probs: None, modes: vec![mode(&a), mode(&b), mode(&c)], reaction: None, radial_power: None };
         let d = displacements(&p, &truth);
         let m = M_PER_FT as f64;
         let close = |x: f64, y: f64| (x - y).abs() < 1e-6;

@@ -64,12 +64,30 @@ pub struct Prediction {
     /// learned one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reaction: Option<Reaction>,
+    /// Per step, the power β of a radius calibration (see
+    /// [`nn::calibration::Calibration::radial_power`]): the distribution at step k has the
+    /// Gaussian's ellipses, its Mahalanobis radius d mapped to 2 (d/2)^β, so its 2σ ellipse
+    /// holds 86.5 % as a Gaussian's does and its "1σ" region (39.3 %) is the ellipse of radius
+    /// 2^(1 - 1/β). None: the Gaussian itself (β = 1). It applies to every mode alike.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radial_power: Option<Vec<f32>>,
 }
 
 impl Prediction {
     /// A prediction of these steps alone (no maneuvers, modes or reaction).
     pub fn of_steps(steps: Vec<Gaussian>) -> Self {
-        Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new(), reaction: None }
+        Prediction { steps, lat_probs: None, lon_probs: None, modes: Vec::new(), reaction: None, radial_power: None }
+    }
+
+    /// The power β of the radius map at step k (1: the Gaussian as it is).
+    pub fn radial_power_at(&self, k: usize) -> f64 {
+        self.radial_power.as_ref().and_then(|b| b.get(k)).map_or(1.0, |&b| f64::from(b))
+    }
+
+    /// The radii (in the Gaussian's σ) of the ellipses that hold 39.3 % and 86.5 % at step
+    /// k: [1, 2] for a Gaussian, [2^(1 - 1/β), 2] under a radius map.
+    pub fn ellipse_radii(&self, k: usize) -> [f32; 2] {
+        [(2.0 * 0.5f64.powf(1.0 / self.radial_power_at(k))) as f32, 2.0]
     }
 
     /// The mean positions of the steps, feet.

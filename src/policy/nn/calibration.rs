@@ -1,6 +1,7 @@
 //! Calibration of the predicted Gaussians: per future step, a factor on each standard
-//! deviation (lateral σx, longitudinal σy), so that the 1σ and 2σ ellipses hold the truth as often as a Gaussian's
-//! should (39.3 % and 86.5 %). Fitted on the validation split (`mfrbp calibrate`, in
+//! deviation (lateral σx, longitudinal σy), and optionally a map of the Mahalanobis radius,
+//! so that the 1σ and 2σ ellipses hold the truth as often as a Gaussian's should (39.3 % and
+//! 86.5 %). Fitted on the validation split (`mfrbp calibrate`, in
 //! `crate::eval::calibration`) and stored in the weights' `config.json`; a factor moves no
 //! mean, so RMSE, ADE and FDE are those of the raw output.
 
@@ -22,6 +23,12 @@ pub struct Calibration {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     /// Per future step, the confidence power β; None: none.
     pub confidence_power: Option<Vec<f32>>,
+    /// Per future step, the power β of a radius map (set on the predictions as
+    /// [`Prediction::radial_power`]): with σ scaled so that the 2σ ellipse holds 86.5 %, the
+    /// radius d maps to 2 (d/2)^β, so the 1σ region holds 39.3 % too. Errors heavier-tailed
+    /// than a Gaussian's have β < 1. None: the Gaussian's own radius.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radial_power: Option<Vec<f32>>,
 }
 
 /// The least mode probability `confidence_power` is applied with (a floor against p^β blowing up).
@@ -46,11 +53,17 @@ impl Calibration {
                 return Err(Error::invalid(format!("calibration confidence_power needs {FUT_LEN} finite numbers within +-10")));
             }
         }
+        if let Some(b) = &self.radial_power {
+            if b.len() != FUT_LEN || b.iter().any(|b| !(b.is_finite() && (0.2..=5.0).contains(b))) {
+                return Err(Error::invalid(format!("calibration radial_power needs {FUT_LEN} numbers within 0.2 to 5")));
+            }
+        }
         Ok(self)
     }
 
-    /// Scales every step's σ of the prediction and of each of its modes.
+    /// Scales every step's σ of the prediction and of each of its modes, and sets its radius map.
     pub fn apply(&self, p: &mut Prediction) {
+        p.radial_power = self.radial_power.clone();
         let confidence = best_mode_probability(p);
         let factors: Vec<[f32; 2]> = (0..FUT_LEN)
             .map(|k| {
@@ -116,8 +129,11 @@ mod tests {
             lon_probs: None,
             modes: vec![Mode { lat: 0, lon: 0, probability: 1.0, steps }],
             reaction: None,
+            radial_power: None,
         };
-        let c = Calibration { sigma_scale: (0..FUT_LEN).map(|k| [1.0 + k as f32, 2.0 + 2.0 * k as f32]).collect(), confidence_power: None }.checked().unwrap();
+        let c = Calibration { sigma_scale: (0..FUT_LEN).map(|k| [1.0 + k as f32, 2.0 + 2.0 * k as f32]).collect(), confidence_power: None, radial_power: None }
+            .checked()
+            .unwrap();
         c.apply(&mut p);
         for steps in [&p.steps, &p.modes[0].steps] {
             assert_eq!(steps[0], Gaussian { sigma_x: 1.0, sigma_y: 4.0, ..g });
@@ -126,9 +142,9 @@ mod tests {
         // With a confidence power: the most likely mode at probability 0.5 * 0.5, β = -1: x 4.
         let (mut q, steps) = (p.clone(), vec![g; FUT_LEN]);
         (q.steps, q.modes[0].steps, q.lat_probs, q.lon_probs) = (steps.clone(), steps, Some([0.5, 0.3, 0.2]), Some([0.5, 0.5]));
-        Calibration { sigma_scale: vec![[1.0; 2]; FUT_LEN], confidence_power: Some(vec![-1.0; FUT_LEN]) }.apply(&mut q);
+        Calibration { sigma_scale: vec![[1.0; 2]; FUT_LEN], confidence_power: Some(vec![-1.0; FUT_LEN]), radial_power: None }.apply(&mut q);
         assert_eq!((q.steps[3].sigma_x, q.modes[0].steps[3].sigma_y), (4.0, 8.0));
-        assert!(Calibration { sigma_scale: vec![[1.0; 2]; 3], confidence_power: None }.checked().is_err());
-        assert!(Calibration { sigma_scale: vec![[1.0, 0.0]; FUT_LEN], confidence_power: None }.checked().is_err());
+        assert!(Calibration { sigma_scale: vec![[1.0; 2]; 3], confidence_power: None, radial_power: None }.checked().is_err());
+        assert!(Calibration { sigma_scale: vec![[1.0, 0.0]; FUT_LEN], confidence_power: None, radial_power: None }.checked().is_err());
     }
 }

@@ -94,6 +94,7 @@ impl Output {
                     lon_probs: Some([lon[i][0], lon[i][1]]),
                     modes,
                     reaction: None,
+                    radial_power: None,
                 }
             })
             .collect())
