@@ -1,6 +1,8 @@
 #![cfg(not(target_arch = "wasm32"))] // native tests; tests/wasm.rs runs under wasm-pack
 //! The σ calibration the shipped weights carry: the library applies it wherever predictions
 //! are made (the API, hence the page), and `uncalibrated` returns the networks' raw output.
+//! The calibration scales σ and maps the Mahalanobis radius, so the API says per point which
+//! ellipses hold 39.3 % and 86.5 % (`radii`).
 
 use mfrbp::api::{AgentInput, Options, Predictor, SceneInput};
 use mfrbp::policy::nn::{Experiment, WeightSet};
@@ -23,7 +25,8 @@ fn the_api_applies_the_shipped_calibration_and_uncalibrated_does_not() {
     for configuration in ["rbp", "mfrbp"] {
         let experiment = if configuration == "rbp" { Experiment::Rbp } else { Experiment::Mfrbp };
         let calibration = WeightSet::embedded(experiment).unwrap().calibration.expect("the shipped weights carry a calibration");
-        let factors = calibration.fccsp.expect("FC-CSP's").sigma_scale;
+        let fccsp = calibration.fccsp.expect("FC-CSP's");
+        let (factors, powers) = (fccsp.sigma_scale, fccsp.radial_power.expect("the shipped calibration maps the radius"));
         assert!(factors.iter().flatten().any(|s| (s - 1.0).abs() > 0.01), "a calibration that changes nothing tests nothing");
         let ego = if configuration == "mfrbp" { r#","ego":3,"rangeM":60"# } else { "" };
         let options = |extra: &str| -> Options { serde_json::from_str(&format!(r#"{{"configuration":"{configuration}"{ego}{extra}}}"#)).unwrap() };
@@ -43,6 +46,11 @@ fn the_api_applies_the_shipped_calibration_and_uncalibrated_does_not() {
                     "{configuration} step {k}: {sc:?} vs {sr:?}, factors {a} {b}"
                 );
                 assert_eq!(sc[2], sr[2], "ρ stays");
+                // The 39.3 % ellipse is the one the radius map gives, the 86.5 % one the 2σ.
+                let inner = 2.0 * 0.5f32.powf(1.0 / powers[k]);
+                assert!((c.radii[k][0] - inner).abs() < 1e-5 && c.radii[k][1] == 2.0, "{configuration} step {k}: radii {:?}", c.radii[k]);
+                assert!(powers[k] < 1.0, "the errors are heavier-tailed than a Gaussian's");
+                assert_eq!(r.radii[k], [1.0, 2.0], "uncalibrated: a Gaussian's ellipses");
             }
         }
         assert!(level1 > 0, "{configuration}: some agent gets FC-CSP");

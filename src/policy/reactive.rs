@@ -84,9 +84,17 @@ pub struct ReactionConfig {
     pub max_jerk_mps3: f32,
     /// The driver sees the vehicle ahead as it was this long ago (s); 0: at once.
     pub reaction_s: f32,
-    /// A learned path is answered only where it comes closer to a vehicle in its lane than the
-    /// minimum gap plus this time gap (s) of its speed; the others are kept as learned.
+    /// A learned path is answered only where it comes closer to a vehicle in its lane than
+    /// `unsafe_gap_m` plus this time gap (s) of its speed; the others are kept as learned.
     pub unsafe_gap_s: f32,
+    /// The distance part (m, bumper to bumper) of that rule: 2 m (IDM's minimum gap) by
+    /// default; 0 answers only paths that meet the vehicle ahead.
+    #[serde(default = "default_unsafe_gap_m")]
+    pub unsafe_gap_m: f32,
+    /// An unsafe learned path is answered from this long (s) before it first comes unsafe;
+    /// before that it is kept as learned (5: from now on, as IDM would).
+    #[serde(default = "default_answer_lead_s")]
+    pub answer_lead_s: f32,
     /// A vehicle about to enter the corridor (its predicted footprint in it within this long,
     /// s) is answered already: a driver sees a car drifting in before it is in.
     pub anticipation_s: f32,
@@ -111,6 +119,8 @@ impl Default for ReactionConfig {
             reaction_s: 0.0,
             anticipation_s: 2.0,
             unsafe_gap_s: 0.0,
+            unsafe_gap_m: default_unsafe_gap_m(),
+            answer_lead_s: default_answer_lead_s(),
             own_time_gap: true,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
@@ -118,10 +128,18 @@ impl Default for ReactionConfig {
     }
 }
 
+fn default_unsafe_gap_m() -> f32 {
+    2.0
+}
+
+fn default_answer_lead_s() -> f32 {
+    5.0
+}
+
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 11] = [
+        let checks: [(&str, f32, f32, f32); 13] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -131,6 +149,8 @@ impl ReactionConfig {
             ("reactionS", self.reaction_s, 0.0, 3.0),
             ("anticipationS", self.anticipation_s, 0.0, 5.0),
             ("unsafeGapS", self.unsafe_gap_s, 0.0, 5.0),
+            ("unsafeGapM", self.unsafe_gap_m, 0.0, 20.0),
+            ("answerLeadS", self.answer_lead_s, 0.0, 5.0),
             ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
             ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
         ];
@@ -276,16 +296,19 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     };
     let ahead_of = |k: usize, y: f32| ahead_within(k, y, ahead);
     // A learned path that keeps its distance from everything in its lane is kept: it is what
-    // the data taught. One that comes closer than the minimum gap plus `unsafe_gap_s` of its
+    // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
     // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
     // from now on.
+    // The first step answered may be later (`answer_lead_s` before the path comes unsafe).
+    let mut first_answer = 0;
     if let Free::Learned = free {
         let unsafe_at = |k: usize| {
-            ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < s0 + learned_speed(k).max(0.0) * config.unsafe_gap_s)
+            ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
                 || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
         };
-        if !(1..n).any(unsafe_at) {
-            return (path.iter().map(|p| p[1]).collect(), None);
+        match (1..n).find(|&k| unsafe_at(k)) {
+            None => return (path.iter().map(|p| p[1]).collect(), None),
+            Some(k) => first_answer = k.saturating_sub((config.answer_lead_s / DT_S).round() as usize),
         }
     }
     // The driver's own time gap, measured now to the vehicle ahead.
@@ -308,6 +331,7 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
         // asks the most is answered. The nearest one alone would not do: a lower level's
         // prediction of the car in between may drive through the one beyond it.
         let interaction = ahead_of(seen, y[seen])
+            .filter(|_| k > first_answer)
             .map(|(j, s, v_lead)| {
                 let dv = v[seen] - v_lead;
                 let s_star = s0 + (v[seen] * t_gap + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
@@ -503,6 +527,12 @@ mod tests {
         let close = Other { id: 3, size: CAR, path: straight(3.0 / M_PER_FT + DEFAULT_LENGTH_FT, v) };
         let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[close]);
         assert!(r.is_none() && y.iter().zip(&straight(0.0, v)).all(|(a, b)| *a == b[1]), "a 3 m gap at an equal speed is kept");
+        // A 1 m gap is answered under the default rule (under IDM's 2 m minimum gap), kept
+        // where only meeting the vehicle ahead is answered (unsafe_gap_m 0).
+        let tight = Other { id: 4, size: CAR, path: straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v) };
+        assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, std::slice::from_ref(&tight)).1.is_some());
+        let meet_only = ReactionConfig { unsafe_gap_m: 0.0, ..Default::default() };
+        assert!(drive(&meet_only, CAR, &straight(0.0, v), v, Free::Learned, &[tight]).1.is_none());
         // A vehicle in the next lane is nobody's leader.
         let beside = Other { id: 2, size: CAR, path: straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect() };
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).1.is_none());

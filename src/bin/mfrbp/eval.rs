@@ -70,6 +70,10 @@ pub struct EvalArgs {
     /// The reactive step's parameters as JSON over the defaults (see `mfrbp eval-reactions --help`)
     #[arg(long, value_name = "JSON", requires = "reactive")]
     reaction: Option<String>,
+    /// With --reactive: also evaluate the same weights as learned (no reactive step) on the same
+    /// vehicles and print each column's RMSE reactive / learned with paired-bootstrap intervals
+    #[arg(long, requires = "reactive")]
+    against_learned: bool,
     /// Also write every figure with its counts, the weights' hashes and the data files to this JSON file
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -124,12 +128,13 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         reaction,
         raw: args.raw,
     };
-    let evaluate = |weights: &std::path::Path, with_cv: bool| -> Result<Table> {
+    let evaluate_with = |weights: &std::path::Path, with_cv: bool, opts: &TableOptions| -> Result<Table> {
         let bar = Bar(count_bar(0, "{msg} [{bar:30}] {pos}/{len} scenes eta {eta}"));
-        let table = Table::evaluate(weights, &scenes, split, &opts, with_cv, &bar)?;
+        let table = Table::evaluate(weights, &scenes, split, opts, with_cv, &bar)?;
         bar.0.finish_and_clear();
         Ok(table)
     };
+    let evaluate = |weights: &std::path::Path, with_cv: bool| evaluate_with(weights, with_cv, &opts);
     let table = evaluate(&args.weights, true)?;
     let names: Vec<String> = files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
     println!(
@@ -166,6 +171,13 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             print!("{}", ratios_text(&format!("RMSE of {} / RMSE of {}", other.display(), args.weights.display()), &against, args.bootstrap));
         }
     }
+    let mut against_learned = Vec::new();
+    if args.against_learned {
+        // The same weights and vehicles without the reactive step: what the step costs or gains.
+        let learned = evaluate_with(&args.weights, false, &TableOptions { reaction: None, ..opts.clone() })?;
+        against_learned = learned.ratios_against(&table, args.bootstrap, args.seed);
+        print!("{}", ratios_text("RMSE reactive / RMSE learned (the same weights without the reactive step)", &against_learned, args.bootstrap));
+    }
     for dir in std::iter::once(&args.weights).chain(&args.against) {
         for (exp, note) in weight_notes(dir) {
             println!("(note on the {} weights in {}: {note})", exp.name(), dir.display());
@@ -192,7 +204,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             .chain(&args.against)
             .flat_map(|d| weight_notes(d).into_iter().map(move |(e, n)| serde_json::json!({"weights": d.join(e.name()), "note": n})))
             .collect();
-        let doc = serde_json::json!({"reaction": opts.reaction, "split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "max_level": args.max_level, "level_ratios": levels, "against_weights": args.against, "against": against, "notes": notes, "raw": args.raw, "coverage_5s": coverage_5s, "calibrations": calibrations(&args.weights)});
+        let doc = serde_json::json!({"reaction": opts.reaction, "split": args.split.name(), "files": names, "weights": table.hashes, "passes": args.passes, "range_m": args.range_m, "table": table.rows_json(), "bootstrap_resamples": args.bootstrap, "ratios": ratios, "max_level": args.max_level, "level_ratios": levels, "against_weights": args.against, "against": against, "against_learned": against_learned, "notes": notes, "raw": args.raw, "coverage_5s": coverage_5s, "calibrations": calibrations(&args.weights)});
         std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
     }
     Ok(())
