@@ -95,6 +95,10 @@ pub struct ReactionConfig {
     /// before that it is kept as learned (5: from now on, as IDM would).
     #[serde(default = "default_answer_lead_s")]
     pub answer_lead_s: f32,
+    /// Brake lights: a learned path is answered, safe or not, where a vehicle ahead in its
+    /// lane is predicted to brake harder than this (m/s², averaged over 1 s); 0: off.
+    #[serde(default)]
+    pub brake_cue_mps2: f32,
     /// A vehicle about to enter the corridor (its predicted footprint in it within this long,
     /// s) is answered already: a driver sees a car drifting in before it is in.
     pub anticipation_s: f32,
@@ -121,6 +125,7 @@ impl Default for ReactionConfig {
             unsafe_gap_s: 0.0,
             unsafe_gap_m: default_unsafe_gap_m(),
             answer_lead_s: default_answer_lead_s(),
+            brake_cue_mps2: 0.0,
             own_time_gap: true,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
@@ -139,7 +144,7 @@ fn default_answer_lead_s() -> f32 {
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 13] = [
+        let checks: [(&str, f32, f32, f32); 14] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -151,6 +156,7 @@ impl ReactionConfig {
             ("unsafeGapS", self.unsafe_gap_s, 0.0, 5.0),
             ("unsafeGapM", self.unsafe_gap_m, 0.0, 20.0),
             ("answerLeadS", self.answer_lead_s, 0.0, 5.0),
+            ("brakeCueMps2", self.brake_cue_mps2, 0.0, 15.0),
             ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
             ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
         ];
@@ -306,7 +312,17 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
             ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
                 || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
         };
+        // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
+        let window = (1.0 / DT_S).round() as usize;
+        let braking_ahead = |k: usize| {
+            let speed = |o: &Other, m: usize| (o.path[m][1] - o.path[m - 1][1]) / DT_S;
+            config.brake_cue_mps2 > 0.0
+                && k > window
+                && ahead_within(k, path[k][1], 0)
+                    .any(|(j, _, _)| (speed(&others[j], k - window) - speed(&others[j], k)) * M_PER_FT > config.brake_cue_mps2 * window as f32 * DT_S)
+        };
         match (1..n).find(|&k| unsafe_at(k)) {
+            None if (1..n).any(braking_ahead) => {}
             None => return (path.iter().map(|p| p[1]).collect(), None),
             Some(k) => first_answer = k.saturating_sub((config.answer_lead_s / DT_S).round() as usize),
         }
@@ -533,6 +549,14 @@ mod tests {
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, std::slice::from_ref(&tight)).1.is_some());
         let meet_only = ReactionConfig { unsafe_gap_m: 0.0, ..Default::default() };
         assert!(drive(&meet_only, CAR, &straight(0.0, v), v, Free::Learned, &[tight]).1.is_none());
+        // A leader 60 m ahead braking at 3 m/s² from the same speed, a learned path that keeps
+        // its speed and stays 18 m behind it at 5 s: kept, unless brake lights are answered.
+        let (vb, braking) = (25.0 / M_PER_FT, Other { id: 5, size: CAR, path: stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 3.0 / M_PER_FT) });
+        let slowing = straight(0.0, vb);
+        assert!(drive(&ReactionConfig::default(), CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&braking)).1.is_none());
+        let cue = ReactionConfig { brake_cue_mps2: 2.5, ..Default::default() };
+        let (y, r) = drive(&cue, CAR, &slowing, vb, Free::Learned, &[braking]);
+        assert!(r.is_some_and(|r| r.to == 5) && y[FUT_LEN] < slowing[FUT_LEN][1], "the brake lights are answered: {r:?}");
         // A vehicle in the next lane is nobody's leader.
         let beside = Other { id: 2, size: CAR, path: straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect() };
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).1.is_none());
