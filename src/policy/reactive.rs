@@ -1,6 +1,7 @@
 //! Reactive: the step of a level that makes a learned prediction physical. A level-k agent's
 //! learned path (FC-CSP's most likely mode) is kept where it is safe; where it would close on
-//! a vehicle ahead faster than a driver would, its longitudinal motion is replaced by a
+//! a vehicle ahead faster than a driver would, or a vehicle ahead brakes harder than the
+//! data's drivers do (its brake lights), its longitudinal motion is replaced by a
 //! car-following answer to that vehicle's level-(k-1) prediction: the Intelligent Driver
 //! Model's interaction term (Treiber, Hennecke & Helbing 2000, in the min form of IDM+,
 //! Schakel et al. 2010), braking bounded by what tyres give and its onset by a jerk limit.
@@ -96,8 +97,10 @@ pub struct ReactionConfig {
     #[serde(default = "default_answer_lead_s")]
     pub answer_lead_s: f32,
     /// Brake lights: a learned path is answered, safe or not, where a vehicle ahead in its
-    /// lane is predicted to brake harder than this (m/s², averaged over 1 s); 0: off.
-    #[serde(default)]
+    /// lane is predicted to brake harder than this (m/s², averaged over 1 s); 0: off. The
+    /// default, 2.5, is above the training data's 99th percentile (2.0): a recorded future
+    /// rarely holds such braking, so the cue answers the unusual, such as a braking plan.
+    #[serde(default = "default_brake_cue_mps2")]
     pub brake_cue_mps2: f32,
     /// A vehicle about to enter the corridor (its predicted footprint in it within this long,
     /// s) is answered already: a driver sees a car drifting in before it is in.
@@ -125,7 +128,7 @@ impl Default for ReactionConfig {
             unsafe_gap_s: 0.0,
             unsafe_gap_m: default_unsafe_gap_m(),
             answer_lead_s: default_answer_lead_s(),
-            brake_cue_mps2: 0.0,
+            brake_cue_mps2: default_brake_cue_mps2(),
             own_time_gap: true,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
@@ -139,6 +142,10 @@ fn default_unsafe_gap_m() -> f32 {
 
 fn default_answer_lead_s() -> f32 {
     5.0
+}
+
+fn default_brake_cue_mps2() -> f32 {
+    2.5
 }
 
 impl ReactionConfig {
@@ -550,13 +557,17 @@ mod tests {
         let meet_only = ReactionConfig { unsafe_gap_m: 0.0, ..Default::default() };
         assert!(drive(&meet_only, CAR, &straight(0.0, v), v, Free::Learned, &[tight]).1.is_none());
         // A leader 60 m ahead braking at 3 m/s² from the same speed, a learned path that keeps
-        // its speed and stays 18 m behind it at 5 s: kept, unless brake lights are answered.
+        // its speed and stays 18 m behind it at 5 s: kept, unless brake lights are answered
+        // (the default), and kept under a leader braking at 2 m/s², below the cue.
         let (vb, braking) = (25.0 / M_PER_FT, Other { id: 5, size: CAR, path: stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 3.0 / M_PER_FT) });
         let slowing = straight(0.0, vb);
-        assert!(drive(&ReactionConfig::default(), CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&braking)).1.is_none());
-        let cue = ReactionConfig { brake_cue_mps2: 2.5, ..Default::default() };
+        let no_cue = ReactionConfig { brake_cue_mps2: 0.0, ..Default::default() };
+        assert!(drive(&no_cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&braking)).1.is_none());
+        let cue = ReactionConfig::default();
         let (y, r) = drive(&cue, CAR, &slowing, vb, Free::Learned, &[braking]);
         assert!(r.is_some_and(|r| r.to == 5) && y[FUT_LEN] < slowing[FUT_LEN][1], "the brake lights are answered: {r:?}");
+        let gentle = Other { id: 6, size: CAR, path: stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 2.0 / M_PER_FT) };
+        assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, &[gentle]).1.is_none());
         // A vehicle in the next lane is nobody's leader.
         let beside = Other { id: 2, size: CAR, path: straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect() };
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).1.is_none());
