@@ -24,8 +24,9 @@ pub enum Bench {
         /// Loss targets per batch
         #[arg(long, default_value_t = 128)]
         batch: usize,
-        /// Timed steps per measurement (after one warm-up step)
-        #[arg(long, default_value_t = 20)]
+        /// Timed steps per measurement (after one warm-up step). 100 (about 4-7 s each on 2
+        /// cores): with 20 (under 1 s) the 2-thread rounds varied by up to 1.5x on a quiet machine
+        #[arg(long, default_value_t = 100)]
         steps: usize,
         /// Thread counts to measure, each in a process of its own (for its peak memory), alternated over 5 rounds
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
