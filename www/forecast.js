@@ -34,7 +34,7 @@ function drawUncertainty(ctx, view, p, color, strong) {
     const k = SECOND_INDICES[s];
     const m = p.mean[k], sg = p.sigma[k];
     if (!m || !sg) continue;
-    const [r1, r2] = (p.radii && p.radii[k]) || [1, 2];
+    const [r1, r2] = p.radii[k];
     const e2 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], r2);
     const e1 = ellipseOf(view, m[0], m[1], sg[0], sg[1], sg[2], r1);
     traceEllipse(ctx, e2);

@@ -90,17 +90,14 @@ pub struct ReactionConfig {
     pub unsafe_gap_s: f32,
     /// The distance part (m, bumper to bumper) of that rule: 2 m (IDM's minimum gap) by
     /// default; 0 answers only paths that meet the vehicle ahead.
-    #[serde(default = "default_unsafe_gap_m")]
     pub unsafe_gap_m: f32,
     /// An unsafe learned path is answered from this long (s) before it first comes unsafe;
     /// before that it is kept as learned (5: from now on, as IDM would).
-    #[serde(default = "default_answer_lead_s")]
     pub answer_lead_s: f32,
     /// Brake lights: a learned path is answered, safe or not, where a vehicle ahead in its
     /// lane is predicted to brake harder than this (m/s², averaged over 1 s); 0: off. The
     /// default, 2.5, is above the training data's 99th percentile (2.0): a recorded future
     /// rarely holds such braking, so the cue answers the unusual, such as a braking plan.
-    #[serde(default = "default_brake_cue_mps2")]
     pub brake_cue_mps2: f32,
     /// A vehicle about to enter the corridor (its predicted footprint in it within this long,
     /// s) is answered already: a driver sees a car drifting in before it is in.
@@ -126,26 +123,14 @@ impl Default for ReactionConfig {
             reaction_s: 0.0,
             anticipation_s: 2.0,
             unsafe_gap_s: 0.0,
-            unsafe_gap_m: default_unsafe_gap_m(),
-            answer_lead_s: default_answer_lead_s(),
-            brake_cue_mps2: default_brake_cue_mps2(),
+            unsafe_gap_m: 2.0,
+            answer_lead_s: 5.0,
+            brake_cue_mps2: 2.5,
             own_time_gap: true,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
     }
-}
-
-fn default_unsafe_gap_m() -> f32 {
-    2.0
-}
-
-fn default_answer_lead_s() -> f32 {
-    5.0
-}
-
-fn default_brake_cue_mps2() -> f32 {
-    2.5
 }
 
 impl ReactionConfig {
@@ -286,6 +271,11 @@ enum Free {
     Idm { desired: f32 },
 }
 
+/// The longitudinal speed (ft/s) over the step of `path` that ends at step k (k >= 1).
+fn speed_at(path: &[[f32; 2]], k: usize) -> f32 {
+    (path[k][1] - path[k - 1][1]) / DT_S
+}
+
 /// The follower's longitudinal positions (steps 0..=25) along `path` (steps 0..=25: its
 /// lateral positions, and under [`Free::Learned`] its desired longitudinal motion) when it
 /// answers the leaders among `others`. `speed0` is its current speed (ft/s).
@@ -297,7 +287,7 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     let s0 = config.min_gap_m * ft;
     let delay = (config.reaction_s / DT_S).round() as usize;
     let ahead = (config.anticipation_s / DT_S).round() as usize;
-    let learned_speed = |k: usize| if k == 0 { speed0 } else { (path[k][1] - path[k - 1][1]) / DT_S };
+    let learned_speed = |k: usize| if k == 0 { speed0 } else { speed_at(path, k) };
     // The vehicles ahead of a follower at y at step k, in its corridor then or within the
     // anticipation: (index, gap bumper to bumper, speed).
     let ahead_within = |k: usize, y: f32, ahead: usize| {
@@ -305,7 +295,7 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
             .iter()
             .enumerate()
             .filter(move |(_, o)| o.path[k][1] > y && (k..=(k + ahead).min(n - 1)).any(|m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0))
-            .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, (o.path[k.max(1)][1] - o.path[k.max(1) - 1][1]) / DT_S))
+            .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, speed_at(&o.path, k.max(1))))
     };
     let ahead_of = |k: usize, y: f32| ahead_within(k, y, ahead);
     // A learned path that keeps its distance from everything in its lane is kept: it is what
@@ -313,27 +303,28 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
     // from now on.
     // The first step answered may be later (`answer_lead_s` before the path comes unsafe).
-    let mut first_answer = 0;
-    if let Free::Learned = free {
-        let unsafe_at = |k: usize| {
-            ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
-                || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
-        };
-        // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
-        let window = (1.0 / DT_S).round() as usize;
-        let braking_ahead = |k: usize| {
-            let speed = |o: &Other, m: usize| (o.path[m][1] - o.path[m - 1][1]) / DT_S;
-            config.brake_cue_mps2 > 0.0
-                && k > window
-                && ahead_within(k, path[k][1], 0)
-                    .any(|(j, _, _)| (speed(&others[j], k - window) - speed(&others[j], k)) * M_PER_FT > config.brake_cue_mps2 * window as f32 * DT_S)
-        };
-        match (1..n).find(|&k| unsafe_at(k)) {
-            None if (1..n).any(braking_ahead) => {}
-            None => return (path.iter().map(|p| p[1]).collect(), None),
-            Some(k) => first_answer = k.saturating_sub((config.answer_lead_s / DT_S).round() as usize),
+    let first_answer = match free {
+        Free::Idm { .. } => 0,
+        Free::Learned => {
+            let unsafe_at = |k: usize| {
+                ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
+                    || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
+            };
+            // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
+            let window = (1.0 / DT_S).round() as usize;
+            let braking_ahead = |k: usize| {
+                config.brake_cue_mps2 > 0.0
+                    && k > window
+                    && ahead_within(k, path[k][1], 0)
+                        .any(|(j, _, v_lead)| (speed_at(&others[j].path, k - window) - v_lead) * M_PER_FT > config.brake_cue_mps2 * window as f32 * DT_S)
+            };
+            match (1..n).find(|&k| unsafe_at(k)) {
+                Some(k) => k.saturating_sub((config.answer_lead_s / DT_S).round() as usize),
+                None if (1..n).any(braking_ahead) => 0,
+                None => return (path.iter().map(|p| p[1]).collect(), None),
+            }
         }
-    }
+    };
     // The driver's own time gap, measured now to the vehicle ahead.
     let own_gap = ahead_of(0, path[0][1]).map(|(_, s, _)| s).min_by(f32::total_cmp).map(|s| (s - s0).max(0.0) / speed0.max(1.0));
     let t_gap = match own_gap {
