@@ -24,7 +24,7 @@ pub enum Bench {
         /// Loss targets per batch
         #[arg(long, default_value_t = 128)]
         batch: usize,
-        /// Timed steps per measurement (after one warm-up step). 100 (about 4-7 s each on 2
+        /// Timed steps per measurement (after one warm-up step). 100 (3-17 s each on 2
         /// cores): with 20 (under 1 s) the 2-thread rounds varied by up to 1.5x on a quiet machine
         #[arg(long, default_value_t = 100)]
         steps: usize,
