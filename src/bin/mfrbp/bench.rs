@@ -25,7 +25,7 @@ pub enum Bench {
         #[arg(long, default_value_t = 128)]
         batch: usize,
         /// Timed steps per measurement (after one warm-up step). 100 (3-17 s each on 2
-        /// cores): with 20 (under 1 s) the 2-thread rounds varied by up to 1.5x on a quiet machine
+        /// cores): with 20 (0.8-3.5 s) the 2-thread rounds varied by up to 1.5x on a quiet machine
         #[arg(long, default_value_t = 100)]
         steps: usize,
         /// Thread counts to measure, each in a process of its own (for its peak memory), alternated over 5 rounds
