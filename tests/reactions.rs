@@ -10,7 +10,7 @@ use mfrbp::eval::reactions::{evaluate, ReactionOptions};
 use mfrbp::ngsim::{Agent, Scene};
 use mfrbp::policy::maneuver::{PlanSpec, Road};
 use mfrbp::policy::nn::{Experiment, WeightSet};
-use mfrbp::policy::reactive::{footprint_ft, footprints_overlap};
+use mfrbp::policy::reactive::{footprint_ft, footprints_overlap, MultiAnticipation};
 use mfrbp::policy::{Cv, Policy, ReactionConfig, Reactive};
 use mfrbp::scheduler::{Configuration, Policies};
 use mfrbp::units::{FUT_LEN, M_PER_FT};
@@ -32,7 +32,7 @@ fn brake(scene: &Scene, mps2: f32) -> Vec<[f32; 2]> {
 }
 
 #[test]
-fn followers_stay_behind_a_braking_ego_and_each_level_carries_the_answer_one_vehicle_back() {
+fn followers_stay_behind_a_braking_ego_the_queue_answers_at_level_1_and_without_it_each_level_carries_the_answer_one_vehicle_back() {
     let scene = queue();
     let m = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
     let cv = Cv::default();
@@ -57,13 +57,38 @@ fn followers_stay_behind_a_braking_ego_and_each_level_carries_the_answer_one_veh
         (recorded.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1] - out.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1]) * M_PER_FT
     };
     assert!(response(1, 1) > 5.0, "the first follower answers at level 1: {} m", response(1, 1));
-    // Level 2 holds the second follower further back than level 1 (it answers the first's
-    // level-1 answer), level 3 the third further than level 2.
-    assert!(response(2, 2) > response(2, 1) + 0.5, "level 2 carries it to the second follower: {} then {} m", response(2, 1), response(2, 2));
-    assert!(response(3, 3) > response(3, 2) + 0.5, "level 3 to the third: {} then {} m", response(3, 2), response(3, 3));
+    // Behind the braking ego the queue keeps room for the cars between (multi-anticipation):
+    // every follower answers at level 1 already, and none meets the one ahead at any level.
+    for a in 2..=4 {
+        assert!(response(a, 1) > 5.0, "follower {a} answers at level 1: {} m", response(a, 1));
+    }
+    for k in 1..=3 {
+        for a in 1..=4 {
+            assert!(!meets(level(a, k), &level(a - 1, k)), "level {k}: follower {a} stays behind the vehicle ahead's level-{k} path");
+            if a <= k {
+                assert!(!meets(level(a, k), &level(a - 1, k - 1)), "level {k}: follower {a} stays behind the vehicle ahead's level-{} path", k - 1);
+            }
+        }
+    }
+    // Without it, level k carries the answer k vehicles back: level 2 holds the second
+    // follower further back than level 1 (it answers the first's level-1 answer), level 3
+    // the third further than level 2.
+    let single = ReactionConfig { multi_anticipation: MultiAnticipation::Off, ..ReactionConfig::default() };
+    let reactive_single = Reactive::new(&m.fccsp, single).unwrap();
+    let answered_single = Policies { cv: &cv, csp: &m.csp, fccsp: &reactive_single as &dyn Policy };
+    let (out_s, recorded_s) = (run(&plan, answered_single), run(&scene.agents[0].fut, answered_single));
+    let response_s = |a: usize, k: usize| {
+        (recorded_s.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1] - out_s.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1]) * M_PER_FT
+    };
+    assert!(response_s(2, 2) > response_s(2, 1) + 0.5, "level 2 carries it to the second follower: {} then {} m", response_s(2, 1), response_s(2, 2));
+    assert!(response_s(3, 3) > response_s(3, 2) + 0.5, "level 3 to the third: {} then {} m", response_s(3, 2), response_s(3, 3));
+    // (There the second follower answers the ego over the whole gap at level 1 and meets the
+    // first follower's level-1 answer: what multi-anticipation fixes.)
+    let path_s = |a: usize, k: usize| -> Vec<[f32; 2]> { out_s.agents[a].predictions[k.min(out_s.agents[a].level)].means().collect() };
+    assert!((2..=4).any(|a| meets(path_s(a, 1), &path_s(a - 1, 1))), "off: at level 1 a follower meets the level-1 answer ahead");
     for k in 1..=3 {
         for a in 1..=k {
-            assert!(!meets(level(a, k), &level(a - 1, k - 1)), "level {k}: follower {a} stays behind the vehicle ahead's level-{} path", k - 1);
+            assert!(!meets(path_s(a, k), &path_s(a - 1, k - 1)), "off, level {k}: follower {a} stays behind the vehicle ahead's level-{} path", k - 1);
         }
     }
     // The cars beside are nobody's followers: they do not answer.

@@ -5,7 +5,7 @@
 // and the views; this module imports no view.
 
 import { state, CONFIGS, SPEEDS, RANGE_MIN, RANGE_MAX, LEVEL_MIN, LEVEL_MAX, clamp, scheduleHash, emit } from './state.js';
-import { requestPrediction } from './predict.js';
+import { requestPrediction, playbackBuffered } from './predict.js';
 import { toast } from './messages.js';
 import { captureBase } from './changes.js';
 import { RECORDED, planText, planToken } from './plan.js';
@@ -110,11 +110,16 @@ export function setPlan(plan) {
 // ---------------------------------------------------------------- playback
 
 let rafId = 0, lastTs = null, due = 0; // due: replay seconds not yet shown
+let bufferFrom = null; // when the replay began waiting for its first frames (rAF time)
+const BUFFER_MS = 1500; // it waits at most this long
 
 export function play() {
   if (!state.index || state.playing) return;
   if (state.frame >= state.index.frames - 1) state.frame = 0;
   state.playing = true;
+  // The replay starts once the frames it reaches within a round trip are predicted.
+  state.buffering = true;
+  bufferFrom = null;
   lastTs = null;
   due = 0;
   rafId = requestAnimationFrame(tick);
@@ -124,6 +129,7 @@ export function play() {
 export function pause() {
   if (!state.playing) return;
   state.playing = false;
+  state.buffering = false;
   cancelAnimationFrame(rafId);
   onStateChanged();
 }
@@ -134,6 +140,12 @@ export function togglePlay() {
 
 function tick(ts) {
   if (!state.playing || !state.index) return;
+  if (state.buffering) {
+    if (bufferFrom === null) bufferFrom = ts;
+    if (!playbackBuffered() && ts - bufferFrom < BUFFER_MS) { rafId = requestAnimationFrame(tick); return; }
+    state.buffering = false;
+    lastTs = ts;
+  }
   if (lastTs !== null) due += ((ts - lastTs) / 1000) * state.speed;
   lastTs = ts;
   const n = Math.floor(due / state.index.frameS);

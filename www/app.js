@@ -30,7 +30,7 @@ import { state, view, parseHash, subscribe } from './state.js';
 import { syncControls, renderKeepup } from './bar.js';
 import { wireControls } from './controls.js';
 import { fetchIndex, fetchCoverage, fillSceneMenu, applyHash } from './replays.js';
-import { currentRequest, crashWorker, poolBusy, shownFrames, shownPredictions } from './predict.js';
+import { currentRequest, crashWorker, poolBusy, shownFrames, playedFrames, shownPredictions, predictBurst } from './predict.js';
 import { shownCars } from './cars.js';
 import { buildLegend, renderTable, updatePanels, updatePerf, updateNotice, renderBanner, renderEngine, renderHint } from './panels.js';
 import { showError, showHint } from './messages.js';
@@ -165,6 +165,10 @@ window.mfrbpState = Object.freeze({
   get keepup() { return copy(state.keepup); },
   /** Frames whose prediction was shown while playing, in the order shown (the last 500). */
   shownFrames() { return shownFrames(); },
+  /** The frames the replay reached since play last began (the last 200): { frame, ready (its prediction was), late }. */
+  playedFrames() { return playedFrames(); },
+  /** Playing, at the start: the replay waits (at most 1.5 s) for its first frames' predictions. */
+  get buffering() { return state.buffering; },
   /** The worker (0: the primary) that made the shown prediction, and whether it was predicted ahead. */
   get lastWorker() { return state.last ? state.last.worker ?? null : null; },
   /** The plan's risk as the panel shows it (the library's planRisk): { key, pending, current, buttons: { token: { risk | refused } } }, or null. */
@@ -219,7 +223,7 @@ window.mfrbpState = Object.freeze({
 });
 
 // Opened with ?test only: the tests' way to crash the inference worker ('throw', 'trap', 'hang').
-if (new URLSearchParams(location.search).has('test')) window.mfrbpTest = Object.freeze({ crashWorker, shownPredictions });
+if (new URLSearchParams(location.search).has('test')) window.mfrbpTest = Object.freeze({ crashWorker, shownPredictions, predictBurst });
 
 // ---------------------------------------------------------------- start
 

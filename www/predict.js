@@ -120,6 +120,7 @@ function onHelperMessage(slot, msg) {
   slot.watchdog = null;
   if (msg.type === 'ready') {
     slot.ready = true;
+    if (burst) burstNext(slot);
     requestPrediction();
   } else if (msg.type === 'broken' || msg.type === 'fatal') {
     helperCrashed(slot);
@@ -309,11 +310,46 @@ export function shownFrames() {
   return [...shownLog];
 }
 
+/** The frames the replay reached since play last began (the last 200): { frame, ready, late }. */
+export function playedFrames() {
+  return played.map(({ frame, ready, late }) => ({ frame, ready, late }));
+}
+
 const testLog = []; // ?test: every prediction shown, with its frame, key and worker (the last 400)
 
 /** Test only (?test): the predictions shown, in order: { frame, key, playing, worker, ahead, predictions }. */
 export function shownPredictions() {
   return TEST ? testLog.map((x) => ({ ...x })) : [];
+}
+
+let burst = null; // ?test: a saturating throughput run (predictBurst)
+
+/**
+ * Test only (?test): the pool predicts `frames` with the current settings as fast as its
+ * workers answer, each worker given the next frame as it comes free (plainly, no plan
+ * session), nothing shown. Resolves with { frames, ms, perS, byWorker } when all are in: the
+ * pool's capacity, which playback at 1x-4x does not demand.
+ */
+export function predictBurst(frames) {
+  if (!TEST || burst) return Promise.reject(new Error(TEST ? 'a burst is already running' : 'a burst needs ?test'));
+  const queue = frames.map(requestAt).filter((r) => r && !r.notice).map((r) => ({ ...r, key: `burst|${r.key}`, session: null }));
+  return new Promise((resolve) => {
+    burst = { queue, total: queue.length, done: 0, byWorker: {}, t0: performance.now(), resolve };
+    for (const slot of slots) if (slot && slot.w && slot.ready && !slot.job) burstNext(slot);
+  });
+}
+
+function burstNext(slot) {
+  if (burst.queue.length) {
+    dispatch(slot, burst.queue.shift(), false);
+    slot.job.burst = true;
+  } else if (burst.done === burst.total) {
+    const ms = performance.now() - burst.t0;
+    const { total, byWorker, resolve } = burst;
+    burst = null;
+    resolve({ frames: total, ms: Math.round(ms), perS: Math.round((total / ms) * 10000) / 10, byWorker });
+    requestPrediction();
+  }
 }
 
 /** Sends `want` (requestAt) to a slot: the primary keeps the plan session, a helper predicts it plainly. */
@@ -443,20 +479,43 @@ function showPassed() {
 }
 
 /** Playing: each free worker predicts the nearest frame ahead that its answer can reach in time. */
+/** Frames the replay moves while one is predicted; at most 2 s of replay ahead (a stalled
+ * moment must not leave the shown prediction far behind while the replay catches up). */
+function leadFrames(ix) {
+  const perFrameMs = (ix.frameS * 1000) / state.speed;
+  return Math.min(Math.ceil((recentMs() * 1.25) / perFrameMs), Math.ceil(2 / ix.frameS));
+}
+
+/**
+ * Playing, at the start (state.buffering): whether the frames the replay reaches within one
+ * round trip have their predictions ready (frames with nothing to predict, or only a notice,
+ * count as ready). The replay waits for them (actions.js), so its first frames are not skipped.
+ */
+export function playbackBuffered() {
+  const ix = state.index;
+  if (!ix) return true;
+  const last = Math.min(state.frame + leadFrames(ix), ix.frames - 1);
+  for (let g = state.frame + 1; g <= last; g++) {
+    if (!ix.predictable[g]) continue;
+    const key = currentKey(g);
+    if (cache.has(key)) continue;
+    if (pending.has(key) || !requestAt(g).notice) return false;
+  }
+  return true;
+}
+
 function predictAhead() {
   const ix = state.index;
   if (!ix) return;
-  const perFrameMs = (ix.frameS * 1000) / state.speed;
-  // Frames the replay moves while one is predicted; at most 2 s of replay ahead (a stalled
-  // moment must not leave the shown prediction far behind while the replay catches up).
-  const lead = Math.min(Math.ceil((recentMs() * 1.25) / perFrameMs), Math.ceil(2 / ix.frameS));
+  const lead = leadFrames(ix);
   const span = lead + 3 * POOL + 4;
   let f = state.frame + 1;
   for (const slot of slots) {
     if (!slot || !slot.w || !slot.ready || slot.job) continue;
-    // The nearest frame from `lead` on with nothing predicted or in flight for it.
+    // The nearest frame from `lead` on (while buffering, from the next) with nothing
+    // predicted or in flight for it.
     let want = null;
-    for (let g = Math.max(f, state.frame + lead); g <= Math.min(state.frame + span, ix.frames - 1); g++) {
+    for (let g = Math.max(f, state.frame + (state.buffering ? 1 : lead)); g <= Math.min(state.frame + span, ix.frames - 1); g++) {
       if (!ix.predictable[g]) continue;
       const key = currentKey(g);
       if (cache.has(key) || pending.has(key)) continue;
@@ -512,6 +571,11 @@ function onPrediction(slot, msg) {
   slot.job = null;
   if (slot.k === 0) state.inFlight = null;
   pending.delete(job.key);
+  if (job.burst) {
+    burst.done++;
+    burst.byWorker[slot.k] = (burst.byWorker[slot.k] || 0) + 1;
+    return burstNext(slot);
+  }
   if (!poolBusy()) engineIdle();
   trips.push(performance.now() - job.t0);
   if (trips.length > 9) trips.shift();

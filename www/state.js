@@ -32,6 +32,7 @@ export const state = {
   sceneKey: null, // 'scene:PATH' or 'file:N'
   frame: 0,
   playing: false,
+  buffering: false, // playing, the replay waits (at most 1.5 s) for its first frames' predictions (actions.js)
   speed: 1,
   ego: null,
   rangeM: 60,

@@ -105,10 +105,28 @@ pub struct ReactionConfig {
     /// Use the driver's own current time gap to its leader as T where it is shorter (NGSIM's
     /// drivers keep shorter gaps than the textbook's; their own gap is what they keep).
     pub own_time_gap: bool,
+    /// Multi-anticipation (Treiber's Human Driver Model): which vehicles beyond the nearest
+    /// one ahead are answered over their gap less the length and minimum gap of each vehicle
+    /// queued between (those between now): a driver knows the car ahead must stop behind the
+    /// one it follows, even where a lower level predicts it driving through.
+    pub multi_anticipation: MultiAnticipation,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
     pub reach_behind_m: f32,
+}
+
+/// Which vehicles ahead a follower answers over the room of the vehicles queued between.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum MultiAnticipation {
+    /// None: each vehicle ahead over its own gap.
+    Off,
+    /// Those that have braked harder than the brake cue (`brake_cue_mps2`) by then: brake lights
+    /// two cars ahead mean the queue will close up.
+    Braking,
+    /// Every one.
+    Always,
 }
 
 impl Default for ReactionConfig {
@@ -127,6 +145,7 @@ impl Default for ReactionConfig {
             answer_lead_s: 5.0,
             brake_cue_mps2: 2.5,
             own_time_gap: true,
+            multi_anticipation: MultiAnticipation::Braking,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -298,6 +317,15 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
             .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, speed_at(&o.path, k.max(1))))
     };
     let ahead_of = |k: usize, y: f32| ahead_within(k, y, ahead);
+    // Whether `others[j]` shows brake lights at step k: slowing harder than the cue over 1 s.
+    let window = (1.0 / DT_S).round() as usize;
+    let braking = |j: usize, k: usize| {
+        config.brake_cue_mps2 > 0.0
+            && k > window
+            && (speed_at(&others[j].path, k - window) - speed_at(&others[j].path, k)) * M_PER_FT > config.brake_cue_mps2 * window as f32 * DT_S
+    };
+    // The first step each has shown them.
+    let braked_by: Vec<Option<usize>> = (0..others.len()).map(|j| (1..n).find(|&k| braking(j, k))).collect();
     // A learned path that keeps its distance from everything in its lane is kept: it is what
     // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
     // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
@@ -311,13 +339,7 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
                     || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
-            let window = (1.0 / DT_S).round() as usize;
-            let braking_ahead = |k: usize| {
-                config.brake_cue_mps2 > 0.0
-                    && k > window
-                    && ahead_within(k, path[k][1], 0)
-                        .any(|(j, _, v_lead)| (speed_at(&others[j].path, k - window) - v_lead) * M_PER_FT > config.brake_cue_mps2 * window as f32 * DT_S)
-            };
+            let braking_ahead = |k: usize| ahead_within(k, path[k][1], 0).any(|(j, _, _)| braking(j, k));
             match (1..n).find(|&k| unsafe_at(k)) {
                 Some(k) => k.saturating_sub((config.answer_lead_s / DT_S).round() as usize),
                 None if (1..n).any(braking_ahead) => 0,
@@ -344,8 +366,24 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
         // IDM's interaction term, a_max (s*/s)^2, against every vehicle ahead: the one that
         // asks the most is answered. The nearest one alone would not do: a lower level's
         // prediction of the car in between may drive through the one beyond it.
-        let interaction = ahead_of(seen, y[seen])
-            .filter(|_| k > first_answer)
+        let leaders: Vec<(usize, f32, f32)> = if k > first_answer { ahead_of(seen, y[seen]).collect() } else { Vec::new() };
+        // The room the vehicles queued between (ahead of the follower now, behind j now) take.
+        let queued = |j: usize| -> f32 {
+            let anticipated = match config.multi_anticipation {
+                MultiAnticipation::Off => false,
+                MultiAnticipation::Braking => braked_by[j].is_some_and(|b| b <= seen),
+                MultiAnticipation::Always => true,
+            };
+            let (y_j, y_own) = (others[j].path[0][1], path[0][1]);
+            leaders
+                .iter()
+                .filter(|&&(m, _, _)| anticipated && m != j && (y_own..y_j).contains(&others[m].path[0][1]))
+                .map(|&(m, _, _)| others[m].size.0 + s0)
+                .sum()
+        };
+        let interaction = leaders
+            .iter()
+            .map(|&(j, s, v_lead)| (j, s - queued(j), v_lead))
             .map(|(j, s, v_lead)| {
                 let dv = v[seen] - v_lead;
                 let s_star = s0 + (v[seen] * t_gap + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
@@ -583,6 +621,41 @@ mod tests {
         let (_, r) = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[Other { id: 7, size: CAR, path: cut }]);
         assert!(r.unwrap().from_step >= 7);
         assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
+    }
+
+    #[test]
+    fn a_vehicle_two_back_keeps_room_for_the_one_between() {
+        // The ego stops from 25 m/s 20 m ahead of its follower; the follower's lower-level
+        // (learned) path drives on through it; the vehicle two back, 15 m behind the follower,
+        // answers the ego through it.
+        let v = 25.0 / M_PER_FT;
+        let ego_y = 20.0 / M_PER_FT + DEFAULT_LENGTH_FT;
+        let ego = Other { id: 1, size: CAR, path: stopping(ego_y, v, 6.0 / M_PER_FT) };
+        let follower_y = 0.0;
+        let follower = Other { id: 2, size: CAR, path: straight(follower_y, v) };
+        let own = straight(follower_y - 15.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
+        let others = [ego, follower];
+        // The follower, answering the ego, stops at least the minimum gap behind it.
+        let (y1, _) = drive(&ReactionConfig::default(), CAR, &straight(follower_y, v), v, Free::Learned, &others[..1]);
+        let stop_1 = y1[FUT_LEN];
+        assert!(stop_1 <= others[0].path[FUT_LEN][1] - DEFAULT_LENGTH_FT - 1.9 / M_PER_FT, "{stop_1}");
+        let (y2, r) = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &others);
+        assert!(r.is_some());
+        // With multi-anticipation it stops behind where the follower stops: no overlap.
+        assert!(!footprints_overlap([6.0, y2[FUT_LEN]], CAR, [6.0, stop_1], CAR), "{} against the follower's {stop_1}", y2[FUT_LEN]);
+        assert!(y2[FUT_LEN] <= stop_1 - DEFAULT_LENGTH_FT - 1.9 / M_PER_FT);
+        // Without it, it answers the ego's gap alone and stops where the follower stands.
+        let single = ReactionConfig { multi_anticipation: MultiAnticipation::Off, ..Default::default() };
+        let (y0, _) = drive(&single, CAR, &own, v, Free::Learned, &others);
+        assert!(footprints_overlap([6.0, y0[FUT_LEN]], CAR, [6.0, stop_1], CAR), "{} against {stop_1}", y0[FUT_LEN]);
+        // Behind steady traffic (no brake lights) only `Always` counts the queue: a learned
+        // path closing in on a follower that keeps 1 m behind its steady leader.
+        let steady = [Other { id: 3, size: CAR, path: straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v) }, Other { id: 2, size: CAR, path: straight(0.0, v) }];
+        let closing = straight(-20.0 / M_PER_FT, v * 1.3);
+        let with =
+            |m: MultiAnticipation| drive(&ReactionConfig { multi_anticipation: m, ..Default::default() }, CAR, &closing, v * 1.3, Free::Learned, &steady).0;
+        assert_eq!(with(MultiAnticipation::Braking), with(MultiAnticipation::Off));
+        assert_ne!(with(MultiAnticipation::Always), with(MultiAnticipation::Off));
     }
 
     #[test]

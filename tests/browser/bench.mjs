@@ -3,7 +3,8 @@
 // 2x and 4x from the busiest stretch and prints, per run, the predictions made per second,
 // the share of frames whose prediction was ready when the replay reached them (and the share
 // shown at all), the lag, and the machine's load average before and after. Also the pool's
-// throughput against one worker's (each saturated at 4x). Writes bench.json next to the
+// throughput against one worker's: saturated at 4x, and as capacity, a burst of frames given
+// to the pool as fast as it answers (predictBurst, ?test). Writes bench.json next to the
 // screenshots. Run by `bash tests/browser.sh --bench` (BENCH_SECONDS per run, default 8).
 
 import fs from 'node:fs';
@@ -29,7 +30,8 @@ async function openPage(query) {
   return page;
 }
 
-for (const query of ['?workers=1', '']) {
+const bursts = [];
+for (const query of ['?test&workers=1', '?test']) {
   const page = await openPage(query);
   const settled = () => page.waitForFunction(() => window.mfrbpState.settled, null, { timeout: 120_000 });
   const workers = await page.evaluate(() => window.mfrbpState.poolSize);
@@ -80,6 +82,20 @@ for (const query of ['?workers=1', '']) {
         + `${run.onTime} % of ${run.frames} frames predicted in time, ${run.shown} % shown, lag ${run.lagS} s; load ${before} -> ${run.loadAfter}`);
     }
   }
+  // Capacity: a burst of frames given to the pool as fast as its workers answer (no replay
+  // to pace it), the same frames for one worker and the pool.
+  for (const [config, level, name, n] of [['mfrbp', 1, 'L1-MFRBP', 120], ['rbp', 1, 'L1-RBP', 48], ['rbp', 3, 'L3-RBP', 24]]) {
+    await page.click(`#config button[data-config="${config}"]`);
+    await page.selectOption('#max-level', String(level));
+    await page.fill('#timeline', String(best));
+    await settled();
+    const frames = Array.from({ length: n }, (_, i) => best + i);
+    const before = load();
+    const b = await page.evaluate((fr) => window.mfrbpTest.predictBurst(fr), frames);
+    const run = { workers, config: name, ...b, loadBefore: before, loadAfter: load() };
+    bursts.push(run);
+    console.log(`${String(workers).padStart(2)} worker${workers > 1 ? 's' : ' '} ${name.padEnd(9)} burst: ${b.frames} frames in ${(b.ms / 1000).toFixed(1)} s, ${b.perS} predictions/s (per worker ${JSON.stringify(b.byWorker)}); load ${before} -> ${run.loadAfter}`);
+  }
   await page.close();
 }
 
@@ -99,7 +115,15 @@ for (const name of ['L1-MFRBP', 'L1-RBP', 'L3-RBP']) {
   console.log(`${name}: the pool (${pool.workers} workers) ${pool.predictionsPerS}/s against one worker's ${perWorker}/s: ×${summary[name].speedup}; `
     + `a 4-core laptop (3 workers) should reach about ${summary[name].expectPerS.cores4}/s, an 8-core one (6) ${summary[name].expectPerS.cores8}/s, if the rate per worker holds`);
 }
+// The pool's capacity against one worker's: the bursts.
+for (const name of ['L1-MFRBP', 'L1-RBP', 'L3-RBP']) {
+  const one = bursts.find((r) => r.workers === 1 && r.config === name);
+  const pool = bursts.find((r) => r.workers > 1 && r.config === name);
+  if (!one || !pool) continue;
+  summary[name] = { ...summary[name], burst: { oneWorkerPerS: one.perS, poolPerS: pool.perS, poolWorkers: pool.workers, speedup: Math.round((pool.perS / one.perS) * 100) / 100 } };
+  console.log(`${name} capacity (a burst of ${one.frames} frames): the pool (${pool.workers} workers) ${pool.perS}/s against one worker's ${one.perS}/s: ×${summary[name].burst.speedup}`);
+}
 console.log(`# load average ${load()} at the end (a shared machine: the figures are pessimistic)`);
 fs.mkdirSync(SHOTS, { recursive: true });
-fs.writeFileSync(path.join(SHOTS, 'bench.json'), JSON.stringify({ cpus: os.cpus().length, runs, summary }, null, 2));
+fs.writeFileSync(path.join(SHOTS, 'bench.json'), JSON.stringify({ cpus: os.cpus().length, runs, bursts, summary }, null, 2));
 await browser.close();

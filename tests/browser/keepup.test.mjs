@@ -140,6 +140,45 @@ test('the pool predicts the frames ahead while playing, in order; each frame\'s 
   await one.close();
 });
 
+test('a burst of frames (the benchmark\'s capacity run) is spread over every worker, each frame predicted once', async () => {
+  const size = await get(() => window.mfrbpState.poolSize);
+  await page.click('#config button[data-config="rbp"]'); // every agent: no ego whose track could end
+  await page.selectOption('#max-level', '1');
+  const f0 = await busyFrame(page, 20);
+  await page.fill('#timeline', String(f0));
+  await settled();
+  const frames = Array.from({ length: 12 }, (_, i) => f0 + i);
+  const b = await page.evaluate((fr) => window.mfrbpTest.predictBurst(fr), frames);
+  assert.equal(b.frames, 12, JSON.stringify(b));
+  const counts = Object.values(b.byWorker);
+  assert.equal(counts.reduce((x, y) => x + y, 0), 12, `every frame answered once: ${JSON.stringify(b.byWorker)}`);
+  assert.equal(counts.length, size, `every one of the ${size} workers took frames: ${JSON.stringify(b.byWorker)}`);
+  assert.ok(b.perS > 0 && b.ms > 0);
+  // The page goes on as before: the shown frame's prediction.
+  await page.fill('#timeline', String(f0 + 1));
+  await settled();
+  assert.equal(await get(() => window.mfrbpState.lastFrame), f0 + 1);
+});
+
+test('play waits for its first frames: the replay starts with their predictions ready', async () => {
+  await page.click('#config button[data-config="mfrbp"]');
+  await page.selectOption('#max-level', '1');
+  const f0 = await busyFrame(page, 40);
+  await page.fill('#timeline', String(f0 + 5));
+  await settled();
+  await longEgo();
+  await page.selectOption('#speed', '1');
+  await page.click('#play');
+  await page.waitForFunction(() => window.mfrbpState.playedFrames().length >= 8 || !window.mfrbpState.playing, null, { timeout: 30_000 });
+  await page.click('#play');
+  await settled();
+  const played = await get(() => window.mfrbpState.playedFrames());
+  assert.ok(played.length >= 8, `the replay moved (${played.length} frames)`);
+  const first = played.slice(0, 3);
+  assert.ok(first.every((p) => p.ready), `the first frames played had their predictions: ${JSON.stringify(first)}`);
+  assert.equal(await get(() => window.mfrbpState.buffering), false, 'paused: no longer waiting');
+});
+
 test('the keep-up indicator says the share of frames predicted in time and the lag', async () => {
   // L3-RBP at 4x: slower than the replay on any machine, so frames are skipped, and the page says so.
   await page.click('#config button[data-config="rbp"]');
