@@ -62,10 +62,8 @@ function replanFor(id, who) {
 function keepEgo() {
   const ix = state.index;
   if (!ix) return;
-  const lost = state.ego === null ? { why: null, at: null } : ix.egoLost(state.ego, state.frame);
-  if (!lost) return;
-  const next = ix.pickEgo(state.frame, lost.at, state.rangeM);
-  if (next === null) return;
+  const { id: next, lost } = state.ego === null ? { id: ix.pickEgo(state.frame, null, state.rangeM), lost: {} } : ix.egoAt(state.ego, state.frame, state.rangeM);
+  if (!lost || next === null) return;
   const from = state.ego;
   state.ego = next;
   state.follow = true;

@@ -266,38 +266,38 @@ export function currentRequest() {
   return requestAt(state.frame);
 }
 
-/** The request frame `f` calls for with the current settings (the ego as it is now). */
-export function requestAt(f) {
+/** The request frame `f` calls for with the current settings and `ego` (the current one unless given). */
+export function requestAt(f, ego = state.ego) {
   const ix = state.index;
   if (!ix) return null;
-  const key = currentKey(f);
+  const key = currentKey(f, ego);
   let scene = ix.sceneAt(f);
   if (!scene.agents.length) return { key, frame: f, notice: 'No vehicle has 3 s of history at this frame: nothing to predict.' };
   // Every level's prediction of each agent (the levels drawn, the shift against the level below).
   const options = { configuration: state.configuration, maxLevel: state.maxLevel, allLevels: true };
   let session = null;
   if (ranged()) {
-    if (state.ego === null) return { key, frame: f, notice: 'Click a vehicle to make it the ego.' };
-    if (!ix.isPredictable(state.ego, f)) {
-      const tr = ix.track(state.ego, f);
+    if (ego === null) return { key, frame: f, notice: 'Click a vehicle to make it the ego.' };
+    if (!ix.isPredictable(ego, f)) {
+      const tr = ix.track(ego, f);
       const why = tr ? `it has ${(tr.i * ix.frameS).toFixed(1)} s of history (3 s needed)` : 'it is not on the road';
-      return { key, frame: f, notice: `Ego ${state.ego} cannot be predicted at this frame: ${why}. Click another vehicle.` };
+      return { key, frame: f, notice: `Ego ${ego} cannot be predicted at this frame: ${why}. Click another vehicle.` };
     }
-    options.ego = state.ego;
+    options.ego = ego;
     options.rangeM = state.rangeM;
     if (state.configuration === 'planning') {
-      if (state.plan.kind === 'recorded' && !ix.recordedPlan(state.ego, f).length) {
-        return { key, frame: f, notice: `Ego ${state.ego} has no recorded future at this frame: choose a maneuver for its plan, or another ego.` };
+      if (state.plan.kind === 'recorded' && !ix.recordedPlan(ego, f).length) {
+        return { key, frame: f, notice: `Ego ${ego} has no recorded future at this frame: choose a maneuver for its plan, or another ego.` };
       }
-      const tr = ix.track(state.ego, f);
-      scene = ix.planningSceneAt(f, state.ego);
+      const tr = ix.track(ego, f);
+      scene = ix.planningSceneAt(f, ego);
       options.plan = libraryPlan(state.plan, [tr.v.x[tr.i], tr.v.y[tr.i]]);
       // The primary keeps the scene's prediction: a new plan for it re-runs only what the plan reaches.
-      session = `${sceneSetting(f)}|${state.maxLevel}`;
+      session = `${sceneSetting(f, ego)}|${state.maxLevel}`;
     }
   }
   if (state.opts.showModes) options.allModes = true;
-  return { key, frame: f, scene, options, session };
+  return { key, frame: f, scene, options, session, ego };
 }
 
 /** True while any worker of the pool has a prediction in flight. */
@@ -332,7 +332,7 @@ let burst = null; // ?test: a saturating throughput run (predictBurst)
  */
 export function predictBurst(frames) {
   if (!TEST || burst) return Promise.reject(new Error(TEST ? 'a burst is already running' : 'a burst needs ?test'));
-  const queue = frames.map(requestAt).filter((r) => r && !r.notice).map((r) => ({ ...r, key: `burst|${r.key}`, session: null }));
+  const queue = frames.map((f) => requestAt(f)).filter((r) => r && !r.notice).map((r) => ({ ...r, key: `burst|${r.key}`, session: null }));
   return new Promise((resolve) => {
     burst = { queue, total: queue.length, done: 0, byWorker: {}, t0: performance.now(), resolve };
     for (const slot of slots) if (slot && slot.w && slot.ready && !slot.job) burstNext(slot);
@@ -358,7 +358,7 @@ function dispatch(slot, want, ahead) {
   const session = slot.k === 0 ? want.session : null;
   const job = {
     id, key: want.key, frame: want.frame, sceneKey: state.sceneKey, scene: want.scene, options: want.options, ahead,
-    setting: sceneSetting(want.frame), maxLevel: state.maxLevel, plan: state.configuration === 'planning' ? state.plan : null, session, slot: slot.k, t0: performance.now(), from: state.frame,
+    setting: sceneSetting(want.frame, want.ego), maxLevel: state.maxLevel, plan: state.configuration === 'planning' ? state.plan : null, session, slot: slot.k, t0: performance.now(), from: state.frame,
   };
   slot.job = job;
   pending.set(job.key, job);
@@ -478,7 +478,6 @@ function showPassed() {
   return true;
 }
 
-/** Playing: each free worker predicts the nearest frame ahead that its answer can reach in time. */
 /** Frames the replay moves while one is predicted; at most 2 s of replay ahead (a stalled
  * moment must not leave the shown prediction far behind while the replay catches up). */
 function leadFrames(ix) {
@@ -497,13 +496,32 @@ export function playbackBuffered() {
   const last = Math.min(state.frame + leadFrames(ix), ix.frames - 1);
   for (let g = state.frame + 1; g <= last; g++) {
     if (!ix.predictable[g]) continue;
-    const key = currentKey(g);
+    const ego = egoAhead(g);
+    const key = currentKey(g, ego);
     if (cache.has(key)) continue;
-    if (pending.has(key) || !requestAt(g).notice) return false;
+    if (pending.has(key) || !requestAt(g, ego).notice) return false;
   }
   return true;
 }
 
+/**
+ * The ego the page will have at frame `g` ahead, playing on: the current one, or, where its
+ * track ends first, the one the page will switch to at that frame (egoAt, as keepEgo does),
+ * so the frames after a switch are predicted ahead too. Not in planning: a switch re-anchors
+ * the plan there.
+ */
+function egoAhead(g) {
+  const ix = state.index;
+  if (!ranged() || state.ego === null || state.configuration === 'planning') return state.ego;
+  for (let f = state.frame + 1; f <= g; f++) {
+    if (!ix.predictable[f]) continue; // the replay skips these (nextBusy): no switch there
+    const { id, lost } = ix.egoAt(state.ego, f, state.rangeM);
+    if (lost) return id ?? state.ego;
+  }
+  return state.ego;
+}
+
+/** Playing: each free worker predicts the nearest frame ahead that its answer can reach in time. */
 function predictAhead() {
   const ix = state.index;
   if (!ix) return;
@@ -517,9 +535,10 @@ function predictAhead() {
     let want = null;
     for (let g = Math.max(f, state.frame + (state.buffering ? 1 : lead)); g <= Math.min(state.frame + span, ix.frames - 1); g++) {
       if (!ix.predictable[g]) continue;
-      const key = currentKey(g);
+      const ego = egoAhead(g);
+      const key = currentKey(g, ego);
       if (cache.has(key) || pending.has(key)) continue;
-      const r = requestAt(g);
+      const r = requestAt(g, ego);
       if (r.notice) continue;
       want = r;
       f = g + 1;

@@ -186,6 +186,16 @@ export class ReplayIndex {
   }
 
   /**
+   * The ego at `frame` of a page whose ego is `id` (keepEgo, actions.js): `id` while it can
+   * be; else the vehicle picked near where it was last (pickEgo; null when there is none),
+   * with why `id` was lost: { id, lost }.
+   */
+  egoAt(id, frame, radiusM) {
+    const lost = this.egoLost(id, frame);
+    return lost ? { id: this.pickEgo(frame, lost.at, radiusM), lost } : { id, lost: null };
+  }
+
+  /**
    * Why vehicle `id` cannot be the ego at `frame`, and where it was last: { why, at: { x, y } }
    * (its track's nearest point), or null when it can be.
    */

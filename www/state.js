@@ -102,17 +102,18 @@ export function ranged(configuration = state.configuration) {
 
 /** What identifies a prediction but for the plan and the level: the predictions a plan or
  * level change compares (changes.js), and (with the level) the worker's plan session. */
-export function sceneSetting(frame = state.frame) {
+export function sceneSetting(frame = state.frame, ego = state.ego) {
   if (!state.index) return null;
   let key = `${state.sceneKey}|${frame}|${state.configuration}|${state.opts.showModes}|${state.weights.key}`;
-  if (ranged()) key += `|${state.ego}|${state.rangeM}`;
+  if (ranged()) key += `|${ego}|${state.rangeM}`;
   return key;
 }
 
-/** What identifies a prediction: scene, frame (the shown one unless given) and every setting it depends on. */
-export function currentKey(frame = state.frame) {
+/** What identifies a prediction: scene, frame (the shown one unless given), the ego (the
+ * current one unless given) and every setting it depends on. */
+export function currentKey(frame = state.frame, ego = state.ego) {
   if (!state.index) return null;
-  let key = `${sceneSetting(frame)}|${state.maxLevel}`;
+  let key = `${sceneSetting(frame, ego)}|${state.maxLevel}`;
   if (state.configuration === 'planning') key += `|${planToken(state.plan)}`;
   return key;
 }

@@ -179,6 +179,37 @@ test('play waits for its first frames: the replay starts with their predictions 
   assert.equal(await get(() => window.mfrbpState.buffering), false, 'paused: no longer waiting');
 });
 
+test('playing on past the ego\'s track end: the frames after the page switches the ego were predicted ahead', async () => {
+  await page.click('#config button[data-config="mfrbp"]');
+  await page.selectOption('#max-level', '1');
+  const f0 = await busyFrame(page, 80);
+  // An ego whose recorded track ends within 1-4 s, at one of the frames from f0 on.
+  let id = null;
+  for (let f = f0 + 5; id === null && f < f0 + 400; f += 25) {
+    await page.fill('#timeline', String(f));
+    await settled();
+    id = await get(() => {
+      const s = window.mfrbpState;
+      const ids = ((s.lastScene || {}).agents || []).map((a) => a.id).filter((i) => s.remainingFrames(i) >= 10 && s.remainingFrames(i) <= 40 && document.querySelector(`#agents tbody tr[data-id="${i}"]`));
+      return ids.length ? ids[0] : null;
+    });
+  }
+  assert.ok(id !== null, 'a vehicle whose track ends within 4 s');
+  await page.click(`#agents tbody tr[data-id="${id}"]`);
+  await settled();
+  const before = await get(() => window.mfrbpState.lastEgoSwitch);
+  await page.selectOption('#speed', '1');
+  await page.click('#play');
+  await page.waitForFunction((b) => { const s = window.mfrbpState; const e = s.lastEgoSwitch; return (e && JSON.stringify(e) !== b && s.frame >= e.frame + 8) || !s.playing; }, JSON.stringify(before), { timeout: 30_000 });
+  await page.click('#play');
+  await settled();
+  const sw = await get(() => window.mfrbpState.lastEgoSwitch);
+  assert.equal(sw.from, id, `the page switched the ego from ${id}: ${JSON.stringify(sw)}`);
+  const after = (await get(() => window.mfrbpState.playedFrames())).filter((p) => p.frame >= sw.frame && p.frame < sw.frame + 8);
+  assert.ok(after.length >= 5, `frames played after the switch: ${JSON.stringify(after)}`);
+  assert.ok(after.every((p) => p.ready), `each had its prediction (for ego ${sw.to}) when the replay reached it: ${JSON.stringify(after)}`);
+});
+
 test('the keep-up indicator says the share of frames predicted in time and the lag', async () => {
   // L3-RBP at 4x: slower than the replay on any machine, so frames are skipped, and the page says so.
   await page.click('#config button[data-config="rbp"]');
