@@ -64,7 +64,13 @@ function startWorker(k) {
   slot.w = w;
   slot.job = null;
   slot.ready = false;
-  w.onmessage = (ev) => { if (w === slot.w) onMessage(slot, ev.data); };
+  w.onmessage = (ev) => {
+    if (w !== slot.w) return;
+    const t0 = burst ? performance.now() : 0;
+    const b = burst;
+    onMessage(slot, ev.data); // reading ev.data deserialises the answer
+    if (b) b.pageMs += performance.now() - t0; // the page thread's share of a burst
+  };
   w.onerror = (e) => {
     e.preventDefault();
     if (w !== slot.w) return;
@@ -327,14 +333,16 @@ let burst = null; // ?test: a saturating throughput run (predictBurst)
 /**
  * Test only (?test): the pool predicts `frames` with the current settings as fast as its
  * workers answer, each worker given the next frame as it comes free (plainly, no plan
- * session), nothing shown. Resolves with { frames, ms, perS, byWorker } when all are in: the
- * pool's capacity, which playback at 1x-4x does not demand.
+ * session), nothing shown. Resolves with { frames, ms, perS, byWorker, workerMsPerFrame,
+ * pageMsPerFrame } when all are in: the pool's capacity, which playback at 1x-4x does not
+ * demand, with the time a frame costs in a worker (predict) and on the page's thread
+ * (reading the answer, asking the next).
  */
 export function predictBurst(frames) {
   if (!TEST || burst) return Promise.reject(new Error(TEST ? 'a burst is already running' : 'a burst needs ?test'));
   const queue = frames.map((f) => requestAt(f)).filter((r) => r && !r.notice).map((r) => ({ ...r, key: `burst|${r.key}`, session: null }));
   return new Promise((resolve) => {
-    burst = { queue, total: queue.length, done: 0, byWorker: {}, t0: performance.now(), resolve };
+    burst = { queue, total: queue.length, done: 0, byWorker: {}, workerMs: 0, pageMs: 0, t0: performance.now(), resolve };
     for (const slot of slots) if (slot && slot.w && slot.ready && !slot.job) burstNext(slot);
   });
 }
@@ -345,9 +353,10 @@ function burstNext(slot) {
     slot.job.burst = true;
   } else if (burst.done === burst.total) {
     const ms = performance.now() - burst.t0;
-    const { total, byWorker, resolve } = burst;
+    const { total, byWorker, workerMs, pageMs, resolve } = burst;
     burst = null;
-    resolve({ frames: total, ms: Math.round(ms), perS: Math.round((total / ms) * 10000) / 10, byWorker });
+    const per = (x) => Math.round((x / Math.max(1, total)) * 10) / 10;
+    resolve({ frames: total, ms: Math.round(ms), perS: Math.round((total / ms) * 10000) / 10, byWorker, workerMsPerFrame: per(workerMs), pageMsPerFrame: per(pageMs) });
     requestPrediction();
   }
 }
@@ -592,6 +601,7 @@ function onPrediction(slot, msg) {
   pending.delete(job.key);
   if (job.burst) {
     burst.done++;
+    if (msg.type !== 'error') burst.workerMs += msg.ms;
     burst.byWorker[slot.k] = (burst.byWorker[slot.k] || 0) + 1;
     return burstNext(slot);
   }

@@ -94,7 +94,7 @@ for (const query of ['?test&workers=1', '?test']) {
     const b = await page.evaluate((fr) => window.mfrbpTest.predictBurst(fr), frames);
     const run = { workers, config: name, ...b, loadBefore: before, loadAfter: load() };
     bursts.push(run);
-    console.log(`${String(workers).padStart(2)} worker${workers > 1 ? 's' : ' '} ${name.padEnd(9)} burst: ${b.frames} frames in ${(b.ms / 1000).toFixed(1)} s, ${b.perS} predictions/s (per worker ${JSON.stringify(b.byWorker)}); load ${before} -> ${run.loadAfter}`);
+    console.log(`${String(workers).padStart(2)} worker${workers > 1 ? 's' : ' '} ${name.padEnd(9)} burst: ${b.frames} frames in ${(b.ms / 1000).toFixed(1)} s, ${b.perS} predictions/s (per worker ${JSON.stringify(b.byWorker)}); a frame costs ${b.workerMsPerFrame} ms in a worker, ${b.pageMsPerFrame} ms on the page's thread; load ${before} -> ${run.loadAfter}`);
   }
   await page.close();
 }

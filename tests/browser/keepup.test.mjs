@@ -154,6 +154,7 @@ test('a burst of frames (the benchmark\'s capacity run) is spread over every wor
   assert.equal(counts.reduce((x, y) => x + y, 0), 12, `every frame answered once: ${JSON.stringify(b.byWorker)}`);
   assert.equal(counts.length, size, `every one of the ${size} workers took frames: ${JSON.stringify(b.byWorker)}`);
   assert.ok(b.perS > 0 && b.ms > 0);
+  assert.ok(b.workerMsPerFrame > 0 && b.pageMsPerFrame > 0, `a frame's cost in a worker and on the page's thread: ${b.workerMsPerFrame}, ${b.pageMsPerFrame} ms`);
   // The page goes on as before: the shown frame's prediction.
   await page.fill('#timeline', String(f0 + 1));
   await settled();
