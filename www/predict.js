@@ -66,8 +66,7 @@ function startWorker(k) {
   slot.ready = false;
   w.onmessage = (ev) => {
     if (w !== slot.w) return;
-    const t0 = burst ? performance.now() : 0;
-    const b = burst;
+    const b = burst, t0 = b ? performance.now() : 0;
     onMessage(slot, ev.data); // reading ev.data deserialises the answer
     if (b) b.pageMs += performance.now() - t0; // the page thread's share of a burst
   };
@@ -505,8 +504,7 @@ export function playbackBuffered() {
   const last = Math.min(state.frame + leadFrames(ix), ix.frames - 1);
   for (let g = state.frame + 1; g <= last; g++) {
     if (!ix.predictable[g]) continue;
-    const ego = egoAhead(g);
-    const key = currentKey(g, ego);
+    const { ego, key } = keyAhead(g);
     if (cache.has(key)) continue;
     if (pending.has(key) || !requestAt(g, ego).notice) return false;
   }
@@ -530,6 +528,12 @@ function egoAhead(g) {
   return state.ego;
 }
 
+/** Frame `g`'s ego (egoAhead) and the key of its prediction. */
+function keyAhead(g) {
+  const ego = egoAhead(g);
+  return { ego, key: currentKey(g, ego) };
+}
+
 /** Playing: each free worker predicts the nearest frame ahead that its answer can reach in time. */
 function predictAhead() {
   const ix = state.index;
@@ -544,8 +548,7 @@ function predictAhead() {
     let want = null;
     for (let g = Math.max(f, state.frame + (state.buffering ? 1 : lead)); g <= Math.min(state.frame + span, ix.frames - 1); g++) {
       if (!ix.predictable[g]) continue;
-      const ego = egoAhead(g);
-      const key = currentKey(g, ego);
+      const { ego, key } = keyAhead(g);
       if (cache.has(key) || pending.has(key)) continue;
       const r = requestAt(g, ego);
       if (r.notice) continue;

@@ -374,12 +374,11 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
                 MultiAnticipation::Braking => braked_by[j].is_some_and(|b| b <= seen),
                 MultiAnticipation::Always => true,
             };
+            if !anticipated {
+                return 0.0;
+            }
             let (y_j, y_own) = (others[j].path[0][1], path[0][1]);
-            leaders
-                .iter()
-                .filter(|&&(m, _, _)| anticipated && m != j && (y_own..y_j).contains(&others[m].path[0][1]))
-                .map(|&(m, _, _)| others[m].size.0 + s0)
-                .sum()
+            leaders.iter().filter(|&&(m, _, _)| m != j && (y_own..y_j).contains(&others[m].path[0][1])).map(|&(m, _, _)| others[m].size.0 + s0).sum()
         };
         let interaction = leaders
             .iter()
