@@ -10,7 +10,7 @@ use mfrbp::eval::reactions::{evaluate, ReactionOptions};
 use mfrbp::ngsim::{Agent, Scene};
 use mfrbp::policy::maneuver::{PlanSpec, Road};
 use mfrbp::policy::nn::{Experiment, WeightSet};
-use mfrbp::policy::reactive::{footprint_ft, footprints_overlap, MultiAnticipation};
+use mfrbp::policy::reactive::{footprint_ft, footprints_overlap, LeadersAnswer, MultiAnticipation};
 use mfrbp::policy::{Cv, Policy, ReactionConfig, Reactive};
 use mfrbp::scheduler::{Configuration, Policies};
 use mfrbp::units::{FUT_LEN, M_PER_FT};
@@ -70,10 +70,10 @@ fn followers_stay_behind_a_braking_ego_the_queue_answers_at_level_1_and_without_
             }
         }
     }
-    // Without it, level k carries the answer k vehicles back: level 2 holds the second
-    // follower further back than level 1 (it answers the first's level-1 answer), level 3
-    // the third further than level 2.
-    let single = ReactionConfig { multi_anticipation: MultiAnticipation::Off, ..ReactionConfig::default() };
+    // Without it and without leaders answering on a follower's behalf, level k carries the
+    // answer k vehicles back: level 2 holds the second follower further back than level 1
+    // (it answers the first's level-1 answer), level 3 the third further than level 2.
+    let single = ReactionConfig { multi_anticipation: MultiAnticipation::Off, leaders_answer: LeadersAnswer::Off, ..ReactionConfig::default() };
     let reactive_single = Reactive::new(&m.fccsp, single).unwrap();
     let answered_single = Policies { cv: &cv, csp: &m.csp, fccsp: &reactive_single as &dyn Policy };
     let (out_s, recorded_s) = (run(&plan, answered_single), run(&scene.agents[0].fut, answered_single));
@@ -83,7 +83,7 @@ fn followers_stay_behind_a_braking_ego_the_queue_answers_at_level_1_and_without_
     assert!(response_s(2, 2) > response_s(2, 1) + 0.5, "level 2 carries it to the second follower: {} then {} m", response_s(2, 1), response_s(2, 2));
     assert!(response_s(3, 3) > response_s(3, 2) + 0.5, "level 3 to the third: {} then {} m", response_s(3, 2), response_s(3, 3));
     // (There the second follower answers the ego over the whole gap at level 1 and meets the
-    // first follower's level-1 answer: what multi-anticipation fixes.)
+    // first follower's level-1 answer: what multi-anticipation and leaders answering fix.)
     let path_s = |a: usize, k: usize| -> Vec<[f32; 2]> { out_s.agents[a].predictions[k.min(out_s.agents[a].level)].means().collect() };
     assert!((2..=4).any(|a| meets(path_s(a, 1), &path_s(a - 1, 1))), "off: at level 1 a follower meets the level-1 answer ahead");
     for k in 1..=3 {

@@ -16,6 +16,7 @@
 //!
 //! No candle here: the wrapper runs any [`Policy`] and rewrites its means.
 
+use std::borrow::{Borrow, Cow};
 use std::cell::RefCell;
 use std::collections::HashMap;
 
@@ -110,6 +111,12 @@ pub struct ReactionConfig {
     /// queued between (those between now): a driver knows the car ahead must stop behind the
     /// one it follows, even where a lower level predicts it driving through.
     pub multi_anticipation: MultiAnticipation,
+    /// Leaders answer too: before a follower answers a vehicle ahead, that vehicle's learned
+    /// path is made to answer the vehicles ahead of it (the same step, one deep, against the
+    /// same level-(k-1) predictions). A driver behind a car that is cut into knows it will
+    /// brake, though the level below predicts it driving on. A plan, and CV's periphery, are
+    /// taken as given.
+    pub leaders_answer: LeadersAnswer,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -129,6 +136,19 @@ pub enum MultiAnticipation {
     Always,
 }
 
+/// Which vehicles a follower's leaders answer on its behalf ([`ReactionConfig::leaders_answer`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum LeadersAnswer {
+    /// None: the leaders' paths as the level below predicts them.
+    Off,
+    /// Those whose paths are given, not learned: the plan (and CV's periphery). A follower
+    /// knows the car ahead will answer the ego.
+    Given,
+    /// Every one ahead of them.
+    All,
+}
+
 impl Default for ReactionConfig {
     fn default() -> Self {
         ReactionConfig {
@@ -146,6 +166,7 @@ impl Default for ReactionConfig {
             brake_cue_mps2: 2.5,
             own_time_gap: true,
             multi_anticipation: MultiAnticipation::Braking,
+            leaders_answer: LeadersAnswer::All,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -274,11 +295,80 @@ fn path(agent: &Agent, steps: &[Gaussian]) -> Vec<[f32; 2]> {
     std::iter::once(agent.position()).chain(steps.iter().map(|g| g.mean)).collect()
 }
 
-/// A vehicle the follower may answer: its id, size and predicted path (steps 0..=25).
+/// A vehicle the follower may answer: its id, size, predicted path (steps 0..=25), current
+/// speed (ft/s) and whether that path is a learned one (a network's, which may be answered
+/// on its behalf: [`ReactionConfig::leaders_answer`]).
+#[derive(Clone)]
 struct Other {
     id: u32,
     size: (f32, f32),
     path: Vec<[f32; 2]>,
+    speed0: f32,
+    learned: bool,
+}
+
+/// Answers of leaders on a follower's behalf, by the leader's id and the ids of the vehicles
+/// it answered: valid for one set of predictions (one `predict` call).
+type Answers = HashMap<(u32, Vec<u32>), Option<Vec<f32>>>;
+
+/// The lowest rear (feet along the road) of a vehicle of `length` on any of `paths`.
+fn lowest_rear(paths: &[&[[f32; 2]]], length: f32) -> f32 {
+    paths.iter().flat_map(|p| p.iter()).map(|p| p[1]).fold(f32::INFINITY, f32::min) - length
+}
+
+/// Whether `other` can ever lead, or meet, a vehicle of `width` on any of `paths` whose
+/// lowest rear is `rear` ([`lowest_rear`]), however either is driven along the road: it
+/// shares a corridor with one, and its front gets past that rear. An answer only holds a
+/// path back (never past the path as given: `drive` caps every speed at the learned one), and
+/// a driven follower never goes back, so one that fails this is never read (a foot spare for
+/// rounding).
+fn can_reach(other: &Other, rear: f32, width: f32, paths: &[&[[f32; 2]]]) -> bool {
+    other.path.iter().any(|p| p[1] + 1.0 > rear)
+        && paths.iter().any(|p| p.iter().zip(&other.path).any(|(a, b)| (a[0] - b[0]).abs() < (width + other.size.1) / 2.0))
+}
+
+/// `others` with each learned path answering those of the rest `config.leaders_answer` names
+/// (one deep: the answers are driven against the paths as given), for a follower of `size`
+/// on `paths` (its own and its modes'). Only those that [`can_reach`] it answer, and each
+/// answers only the rest that can reach it: neither changes a result, only the cost.
+/// `answers` holds the answers already driven against the same predictions, by the leader's
+/// id and those of the rest it answered: a batch's followers share most of their leaders.
+fn leaders_answering<'a>(
+    config: &ReactionConfig,
+    others: Vec<&'a Other>,
+    size: (f32, f32),
+    paths: &[&[[f32; 2]]],
+    answers: &mut Answers,
+) -> Vec<Cow<'a, Other>> {
+    if config.leaders_answer == LeadersAnswer::Off {
+        return others.into_iter().map(Cow::Borrowed).collect();
+    }
+    let rear = lowest_rear(paths, size.0);
+    (others.iter().enumerate())
+        .map(|(j, &o)| {
+            if !(o.learned && can_reach(o, rear, size.1, paths)) {
+                return Cow::Borrowed(o);
+            }
+            let own: &[&[[f32; 2]]] = &[&o.path];
+            let own_rear = lowest_rear(own, o.size.0);
+            let rest: Vec<&Other> = (others.iter().enumerate())
+                .filter(|&(m, r)| m != j && (config.leaders_answer == LeadersAnswer::All || !r.learned) && can_reach(r, own_rear, o.size.1, own))
+                .map(|(_, &r)| r)
+                .collect();
+            let y = answers.entry((o.id, rest.iter().map(|r| r.id).collect())).or_insert_with(|| {
+                let (y, r) = drive(config, o.size, &o.path, o.speed0, Free::Learned, &rest);
+                r.map(|_| y)
+            });
+            match y {
+                None => Cow::Borrowed(o),
+                Some(y) => {
+                    let mut o = o.clone();
+                    o.path.iter_mut().zip(y.iter()).for_each(|(p, y)| p[1] = *y);
+                    Cow::Owned(o)
+                }
+            }
+        })
+        .collect()
 }
 
 /// What a follower does on a free road.
@@ -295,10 +385,28 @@ fn speed_at(path: &[[f32; 2]], k: usize) -> f32 {
     (path[k][1] - path[k - 1][1]) / DT_S
 }
 
+/// The vehicles among `others` ahead of a follower at y at step k and in its corridor by
+/// `corridor` (per other, a mask of steps): (index, gap bumper to bumper, speed).
+fn ahead_in<'a>(others: &'a [&'a Other], corridor: &'a [u64], k: usize, y: f32) -> impl Iterator<Item = (usize, f32, f32)> + 'a {
+    others
+        .iter()
+        .enumerate()
+        .filter(move |&(j, o)| o.path[k][1] > y && corridor[j] >> k & 1 == 1)
+        .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, speed_at(&o.path, k.max(1))))
+}
+
 /// The follower's longitudinal positions (steps 0..=25) along `path` (steps 0..=25: its
 /// lateral positions, and under [`Free::Learned`] its desired longitudinal motion) when it
 /// answers the leaders among `others`. `speed0` is its current speed (ft/s).
-fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed0: f32, free: Free, others: &[Other]) -> (Vec<f32>, Option<Reaction>) {
+fn drive<O: Borrow<Other>>(
+    config: &ReactionConfig,
+    own_size: (f32, f32),
+    path: &[[f32; 2]],
+    speed0: f32,
+    free: Free,
+    others: &[O],
+) -> (Vec<f32>, Option<Reaction>) {
+    let others: Vec<&Other> = others.iter().map(Borrow::borrow).collect();
     let n = path.len();
     let ft = 1.0 / M_PER_FT;
     let (a_max, b_comf) = (config.accel_mps2 * ft, config.comfort_decel_mps2 * ft);
@@ -307,16 +415,11 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     let delay = (config.reaction_s / DT_S).round() as usize;
     let ahead = (config.anticipation_s / DT_S).round() as usize;
     let learned_speed = |k: usize| if k == 0 { speed0 } else { speed_at(path, k) };
-    // The vehicles ahead of a follower at y at step k, in its corridor then or within the
-    // anticipation: (index, gap bumper to bumper, speed).
-    let ahead_within = |k: usize, y: f32, ahead: usize| {
-        others
-            .iter()
-            .enumerate()
-            .filter(move |(_, o)| o.path[k][1] > y && (k..=(k + ahead).min(n - 1)).any(|m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0))
-            .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, speed_at(&o.path, k.max(1))))
-    };
-    let ahead_of = |k: usize, y: f32| ahead_within(k, y, ahead);
+    // Per other, the steps (bit m: step m; paths have 26) it is in the follower's corridor,
+    // computed once: the steps below ask at every one.
+    debug_assert!(n <= 64);
+    let in_corridor: Vec<u64> =
+        others.iter().map(|o| (0..n).filter(|&m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0).fold(0, |mask, m| mask | 1 << m)).collect();
     // Whether `others[j]` shows brake lights at step k: slowing harder than the cue over 1 s.
     let window = (1.0 / DT_S).round() as usize;
     let braking = |j: usize, k: usize| {
@@ -324,8 +427,6 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
             && k > window
             && (speed_at(&others[j].path, k - window) - speed_at(&others[j].path, k)) * M_PER_FT > config.brake_cue_mps2 * window as f32 * DT_S
     };
-    // The first step each has shown them.
-    let braked_by: Vec<Option<usize>> = (0..others.len()).map(|j| (1..n).find(|&k| braking(j, k))).collect();
     // A learned path that keeps its distance from everything in its lane is kept: it is what
     // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
     // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
@@ -335,11 +436,11 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
         Free::Idm { .. } => 0,
         Free::Learned => {
             let unsafe_at = |k: usize| {
-                ahead_within(k, path[k][1], 0).any(|(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
+                ahead_in(&others, &in_corridor, k, path[k][1]).any(|(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
                     || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
-            let braking_ahead = |k: usize| ahead_within(k, path[k][1], 0).any(|(j, _, _)| braking(j, k));
+            let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).any(|(j, _, _)| braking(j, k));
             match (1..n).find(|&k| unsafe_at(k)) {
                 Some(k) => k.saturating_sub((config.answer_lead_s / DT_S).round() as usize),
                 None if (1..n).any(braking_ahead) => 0,
@@ -347,6 +448,12 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
             }
         }
     };
+    // The path is answered from here. Per other, the steps it is in the corridor then or
+    // within the anticipation.
+    let entering: Vec<u64> = in_corridor.iter().map(|&c| (0..=ahead.min(63)).fold(0, |mask, d| mask | c >> d)).collect();
+    let ahead_of = |k: usize, y: f32| ahead_in(&others, &entering, k, y);
+    // The first step each has shown brake lights.
+    let braked_by: Vec<Option<usize>> = (0..others.len()).map(|j| (1..n).find(|&k| braking(j, k))).collect();
     // The driver's own time gap, measured now to the vehicle ahead.
     let own_gap = ahead_of(0, path[0][1]).map(|(_, s, _)| s).min_by(f32::total_cmp).map(|s| (s - s0).max(0.0) / speed0.max(1.0));
     let t_gap = match own_gap {
@@ -355,6 +462,7 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     };
     let mut y = vec![path[0][1]; n];
     let mut v = vec![speed0; n];
+    let mut leaders: Vec<(usize, f32, f32)> = Vec::new();
     let mut accel_prev = match free {
         Free::Learned => (learned_speed(1) - speed0) / DT_S,
         Free::Idm { .. } => 0.0,
@@ -366,7 +474,10 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
         // IDM's interaction term, a_max (s*/s)^2, against every vehicle ahead: the one that
         // asks the most is answered. The nearest one alone would not do: a lower level's
         // prediction of the car in between may drive through the one beyond it.
-        let leaders: Vec<(usize, f32, f32)> = if k > first_answer { ahead_of(seen, y[seen]).collect() } else { Vec::new() };
+        leaders.clear();
+        if k > first_answer {
+            leaders.extend(ahead_of(seen, y[seen]));
+        }
         // The room the vehicles queued between (ahead of the follower now, behind j now) take.
         let queued = |j: usize| -> f32 {
             let anticipated = match config.multi_anticipation {
@@ -428,15 +539,26 @@ fn drive(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed
     (y, reaction)
 }
 
-/// The others of agent `i` it may answer: its candidates with a prediction.
-fn leaders_of(scene: &Scene, i: usize, config: &ReactionConfig, others: &[Option<&Prediction>]) -> Vec<Other> {
-    candidates(scene, i, config)
-        .into_iter()
-        .filter_map(|j| {
-            let p = others[j]?;
-            (p.steps.len() == FUT_LEN).then(|| Other { id: scene.agents[j].id, size: footprint_ft(&scene.agents[j]), path: path(&scene.agents[j], &p.steps) })
+/// Every agent's prediction among `others` as a vehicle a follower may answer (None without
+/// a full one): built once per batch, since a batch's followers share most of their leaders.
+fn as_others(scene: &Scene, others: &[Option<&Prediction>]) -> Vec<Option<Other>> {
+    (scene.agents.iter().zip(others))
+        .map(|(a, p)| {
+            let p = (*p)?;
+            (p.steps.len() == FUT_LEN).then(|| Other {
+                id: a.id,
+                size: footprint_ft(a),
+                path: path(a, &p.steps),
+                speed0: super::cv::speed_ft_s(a),
+                learned: p.lat_probs.is_some(),
+            })
         })
         .collect()
+}
+
+/// The others of agent `i` it may answer: its candidates with a prediction (`pool`: [`as_others`]).
+fn leaders_of<'a>(scene: &Scene, i: usize, config: &ReactionConfig, pool: &'a [Option<Other>]) -> Vec<&'a Other> {
+    candidates(scene, i, config).into_iter().filter_map(|j| pool[j].as_ref()).collect()
 }
 
 /// The physical reference: agent `i` driven by the Intelligent Driver Model alone (free-road
@@ -448,23 +570,29 @@ pub fn idm_reference(config: &ReactionConfig, scene: &Scene, i: usize, others: &
     let p = agent.position();
     let lane: Vec<[f32; 2]> = vec![p; FUT_LEN + 1];
     let free = Free::Idm { desired: desired_mps / M_PER_FT };
-    let (y, _) = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(scene, i, config, others));
+    let (y, _) = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(scene, i, config, &as_others(scene, others)));
     y[1..].iter().map(|&yk| [p[0], yk]).collect()
 }
 
 impl Reactive<'_> {
     /// `pred` (of agent `i`) made to answer the others' predictions `others` (steps shifted
     /// along the road, all modes too).
-    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, others: &[Option<&Prediction>]) {
+    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, pool: &[Option<Other>], answers: &mut Answers) {
         let agent = &scene.agents[i];
-        let leaders = leaders_of(scene, i, &self.config, others);
+        let leaders = leaders_of(scene, i, &self.config, pool);
         if leaders.is_empty() || pred.steps.len() != FUT_LEN {
             return;
         }
         let speed0 = super::cv::speed_ft_s(agent);
         let size = footprint_ft(agent);
+        let paths: Vec<Vec<[f32; 2]>> = std::iter::once(&pred.steps).chain(pred.modes.iter().map(|m| &m.steps)).map(|s| path(agent, s)).collect();
+        let leaders = leaders_answering(&self.config, leaders, size, &paths.iter().map(Vec::as_slice).collect::<Vec<_>>(), answers);
         let apply = |steps: &mut Vec<Gaussian>| {
-            let (y, r) = drive(&self.config, size, &path(agent, steps), speed0, Free::Learned, &leaders);
+            let own = path(agent, steps);
+            // Only those that can reach this path are read (the same answer, at less cost).
+            let rear = lowest_rear(&[&own], size.0);
+            let reaching: Vec<&Other> = leaders.iter().map(|o| o.as_ref()).filter(|o| can_reach(o, rear, size.1, &[&own])).collect();
+            let (y, r) = drive(&self.config, size, &own, speed0, Free::Learned, &reaching);
             if r.is_some() {
                 for (g, &yk) in steps.iter_mut().zip(&y[1..]) {
                     g.mean[1] = yk;
@@ -486,8 +614,9 @@ impl Policy for Reactive<'_> {
 
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
         let mut out = self.inner_predictions(scene, targets, others)?;
+        let (pool, mut answers) = (as_others(scene, others), Answers::new());
         for (&i, p) in targets.iter().zip(&mut out) {
-            self.react(scene, i, p, others);
+            self.react(scene, i, p, &pool, &mut answers);
         }
         Ok(out)
     }
@@ -504,6 +633,11 @@ impl Policy for Reactive<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A learned leader on `path`, its current speed that of the path's first step.
+    fn other(id: u32, path: Vec<[f32; 2]>) -> Other {
+        Other { id, size: CAR, speed0: speed_at(&path, 1), path, learned: true }
+    }
 
     fn straight(y0: f32, v_ft: f32) -> Vec<[f32; 2]> {
         (0..=FUT_LEN).map(|k| [6.0, y0 + v_ft * DT_S * k as f32]).collect()
@@ -533,7 +667,7 @@ mod tests {
         let v = 30.0 / M_PER_FT; // 30 m/s
         for gap_m in [5.0f32, 15.0, 30.0, 50.0] {
             let lead_y = gap_m / M_PER_FT + DEFAULT_LENGTH_FT;
-            let lead = Other { id: 1, size: CAR, path: stopping(lead_y, v, 6.0 / M_PER_FT) };
+            let lead = other(1, stopping(lead_y, v, 6.0 / M_PER_FT));
             let learned = straight(0.0, v); // the learned path drives on
             let (y, r) = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
             let r = r.expect("it reacts");
@@ -554,7 +688,7 @@ mod tests {
     fn the_idm_reference_follows_a_stopping_leader_and_drives_free_without_one() {
         let v = 25.0 / M_PER_FT;
         let lead_y = 40.0 / M_PER_FT + DEFAULT_LENGTH_FT;
-        let lead = Other { id: 1, size: CAR, path: stopping(lead_y, v, 3.0 / M_PER_FT) };
+        let lead = other(1, stopping(lead_y, v, 3.0 / M_PER_FT));
         let lane = vec![[6.0, 0.0]; FUT_LEN + 1];
         let cfg = ReactionConfig::default();
         let (y, r) = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[lead]);
@@ -562,42 +696,42 @@ mod tests {
         let gap_m = (stopping(lead_y, v, 3.0 / M_PER_FT)[FUT_LEN][1] - DEFAULT_LENGTH_FT - y[FUT_LEN]) * M_PER_FT;
         assert!((2.0..25.0).contains(&gap_m), "behind the slowing leader at a following gap: {gap_m} m");
         assert!(y[FUT_LEN] - y[FUT_LEN - 1] < v * DT_S * 0.8, "and slower than it was");
-        let (free, none) = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[]);
+        let (free, none) = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[] as &[Other]);
         assert!(none.is_none() && free[FUT_LEN] > v * 5.0, "accelerates toward its desired speed");
     }
 
     #[test]
     fn a_safe_learned_path_is_kept_exactly() {
         let v = 20.0 / M_PER_FT;
-        let lead = Other { id: 1, size: CAR, path: straight(400.0, v) };
+        let lead = other(1, straight(400.0, v));
         let learned = stopping(0.0, v, 1.0 / M_PER_FT);
         let (y, r) = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
         assert!(r.is_none());
         assert!(y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
         // Following closely but never closer than the minimum gap is kept too: the data's.
-        let close = Other { id: 3, size: CAR, path: straight(3.0 / M_PER_FT + DEFAULT_LENGTH_FT, v) };
+        let close = other(3, straight(3.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
         let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[close]);
         assert!(r.is_none() && y.iter().zip(&straight(0.0, v)).all(|(a, b)| *a == b[1]), "a 3 m gap at an equal speed is kept");
         // A 1 m gap is answered under the default rule (under IDM's 2 m minimum gap), kept
         // where only meeting the vehicle ahead is answered (unsafe_gap_m 0).
-        let tight = Other { id: 4, size: CAR, path: straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v) };
+        let tight = other(4, straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, std::slice::from_ref(&tight)).1.is_some());
         let meet_only = ReactionConfig { unsafe_gap_m: 0.0, ..Default::default() };
         assert!(drive(&meet_only, CAR, &straight(0.0, v), v, Free::Learned, &[tight]).1.is_none());
         // A leader 60 m ahead braking at 3 m/s² from the same speed, a learned path that keeps
         // its speed and stays 18 m behind it at 5 s: kept, unless brake lights are answered
         // (the default), and kept under a leader braking at 2 m/s², below the cue.
-        let (vb, braking) = (25.0 / M_PER_FT, Other { id: 5, size: CAR, path: stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 3.0 / M_PER_FT) });
+        let (vb, braking) = (25.0 / M_PER_FT, other(5, stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 3.0 / M_PER_FT)));
         let slowing = straight(0.0, vb);
         let no_cue = ReactionConfig { brake_cue_mps2: 0.0, ..Default::default() };
         assert!(drive(&no_cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&braking)).1.is_none());
         let cue = ReactionConfig::default();
         let (y, r) = drive(&cue, CAR, &slowing, vb, Free::Learned, &[braking]);
         assert!(r.is_some_and(|r| r.to == 5) && y[FUT_LEN] < slowing[FUT_LEN][1], "the brake lights are answered: {r:?}");
-        let gentle = Other { id: 6, size: CAR, path: stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 2.0 / M_PER_FT) };
+        let gentle = other(6, stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 2.0 / M_PER_FT));
         assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, &[gentle]).1.is_none());
         // A vehicle in the next lane is nobody's leader.
-        let beside = Other { id: 2, size: CAR, path: straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect() };
+        let beside = other(2, straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect());
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).1.is_none());
     }
 
@@ -607,7 +741,7 @@ mod tests {
         // A slower car 20 m ahead moves from the next lane into ours over steps 5..10.
         let cut: Vec<[f32; 2]> =
             (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
-        let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[Other { id: 7, size: CAR, path: cut }]);
+        let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
         let r = r.expect("it answers the cut-in");
         assert_eq!(r.to, 7);
         // It is in the lane from step 8 (t + 1.8 s; half a lane across), seen 2 s before:
@@ -617,7 +751,7 @@ mod tests {
         let late = ReactionConfig { anticipation_s: 0.0, ..Default::default() };
         let cut: Vec<[f32; 2]> =
             (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
-        let (_, r) = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[Other { id: 7, size: CAR, path: cut }]);
+        let (_, r) = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
         assert!(r.unwrap().from_step >= 7);
         assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
     }
@@ -629,9 +763,9 @@ mod tests {
         // answers the ego through it.
         let v = 25.0 / M_PER_FT;
         let ego_y = 20.0 / M_PER_FT + DEFAULT_LENGTH_FT;
-        let ego = Other { id: 1, size: CAR, path: stopping(ego_y, v, 6.0 / M_PER_FT) };
+        let ego = other(1, stopping(ego_y, v, 6.0 / M_PER_FT));
         let follower_y = 0.0;
-        let follower = Other { id: 2, size: CAR, path: straight(follower_y, v) };
+        let follower = other(2, straight(follower_y, v));
         let own = straight(follower_y - 15.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
         let others = [ego, follower];
         // The follower, answering the ego, stops at least the minimum gap behind it.
@@ -649,12 +783,51 @@ mod tests {
         assert!(footprints_overlap([6.0, y0[FUT_LEN]], CAR, [6.0, stop_1], CAR), "{} against {stop_1}", y0[FUT_LEN]);
         // Behind steady traffic (no brake lights) only `Always` counts the queue: a learned
         // path closing in on a follower that keeps 1 m behind its steady leader.
-        let steady = [Other { id: 3, size: CAR, path: straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v) }, Other { id: 2, size: CAR, path: straight(0.0, v) }];
+        let steady = [other(3, straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v)), other(2, straight(0.0, v))];
         let closing = straight(-20.0 / M_PER_FT, v * 1.3);
         let with =
             |m: MultiAnticipation| drive(&ReactionConfig { multi_anticipation: m, ..Default::default() }, CAR, &closing, v * 1.3, Free::Learned, &steady).0;
         assert_eq!(with(MultiAnticipation::Braking), with(MultiAnticipation::Off));
         assert_ne!(with(MultiAnticipation::Always), with(MultiAnticipation::Off));
+    }
+
+    #[test]
+    fn a_vehicle_two_back_answers_the_one_between_as_it_answers_a_cut_in() {
+        // A planned ego at 22 m/s cuts in (within 1 s) 8 m ahead of a follower at 25 m/s,
+        // whose lower-level (learned) path drives on; the vehicle two back, 5 m behind the
+        // follower at its speed, stays 2.5 m clear of the ego and of that path.
+        let (v, v_ego) = (25.0 / M_PER_FT, 22.0 / M_PER_FT);
+        let ego_y = 8.0 / M_PER_FT + DEFAULT_LENGTH_FT;
+        let cut: Vec<[f32; 2]> = (0..=FUT_LEN).map(|k| [18.0 - 12.0 * (k as f32 / 5.0).min(1.0), ego_y + v_ego * DT_S * k as f32]).collect();
+        let ego = Other { learned: false, ..other(1, cut) };
+        let others = vec![ego, other(2, straight(0.0, v))];
+        let own = straight(-5.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
+        let answered = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&own], &mut Answers::new());
+        // The plan is taken as given; the follower's path is its own answer to the cut-in.
+        assert_eq!(answered[0].path, others[0].path);
+        let (y1, r1) = drive(&ReactionConfig::default(), CAR, &others[1].path, v, Free::Learned, &others[..1]);
+        assert!(r1.is_some_and(|r| r.to == 1));
+        assert!(answered[1].path.iter().zip(&y1).all(|(p, y)| p[1] == *y));
+        let meets = |y: &[f32]| (0..=FUT_LEN).any(|k| footprints_overlap([6.0, y[k]], CAR, [6.0, y1[k]], CAR));
+        // Answering that, it never meets the follower; against the follower's learned path it does.
+        let (y2, _) = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &answered);
+        assert!(!meets(&y2), "meets the follower's answer");
+        let (y0, _) = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &others);
+        assert!(meets(&y0), "the learned path alone was enough here: the test shows nothing");
+        // `given` answers the plan as `all` does, `off` nothing; were the cutting car a
+        // learned path, `given` would leave the follower's path as it is.
+        fn with<'a>(l: LeadersAnswer, o: &'a [Other], own: &[[f32; 2]]) -> Vec<Cow<'a, Other>> {
+            leaders_answering(&ReactionConfig { leaders_answer: l, ..Default::default() }, o.iter().collect(), CAR, &[own], &mut Answers::new())
+        }
+        assert_eq!(with(LeadersAnswer::Given, &others, &own)[1].path, answered[1].path);
+        assert_eq!(with(LeadersAnswer::Off, &others, &own)[1].path, others[1].path);
+        let learned_cut = vec![other(1, others[0].path.clone()), others[1].clone()];
+        assert_eq!(with(LeadersAnswer::Given, &learned_cut, &own)[1].path, others[1].path);
+        assert_eq!(with(LeadersAnswer::All, &learned_cut, &own)[1].path, answered[1].path);
+        // A follower two lanes over shares no corridor with either: nobody answers on its behalf.
+        let far: Vec<[f32; 2]> = own.iter().map(|p| [p[0] + 24.0, p[1]]).collect();
+        let for_far = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&far], &mut Answers::new());
+        assert!(for_far.iter().zip(&others).all(|(a, b)| a.path == b.path));
     }
 
     #[test]

@@ -36,7 +36,7 @@ pub struct ReactionArgs {
     #[arg(long, default_value_t = 2)]
     stride: usize,
     /// The reactive step's parameters as JSON, over the defaults, e.g. '{"timeGapS": 1.5, "reactionS": 0.5}'
-    /// (keys: timeGapS, minGapM, accelMps2, comfortDecelMps2, maxDecelMps2, maxJerkMps3, reactionS, anticipationS, unsafeGapS, unsafeGapM, answerLeadS, brakeCueMps2, ownTimeGap, multiAnticipation, reachAheadM, reachBehindM)
+    /// (keys: timeGapS, minGapM, accelMps2, comfortDecelMps2, maxDecelMps2, maxJerkMps3, reactionS, anticipationS, unsafeGapS, unsafeGapM, answerLeadS, brakeCueMps2, ownTimeGap, multiAnticipation (off, braking, always), leadersAnswer (off, given, all), reachAheadM, reachBehindM)
     #[arg(long, value_name = "JSON")]
     reaction: Option<String>,
     /// Resamples of the bootstrap over egos for the collision rates' intervals
@@ -90,10 +90,15 @@ pub fn eval_reactions(args: &ReactionArgs) -> Result<()> {
     let report = evaluate(&scenes, split, Policies { cv: &cv, csp: &csp, fccsp: &fccsp }, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
     println!(
-        "Reactions to the ego's plan on the {} split ({} scenes, every {}th; {} egos), planning-aware MFRBP at {} m, weights {}",
+        "Reactions to the ego's plan on the {} split ({} scenes, {}; {} egos), planning-aware MFRBP at {} m, weights {}",
         args.split.name(),
         scenes.len(),
-        args.stride,
+        match args.stride {
+            0 | 1 => "every one".to_string(),
+            2 => "every 2nd".to_string(),
+            3 => "every 3rd".to_string(),
+            n => format!("every {n}th"),
+        },
         report.egos,
         args.range_m,
         args.weights.display()
