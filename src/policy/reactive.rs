@@ -41,9 +41,15 @@ pub fn footprint_ft(agent: &Agent) -> (f32, f32) {
 /// Whether two footprints overlap: `a` and `b` are front-centre positions (NGSIM's convention,
 /// feet), with (length, width) sizes; the road-following frame makes them axis-aligned.
 pub fn footprints_overlap(a: [f32; 2], size_a: (f32, f32), b: [f32; 2], size_b: (f32, f32)) -> bool {
-    let lateral = (a[0] - b[0]).abs() < (size_a.1 + size_b.1) / 2.0;
+    let lateral = side_by_side(a, size_a.1, b, size_b.1);
     let longitudinal = a[1] - size_a.0 < b[1] && b[1] - size_b.0 < a[1];
     lateral && longitudinal
+}
+
+/// Whether vehicles at `a` and `b` (widths `wa`, `wb`, feet) overlap across the road: one
+/// is in the other's corridor.
+fn side_by_side(a: [f32; 2], wa: f32, b: [f32; 2], wb: f32) -> bool {
+    (a[0] - b[0]).abs() < (wa + wb) / 2.0
 }
 
 /// Every pair (a < b) of `paths` (per agent of `scene`, 25 points) whose footprints meet, with
@@ -307,10 +313,6 @@ struct Other {
     learned: bool,
 }
 
-/// Answers of leaders on a follower's behalf, by the leader's id and the ids of the vehicles
-/// it answered: valid for one set of predictions (one `predict` call).
-type Answers = HashMap<(u32, Vec<u32>), Option<Vec<f32>>>;
-
 /// The lowest rear (feet along the road) of a vehicle of `length` on any of `paths`.
 fn lowest_rear(paths: &[&[[f32; 2]]], length: f32) -> f32 {
     paths.iter().flat_map(|p| p.iter()).map(|p| p[1]).fold(f32::INFINITY, f32::min) - length
@@ -323,23 +325,14 @@ fn lowest_rear(paths: &[&[[f32; 2]]], length: f32) -> f32 {
 /// a driven follower never goes back, so one that fails this is never read (a foot spare for
 /// rounding).
 fn can_reach(other: &Other, rear: f32, width: f32, paths: &[&[[f32; 2]]]) -> bool {
-    other.path.iter().any(|p| p[1] + 1.0 > rear)
-        && paths.iter().any(|p| p.iter().zip(&other.path).any(|(a, b)| (a[0] - b[0]).abs() < (width + other.size.1) / 2.0))
+    other.path.iter().any(|p| p[1] + 1.0 > rear) && paths.iter().any(|p| p.iter().zip(&other.path).any(|(&a, &b)| side_by_side(a, width, b, other.size.1)))
 }
 
 /// `others` with each learned path answering those of the rest `config.leaders_answer` names
 /// (one deep: the answers are driven against the paths as given), for a follower of `size`
 /// on `paths` (its own and its modes'). Only those that [`can_reach`] it answer, and each
 /// answers only the rest that can reach it: neither changes a result, only the cost.
-/// `answers` holds the answers already driven against the same predictions, by the leader's
-/// id and those of the rest it answered: a batch's followers share most of their leaders.
-fn leaders_answering<'a>(
-    config: &ReactionConfig,
-    others: Vec<&'a Other>,
-    size: (f32, f32),
-    paths: &[&[[f32; 2]]],
-    answers: &mut Answers,
-) -> Vec<Cow<'a, Other>> {
+fn leaders_answering<'a>(config: &ReactionConfig, others: Vec<&'a Other>, size: (f32, f32), paths: &[&[[f32; 2]]]) -> Vec<Cow<'a, Other>> {
     if config.leaders_answer == LeadersAnswer::Off {
         return others.into_iter().map(Cow::Borrowed).collect();
     }
@@ -355,15 +348,11 @@ fn leaders_answering<'a>(
                 .filter(|&(m, r)| m != j && (config.leaders_answer == LeadersAnswer::All || !r.learned) && can_reach(r, own_rear, o.size.1, own))
                 .map(|(_, &r)| r)
                 .collect();
-            let y = answers.entry((o.id, rest.iter().map(|r| r.id).collect())).or_insert_with(|| {
-                let (y, r) = drive(config, o.size, &o.path, o.speed0, Free::Learned, &rest);
-                r.map(|_| y)
-            });
-            match y {
-                None => Cow::Borrowed(o),
-                Some(y) => {
+            match drive(config, o.size, &o.path, o.speed0, Free::Learned, &rest) {
+                (_, None) => Cow::Borrowed(o),
+                (y, Some(_)) => {
                     let mut o = o.clone();
-                    o.path.iter_mut().zip(y.iter()).for_each(|(p, y)| p[1] = *y);
+                    o.path.iter_mut().zip(y).for_each(|(p, y)| p[1] = y);
                     Cow::Owned(o)
                 }
             }
@@ -419,7 +408,7 @@ fn drive<O: Borrow<Other>>(
     // computed once: the steps below ask at every one.
     debug_assert!(n <= 64);
     let in_corridor: Vec<u64> =
-        others.iter().map(|o| (0..n).filter(|&m| (o.path[m][0] - path[m][0]).abs() < (o.size.1 + own_size.1) / 2.0).fold(0, |mask, m| mask | 1 << m)).collect();
+        others.iter().map(|o| (0..n).filter(|&m| side_by_side(o.path[m], o.size.1, path[m], own_size.1)).fold(0, |mask, m| mask | 1 << m)).collect();
     // Whether `others[j]` shows brake lights at step k: slowing harder than the cue over 1 s.
     let window = (1.0 / DT_S).round() as usize;
     let braking = |j: usize, k: usize| {
@@ -577,7 +566,7 @@ pub fn idm_reference(config: &ReactionConfig, scene: &Scene, i: usize, others: &
 impl Reactive<'_> {
     /// `pred` (of agent `i`) made to answer the others' predictions `others` (steps shifted
     /// along the road, all modes too).
-    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, pool: &[Option<Other>], answers: &mut Answers) {
+    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, pool: &[Option<Other>]) {
         let agent = &scene.agents[i];
         let leaders = leaders_of(scene, i, &self.config, pool);
         if leaders.is_empty() || pred.steps.len() != FUT_LEN {
@@ -586,13 +575,12 @@ impl Reactive<'_> {
         let speed0 = super::cv::speed_ft_s(agent);
         let size = footprint_ft(agent);
         let paths: Vec<Vec<[f32; 2]>> = std::iter::once(&pred.steps).chain(pred.modes.iter().map(|m| &m.steps)).map(|s| path(agent, s)).collect();
-        let leaders = leaders_answering(&self.config, leaders, size, &paths.iter().map(Vec::as_slice).collect::<Vec<_>>(), answers);
-        let apply = |steps: &mut Vec<Gaussian>| {
-            let own = path(agent, steps);
+        let leaders = leaders_answering(&self.config, leaders, size, &paths.iter().map(Vec::as_slice).collect::<Vec<_>>());
+        let apply = |steps: &mut Vec<Gaussian>, own: &[[f32; 2]]| {
             // Only those that can reach this path are read (the same answer, at less cost).
-            let rear = lowest_rear(&[&own], size.0);
-            let reaching: Vec<&Other> = leaders.iter().map(|o| o.as_ref()).filter(|o| can_reach(o, rear, size.1, &[&own])).collect();
-            let (y, r) = drive(&self.config, size, &own, speed0, Free::Learned, &reaching);
+            let rear = lowest_rear(&[own], size.0);
+            let reaching: Vec<&Other> = leaders.iter().map(|o| o.as_ref()).filter(|o| can_reach(o, rear, size.1, &[own])).collect();
+            let (y, r) = drive(&self.config, size, own, speed0, Free::Learned, &reaching);
             if r.is_some() {
                 for (g, &yk) in steps.iter_mut().zip(&y[1..]) {
                     g.mean[1] = yk;
@@ -600,9 +588,9 @@ impl Reactive<'_> {
             }
             r
         };
-        pred.reaction = apply(&mut pred.steps);
-        for m in &mut pred.modes {
-            apply(&mut m.steps);
+        pred.reaction = apply(&mut pred.steps, &paths[0]);
+        for (m, own) in pred.modes.iter_mut().zip(&paths[1..]) {
+            apply(&mut m.steps, own);
         }
     }
 }
@@ -614,9 +602,9 @@ impl Policy for Reactive<'_> {
 
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
         let mut out = self.inner_predictions(scene, targets, others)?;
-        let (pool, mut answers) = (as_others(scene, others), Answers::new());
+        let pool = as_others(scene, others);
         for (&i, p) in targets.iter().zip(&mut out) {
-            self.react(scene, i, p, &pool, &mut answers);
+            self.react(scene, i, p, &pool);
         }
         Ok(out)
     }
@@ -802,7 +790,7 @@ mod tests {
         let ego = Other { learned: false, ..other(1, cut) };
         let others = vec![ego, other(2, straight(0.0, v))];
         let own = straight(-5.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
-        let answered = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&own], &mut Answers::new());
+        let answered = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&own]);
         // The plan is taken as given; the follower's path is its own answer to the cut-in.
         assert_eq!(answered[0].path, others[0].path);
         let (y1, r1) = drive(&ReactionConfig::default(), CAR, &others[1].path, v, Free::Learned, &others[..1]);
@@ -817,7 +805,7 @@ mod tests {
         // `given` answers the plan as `all` does, `off` nothing; were the cutting car a
         // learned path, `given` would leave the follower's path as it is.
         fn with<'a>(l: LeadersAnswer, o: &'a [Other], own: &[[f32; 2]]) -> Vec<Cow<'a, Other>> {
-            leaders_answering(&ReactionConfig { leaders_answer: l, ..Default::default() }, o.iter().collect(), CAR, &[own], &mut Answers::new())
+            leaders_answering(&ReactionConfig { leaders_answer: l, ..Default::default() }, o.iter().collect(), CAR, &[own])
         }
         assert_eq!(with(LeadersAnswer::Given, &others, &own)[1].path, answered[1].path);
         assert_eq!(with(LeadersAnswer::Off, &others, &own)[1].path, others[1].path);
@@ -826,7 +814,7 @@ mod tests {
         assert_eq!(with(LeadersAnswer::All, &learned_cut, &own)[1].path, answered[1].path);
         // A follower two lanes over shares no corridor with either: nobody answers on its behalf.
         let far: Vec<[f32; 2]> = own.iter().map(|p| [p[0] + 24.0, p[1]]).collect();
-        let for_far = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&far], &mut Answers::new());
+        let for_far = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&far]);
         assert!(for_far.iter().zip(&others).all(|(a, b)| a.path == b.path));
     }
 
