@@ -301,16 +301,36 @@ fn path(agent: &Agent, steps: &[Gaussian]) -> Vec<[f32; 2]> {
     std::iter::once(agent.position()).chain(steps.iter().map(|g| g.mean)).collect()
 }
 
-/// A vehicle the follower may answer: its id, size, predicted path (steps 0..=25), current
-/// speed (ft/s) and whether that path is a learned one (a network's, which may be answered
-/// on its behalf: [`ReactionConfig::leaders_answer`]).
+/// A vehicle the follower may answer: its id, its index in the scene, size, predicted path
+/// (steps 0..=25) and how much it slows by each step ([`slowing`]), current speed (ft/s) and
+/// whether that path is a learned one (a network's, which may be answered on its behalf:
+/// [`ReactionConfig::leaders_answer`]).
 #[derive(Clone)]
 struct Other {
     id: u32,
+    index: usize,
     size: (f32, f32),
     path: Vec<[f32; 2]>,
+    slows: [f32; FUT_LEN + 1],
     speed0: f32,
     learned: bool,
+}
+
+impl Other {
+    fn new(id: u32, index: usize, size: (f32, f32), path: Vec<[f32; 2]>, speed0: f32, learned: bool) -> Self {
+        Other { id, index, size, slows: slowing(&path), path, speed0, learned }
+    }
+}
+
+/// Steps of the 1 s window brake lights look back over.
+const BRAKE_WINDOW: usize = 5;
+
+/// Per step k of `path` (0..=25), how much its speed fell over the 1 s before (m/s), from the
+/// first step with 1 s behind it (before: -inf). Its brake lights are on where this is over
+/// the cue's 1 s worth (`brake_cue_mps2`): computed once per path, asked by every follower.
+fn slowing(path: &[[f32; 2]]) -> [f32; FUT_LEN + 1] {
+    debug_assert!(path.len() == FUT_LEN + 1 && (1.0 / DT_S).round() as usize == BRAKE_WINDOW);
+    std::array::from_fn(|k| if k > BRAKE_WINDOW { (speed_at(path, k - BRAKE_WINDOW) - speed_at(path, k)) * M_PER_FT } else { f32::NEG_INFINITY })
 }
 
 /// The lowest rear (feet along the road) of a vehicle of `length` on any of `paths`.
@@ -328,34 +348,81 @@ fn can_reach(other: &Other, rear: f32, width: f32, paths: &[&[[f32; 2]]]) -> boo
     other.path.iter().any(|p| p[1] + 1.0 > rear) && paths.iter().any(|p| p.iter().zip(&other.path).any(|(&a, &b)| side_by_side(a, width, b, other.size.1)))
 }
 
+/// One batch's vehicles ([`as_others`]) and what its followers share: which can reach which
+/// ([`can_reach`] of r on l's path), and each learned leader's answer to every vehicle of the
+/// batch that can reach it, with the vehicles that answer read ([`Answer::read`]).
+struct Batch {
+    pool: Vec<Option<Other>>,
+    /// Per pair (l * n + r): 0 not asked yet, 1 no, 2 yes.
+    reach: RefCell<Vec<u8>>,
+    /// Per leader, once driven: its [`Batch::answer_of`] every vehicle of the batch.
+    answers: RefCell<Vec<Option<LeaderAnswer>>>,
+}
+
+/// A leader re-driven (None: its path as given), and the pool indices its answer read.
+type LeaderAnswer = (Option<Other>, Vec<usize>);
+
+impl Batch {
+    fn new(pool: Vec<Option<Other>>) -> Self {
+        let n = pool.len();
+        Batch { pool, reach: RefCell::new(vec![0; n * n]), answers: RefCell::new(vec![None; n]) }
+    }
+
+    /// Whether `r` can reach `l` (both of the pool).
+    fn can_reach(&self, r: &Other, l: &Other) -> bool {
+        let at = l.index * self.pool.len() + r.index;
+        let mut known = self.reach.borrow_mut();
+        if known[at] == 0 {
+            let own: &[&[[f32; 2]]] = &[&l.path];
+            known[at] = 1 + can_reach(r, lowest_rear(own, l.size.0), l.size.1, own) as u8;
+        }
+        known[at] == 2
+    }
+
+    /// Leader `l` re-driven against the vehicles of `candidates` that `config.leaders_answer`
+    /// names and that can reach it (None: its path as given), and the pool indices it read.
+    fn answer_of<'o>(&self, config: &ReactionConfig, l: &Other, candidates: impl Iterator<Item = &'o Other>) -> LeaderAnswer {
+        let rest: Vec<&Other> =
+            candidates.filter(|r| r.index != l.index && (config.leaders_answer == LeadersAnswer::All || !r.learned) && self.can_reach(r, l)).collect();
+        let answer = drive(config, l.size, &l.path, l.speed0, Free::Learned, &rest);
+        let read = (rest.iter().zip(&answer.read)).filter(|&(_, &read)| read).map(|(r, _)| r.index).collect();
+        let driven = answer.reaction.map(|_| {
+            let mut l = l.clone();
+            l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = y);
+            l.slows = slowing(&l.path);
+            l
+        });
+        (driven, read)
+    }
+}
+
 /// `others` with each learned path answering those of the rest `config.leaders_answer` names
 /// (one deep: the answers are driven against the paths as given), for a follower of `size`
 /// on `paths` (its own and its modes'). Only those that [`can_reach`] it answer, and each
-/// answers only the rest that can reach it: neither changes a result, only the cost.
-fn leaders_answering<'a>(config: &ReactionConfig, others: Vec<&'a Other>, size: (f32, f32), paths: &[&[[f32; 2]]]) -> Vec<Cow<'a, Other>> {
+/// answers only the rest that can reach it: neither changes a result, only the cost. A
+/// leader's answer to every vehicle of the `batch` serves each follower that sees all the
+/// vehicles that answer read: against those the same drive gives the same answer
+/// ([`Answer::read`]); for the others it is driven against what the follower sees.
+fn leaders_answering<'a>(config: &ReactionConfig, others: Vec<&'a Other>, size: (f32, f32), paths: &[&[[f32; 2]]], batch: &Batch) -> Vec<Cow<'a, Other>> {
     if config.leaders_answer == LeadersAnswer::Off {
         return others.into_iter().map(Cow::Borrowed).collect();
     }
     let rear = lowest_rear(paths, size.0);
-    (others.iter().enumerate())
-        .map(|(j, &o)| {
+    let mut seen = vec![false; batch.pool.len()];
+    others.iter().for_each(|o| seen[o.index] = true);
+    (others.iter())
+        .map(|&o| {
             if !(o.learned && can_reach(o, rear, size.1, paths)) {
                 return Cow::Borrowed(o);
             }
-            let own: &[&[[f32; 2]]] = &[&o.path];
-            let own_rear = lowest_rear(own, o.size.0);
-            let rest: Vec<&Other> = (others.iter().enumerate())
-                .filter(|&(m, r)| m != j && (config.leaders_answer == LeadersAnswer::All || !r.learned) && can_reach(r, own_rear, o.size.1, own))
-                .map(|(_, &r)| r)
-                .collect();
-            match drive(config, o.size, &o.path, o.speed0, Free::Learned, &rest) {
-                (_, None) => Cow::Borrowed(o),
-                (y, Some(_)) => {
-                    let mut o = o.clone();
-                    o.path.iter_mut().zip(y).for_each(|(p, y)| p[1] = y);
-                    Cow::Owned(o)
-                }
-            }
+            let shared = batch.answers.borrow()[o.index].clone();
+            let (shared, read) = shared.unwrap_or_else(|| {
+                let a = batch.answer_of(config, o, batch.pool.iter().flatten());
+                batch.answers.borrow_mut()[o.index] = Some(a.clone());
+                a
+            });
+            let driven = if read.iter().all(|&r| seen[r]) { shared } else { batch.answer_of(config, o, others.iter().copied()).0 };
+            driven.map_or(Cow::Borrowed(o), Cow::Owned)
         })
         .collect()
 }
@@ -384,17 +451,23 @@ fn ahead_in<'a>(others: &'a [&'a Other], corridor: &'a [u64], k: usize, y: f32) 
         .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, speed_at(&o.path, k.max(1))))
 }
 
+/// What a [`drive`] gives.
+struct Answer {
+    /// The longitudinal positions, steps 0..=25.
+    y: Vec<f32>,
+    /// None: the path as given.
+    reaction: Option<Reaction>,
+    /// Per other, whether the answer read it: one that first made the path unsafe (or
+    /// showed brake lights ahead), the nearest ahead now, every one it weighed at a step.
+    /// Driven against any of the others that holds all these, in the same order, the answer
+    /// is the same: at every step the same vehicles are ahead of the same position.
+    read: Vec<bool>,
+}
+
 /// The follower's longitudinal positions (steps 0..=25) along `path` (steps 0..=25: its
 /// lateral positions, and under [`Free::Learned`] its desired longitudinal motion) when it
 /// answers the leaders among `others`. `speed0` is its current speed (ft/s).
-fn drive<O: Borrow<Other>>(
-    config: &ReactionConfig,
-    own_size: (f32, f32),
-    path: &[[f32; 2]],
-    speed0: f32,
-    free: Free,
-    others: &[O],
-) -> (Vec<f32>, Option<Reaction>) {
+fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: &[[f32; 2]], speed0: f32, free: Free, others: &[O]) -> Answer {
     let others: Vec<&Other> = others.iter().map(Borrow::borrow).collect();
     let n = path.len();
     let ft = 1.0 / M_PER_FT;
@@ -410,30 +483,38 @@ fn drive<O: Borrow<Other>>(
     let in_corridor: Vec<u64> =
         others.iter().map(|o| (0..n).filter(|&m| side_by_side(o.path[m], o.size.1, path[m], own_size.1)).fold(0, |mask, m| mask | 1 << m)).collect();
     // Whether `others[j]` shows brake lights at step k: slowing harder than the cue over 1 s.
-    let window = (1.0 / DT_S).round() as usize;
-    let braking = |j: usize, k: usize| {
-        config.brake_cue_mps2 > 0.0
-            && k > window
-            && (speed_at(&others[j].path, k - window) - speed_at(&others[j].path, k)) * M_PER_FT > config.brake_cue_mps2 * window as f32 * DT_S
-    };
+    let cue = config.brake_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
+    let braking = |j: usize, k: usize| config.brake_cue_mps2 > 0.0 && others[j].slows[k] > cue;
     // A learned path that keeps its distance from everything in its lane is kept: it is what
     // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
     // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
     // from now on.
     // The first step answered may be later (`answer_lead_s` before the path comes unsafe).
+    let mut read = vec![false; others.len()];
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
+            // The one (if any) that makes the path unsafe at step k.
             let unsafe_at = |k: usize| {
-                ahead_in(&others, &in_corridor, k, path[k][1]).any(|(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
-                    || others.iter().any(|o| footprints_overlap(path[k], own_size, o.path[k], o.size))
+                (ahead_in(&others, &in_corridor, k, path[k][1])
+                    .find(|&(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
+                    .map(|(j, _, _)| j))
+                .or_else(|| (others.iter().zip(&in_corridor)).position(|(o, &c)| c >> k & 1 == 1 && footprints_overlap(path[k], own_size, o.path[k], o.size)))
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
-            let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).any(|(j, _, _)| braking(j, k));
-            match (1..n).find(|&k| unsafe_at(k)) {
-                Some(k) => k.saturating_sub((config.answer_lead_s / DT_S).round() as usize),
-                None if (1..n).any(braking_ahead) => 0,
-                None => return (path.iter().map(|p| p[1]).collect(), None),
+            let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
+            match (1..n).find_map(|k| unsafe_at(k).map(|j| (k, j))) {
+                Some((k, j)) => {
+                    read[j] = true;
+                    k.saturating_sub((config.answer_lead_s / DT_S).round() as usize)
+                }
+                None => match (1..n).find_map(braking_ahead) {
+                    Some(j) => {
+                        read[j] = true;
+                        0
+                    }
+                    None => return Answer { y: path.iter().map(|p| p[1]).collect(), reaction: None, read },
+                },
             }
         }
     };
@@ -444,7 +525,11 @@ fn drive<O: Borrow<Other>>(
     // The first step each has shown brake lights.
     let braked_by: Vec<Option<usize>> = (0..others.len()).map(|j| (1..n).find(|&k| braking(j, k))).collect();
     // The driver's own time gap, measured now to the vehicle ahead.
-    let own_gap = ahead_of(0, path[0][1]).map(|(_, s, _)| s).min_by(f32::total_cmp).map(|s| (s - s0).max(0.0) / speed0.max(1.0));
+    let nearest = ahead_of(0, path[0][1]).min_by(|a, b| a.1.total_cmp(&b.1));
+    if let Some((j, _, _)) = nearest {
+        read[j] = true;
+    }
+    let own_gap = nearest.map(|(_, s, _)| (s - s0).max(0.0) / speed0.max(1.0));
     let t_gap = match own_gap {
         Some(g) if config.own_time_gap => config.time_gap_s.min(g),
         _ => config.time_gap_s,
@@ -466,6 +551,7 @@ fn drive<O: Borrow<Other>>(
         leaders.clear();
         if k > first_answer {
             leaders.extend(ahead_of(seen, y[seen]));
+            leaders.iter().for_each(|&(j, _, _)| read[j] = true);
         }
         // The room the vehicles queued between (ahead of the follower now, behind j now) take.
         let queued = |j: usize| -> f32 {
@@ -525,22 +611,16 @@ fn drive<O: Borrow<Other>>(
         r.max_decel_mps2 = max_decel;
         r.shift_m = (path[n - 1][1] - y[n - 1]) * M_PER_FT;
     }
-    (y, reaction)
+    Answer { y, reaction, read }
 }
 
 /// Every agent's prediction among `others` as a vehicle a follower may answer (None without
 /// a full one): built once per batch, since a batch's followers share most of their leaders.
 fn as_others(scene: &Scene, others: &[Option<&Prediction>]) -> Vec<Option<Other>> {
-    (scene.agents.iter().zip(others))
-        .map(|(a, p)| {
+    (scene.agents.iter().zip(others).enumerate())
+        .map(|(index, (a, p))| {
             let p = (*p)?;
-            (p.steps.len() == FUT_LEN).then(|| Other {
-                id: a.id,
-                size: footprint_ft(a),
-                path: path(a, &p.steps),
-                speed0: super::cv::speed_ft_s(a),
-                learned: p.lat_probs.is_some(),
-            })
+            (p.steps.len() == FUT_LEN).then(|| Other::new(a.id, index, footprint_ft(a), path(a, &p.steps), super::cv::speed_ft_s(a), p.lat_probs.is_some()))
         })
         .collect()
 }
@@ -559,28 +639,28 @@ pub fn idm_reference(config: &ReactionConfig, scene: &Scene, i: usize, others: &
     let p = agent.position();
     let lane: Vec<[f32; 2]> = vec![p; FUT_LEN + 1];
     let free = Free::Idm { desired: desired_mps / M_PER_FT };
-    let (y, _) = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(scene, i, config, &as_others(scene, others)));
+    let y = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(scene, i, config, &as_others(scene, others))).y;
     y[1..].iter().map(|&yk| [p[0], yk]).collect()
 }
 
 impl Reactive<'_> {
     /// `pred` (of agent `i`) made to answer the others' predictions `others` (steps shifted
     /// along the road, all modes too).
-    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, pool: &[Option<Other>]) {
+    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, batch: &Batch) {
         let agent = &scene.agents[i];
-        let leaders = leaders_of(scene, i, &self.config, pool);
+        let leaders = leaders_of(scene, i, &self.config, &batch.pool);
         if leaders.is_empty() || pred.steps.len() != FUT_LEN {
             return;
         }
         let speed0 = super::cv::speed_ft_s(agent);
         let size = footprint_ft(agent);
         let paths: Vec<Vec<[f32; 2]>> = std::iter::once(&pred.steps).chain(pred.modes.iter().map(|m| &m.steps)).map(|s| path(agent, s)).collect();
-        let leaders = leaders_answering(&self.config, leaders, size, &paths.iter().map(Vec::as_slice).collect::<Vec<_>>());
+        let leaders = leaders_answering(&self.config, leaders, size, &paths.iter().map(Vec::as_slice).collect::<Vec<_>>(), batch);
         let apply = |steps: &mut Vec<Gaussian>, own: &[[f32; 2]]| {
             // Only those that can reach this path are read (the same answer, at less cost).
             let rear = lowest_rear(&[own], size.0);
             let reaching: Vec<&Other> = leaders.iter().map(|o| o.as_ref()).filter(|o| can_reach(o, rear, size.1, &[own])).collect();
-            let (y, r) = drive(&self.config, size, own, speed0, Free::Learned, &reaching);
+            let Answer { y, reaction: r, .. } = drive(&self.config, size, own, speed0, Free::Learned, &reaching);
             if r.is_some() {
                 for (g, &yk) in steps.iter_mut().zip(&y[1..]) {
                     g.mean[1] = yk;
@@ -602,9 +682,9 @@ impl Policy for Reactive<'_> {
 
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
         let mut out = self.inner_predictions(scene, targets, others)?;
-        let pool = as_others(scene, others);
+        let batch = Batch::new(as_others(scene, others));
         for (&i, p) in targets.iter().zip(&mut out) {
-            self.react(scene, i, p, &pool);
+            self.react(scene, i, p, &batch);
         }
         Ok(out)
     }
@@ -624,7 +704,7 @@ mod tests {
 
     /// A learned leader on `path`, its current speed that of the path's first step.
     fn other(id: u32, path: Vec<[f32; 2]>) -> Other {
-        Other { id, size: CAR, speed0: speed_at(&path, 1), path, learned: true }
+        Other::new(id, id as usize, CAR, path.clone(), speed_at(&path, 1), true)
     }
 
     fn straight(y0: f32, v_ft: f32) -> Vec<[f32; 2]> {
@@ -642,6 +722,15 @@ mod tests {
 
     const CAR: (f32, f32) = (DEFAULT_LENGTH_FT, DEFAULT_WIDTH_FT);
 
+    impl Batch {
+        /// A batch of `others`, each at its index.
+        fn of(others: &[Other]) -> Self {
+            let mut pool = vec![None; others.iter().map(|o| o.index + 1).max().unwrap_or(0)];
+            others.iter().for_each(|o| pool[o.index] = Some(o.clone()));
+            Batch::new(pool)
+        }
+    }
+
     #[test]
     fn footprints_overlap_only_where_both_axes_do() {
         assert!(footprints_overlap([0.0, 100.0], CAR, [0.0, 90.0], CAR), "10 ft apart, 15 ft long");
@@ -657,7 +746,7 @@ mod tests {
             let lead_y = gap_m / M_PER_FT + DEFAULT_LENGTH_FT;
             let lead = other(1, stopping(lead_y, v, 6.0 / M_PER_FT));
             let learned = straight(0.0, v); // the learned path drives on
-            let (y, r) = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
+            let Answer { y, reaction: r, .. } = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
             let r = r.expect("it reacts");
             assert_eq!(r.to, 1);
             let lead_path = stopping(lead_y, v, 6.0 / M_PER_FT);
@@ -679,12 +768,12 @@ mod tests {
         let lead = other(1, stopping(lead_y, v, 3.0 / M_PER_FT));
         let lane = vec![[6.0, 0.0]; FUT_LEN + 1];
         let cfg = ReactionConfig::default();
-        let (y, r) = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[lead]);
+        let Answer { y, reaction: r, .. } = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[lead]);
         assert_eq!(r.map(|r| r.to), Some(1));
         let gap_m = (stopping(lead_y, v, 3.0 / M_PER_FT)[FUT_LEN][1] - DEFAULT_LENGTH_FT - y[FUT_LEN]) * M_PER_FT;
         assert!((2.0..25.0).contains(&gap_m), "behind the slowing leader at a following gap: {gap_m} m");
         assert!(y[FUT_LEN] - y[FUT_LEN - 1] < v * DT_S * 0.8, "and slower than it was");
-        let (free, none) = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[] as &[Other]);
+        let Answer { y: free, reaction: none, .. } = drive(&cfg, CAR, &lane, v, Free::Idm { desired: 33.0 / M_PER_FT }, &[] as &[Other]);
         assert!(none.is_none() && free[FUT_LEN] > v * 5.0, "accelerates toward its desired speed");
     }
 
@@ -693,34 +782,34 @@ mod tests {
         let v = 20.0 / M_PER_FT;
         let lead = other(1, straight(400.0, v));
         let learned = stopping(0.0, v, 1.0 / M_PER_FT);
-        let (y, r) = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
+        let Answer { y, reaction: r, .. } = drive(&ReactionConfig::default(), CAR, &learned, v, Free::Learned, &[lead]);
         assert!(r.is_none());
         assert!(y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
         // Following closely but never closer than the minimum gap is kept too: the data's.
         let close = other(3, straight(3.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
-        let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[close]);
+        let Answer { y, reaction: r, .. } = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[close]);
         assert!(r.is_none() && y.iter().zip(&straight(0.0, v)).all(|(a, b)| *a == b[1]), "a 3 m gap at an equal speed is kept");
         // A 1 m gap is answered under the default rule (under IDM's 2 m minimum gap), kept
         // where only meeting the vehicle ahead is answered (unsafe_gap_m 0).
         let tight = other(4, straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
-        assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, std::slice::from_ref(&tight)).1.is_some());
+        assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, std::slice::from_ref(&tight)).reaction.is_some());
         let meet_only = ReactionConfig { unsafe_gap_m: 0.0, ..Default::default() };
-        assert!(drive(&meet_only, CAR, &straight(0.0, v), v, Free::Learned, &[tight]).1.is_none());
+        assert!(drive(&meet_only, CAR, &straight(0.0, v), v, Free::Learned, &[tight]).reaction.is_none());
         // A leader 60 m ahead braking at 3 m/s² from the same speed, a learned path that keeps
         // its speed and stays 18 m behind it at 5 s: kept, unless brake lights are answered
         // (the default), and kept under a leader braking at 2 m/s², below the cue.
         let (vb, braking) = (25.0 / M_PER_FT, other(5, stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 3.0 / M_PER_FT)));
         let slowing = straight(0.0, vb);
         let no_cue = ReactionConfig { brake_cue_mps2: 0.0, ..Default::default() };
-        assert!(drive(&no_cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&braking)).1.is_none());
+        assert!(drive(&no_cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&braking)).reaction.is_none());
         let cue = ReactionConfig::default();
-        let (y, r) = drive(&cue, CAR, &slowing, vb, Free::Learned, &[braking]);
+        let Answer { y, reaction: r, .. } = drive(&cue, CAR, &slowing, vb, Free::Learned, &[braking]);
         assert!(r.is_some_and(|r| r.to == 5) && y[FUT_LEN] < slowing[FUT_LEN][1], "the brake lights are answered: {r:?}");
         let gentle = other(6, stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 2.0 / M_PER_FT));
-        assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, &[gentle]).1.is_none());
+        assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, &[gentle]).reaction.is_none());
         // A vehicle in the next lane is nobody's leader.
         let beside = other(2, straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect());
-        assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).1.is_none());
+        assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).reaction.is_none());
     }
 
     #[test]
@@ -729,7 +818,7 @@ mod tests {
         // A slower car 20 m ahead moves from the next lane into ours over steps 5..10.
         let cut: Vec<[f32; 2]> =
             (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
-        let (y, r) = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
+        let Answer { y, reaction: r, .. } = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
         let r = r.expect("it answers the cut-in");
         assert_eq!(r.to, 7);
         // It is in the lane from step 8 (t + 1.8 s; half a lane across), seen 2 s before:
@@ -739,7 +828,7 @@ mod tests {
         let late = ReactionConfig { anticipation_s: 0.0, ..Default::default() };
         let cut: Vec<[f32; 2]> =
             (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
-        let (_, r) = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
+        let Answer { y: _, reaction: r, .. } = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
         assert!(r.unwrap().from_step >= 7);
         assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
     }
@@ -757,24 +846,24 @@ mod tests {
         let own = straight(follower_y - 15.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
         let others = [ego, follower];
         // The follower, answering the ego, stops at least the minimum gap behind it.
-        let (y1, _) = drive(&ReactionConfig::default(), CAR, &straight(follower_y, v), v, Free::Learned, &others[..1]);
+        let Answer { y: y1, .. } = drive(&ReactionConfig::default(), CAR, &straight(follower_y, v), v, Free::Learned, &others[..1]);
         let stop_1 = y1[FUT_LEN];
         assert!(stop_1 <= others[0].path[FUT_LEN][1] - DEFAULT_LENGTH_FT - 1.9 / M_PER_FT, "{stop_1}");
-        let (y2, r) = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &others);
+        let Answer { y: y2, reaction: r, .. } = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &others);
         assert!(r.is_some());
         // With multi-anticipation it stops behind where the follower stops: no overlap.
         assert!(!footprints_overlap([6.0, y2[FUT_LEN]], CAR, [6.0, stop_1], CAR), "{} against the follower's {stop_1}", y2[FUT_LEN]);
         assert!(y2[FUT_LEN] <= stop_1 - DEFAULT_LENGTH_FT - 1.9 / M_PER_FT);
         // Without it, it answers the ego's gap alone and stops where the follower stands.
         let single = ReactionConfig { multi_anticipation: MultiAnticipation::Off, ..Default::default() };
-        let (y0, _) = drive(&single, CAR, &own, v, Free::Learned, &others);
+        let Answer { y: y0, .. } = drive(&single, CAR, &own, v, Free::Learned, &others);
         assert!(footprints_overlap([6.0, y0[FUT_LEN]], CAR, [6.0, stop_1], CAR), "{} against {stop_1}", y0[FUT_LEN]);
         // Behind steady traffic (no brake lights) only `Always` counts the queue: a learned
         // path closing in on a follower that keeps 1 m behind its steady leader.
         let steady = [other(3, straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v)), other(2, straight(0.0, v))];
         let closing = straight(-20.0 / M_PER_FT, v * 1.3);
         let with =
-            |m: MultiAnticipation| drive(&ReactionConfig { multi_anticipation: m, ..Default::default() }, CAR, &closing, v * 1.3, Free::Learned, &steady).0;
+            |m: MultiAnticipation| drive(&ReactionConfig { multi_anticipation: m, ..Default::default() }, CAR, &closing, v * 1.3, Free::Learned, &steady).y;
         assert_eq!(with(MultiAnticipation::Braking), with(MultiAnticipation::Off));
         assert_ne!(with(MultiAnticipation::Always), with(MultiAnticipation::Off));
     }
@@ -790,22 +879,22 @@ mod tests {
         let ego = Other { learned: false, ..other(1, cut) };
         let others = vec![ego, other(2, straight(0.0, v))];
         let own = straight(-5.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
-        let answered = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&own]);
+        let answered = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&own], &Batch::of(&others));
         // The plan is taken as given; the follower's path is its own answer to the cut-in.
         assert_eq!(answered[0].path, others[0].path);
-        let (y1, r1) = drive(&ReactionConfig::default(), CAR, &others[1].path, v, Free::Learned, &others[..1]);
+        let Answer { y: y1, reaction: r1, .. } = drive(&ReactionConfig::default(), CAR, &others[1].path, v, Free::Learned, &others[..1]);
         assert!(r1.is_some_and(|r| r.to == 1));
         assert!(answered[1].path.iter().zip(&y1).all(|(p, y)| p[1] == *y));
         let meets = |y: &[f32]| (0..=FUT_LEN).any(|k| footprints_overlap([6.0, y[k]], CAR, [6.0, y1[k]], CAR));
         // Answering that, it never meets the follower; against the follower's learned path it does.
-        let (y2, _) = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &answered);
+        let Answer { y: y2, .. } = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &answered);
         assert!(!meets(&y2), "meets the follower's answer");
-        let (y0, _) = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &others);
+        let Answer { y: y0, .. } = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &others);
         assert!(meets(&y0), "the learned path alone was enough here: the test shows nothing");
         // `given` answers the plan as `all` does, `off` nothing; were the cutting car a
         // learned path, `given` would leave the follower's path as it is.
         fn with<'a>(l: LeadersAnswer, o: &'a [Other], own: &[[f32; 2]]) -> Vec<Cow<'a, Other>> {
-            leaders_answering(&ReactionConfig { leaders_answer: l, ..Default::default() }, o.iter().collect(), CAR, &[own])
+            leaders_answering(&ReactionConfig { leaders_answer: l, ..Default::default() }, o.iter().collect(), CAR, &[own], &Batch::of(o))
         }
         assert_eq!(with(LeadersAnswer::Given, &others, &own)[1].path, answered[1].path);
         assert_eq!(with(LeadersAnswer::Off, &others, &own)[1].path, others[1].path);
@@ -814,8 +903,32 @@ mod tests {
         assert_eq!(with(LeadersAnswer::All, &learned_cut, &own)[1].path, answered[1].path);
         // A follower two lanes over shares no corridor with either: nobody answers on its behalf.
         let far: Vec<[f32; 2]> = own.iter().map(|p| [p[0] + 24.0, p[1]]).collect();
-        let for_far = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&far]);
+        let for_far = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&far], &Batch::of(&others));
         assert!(for_far.iter().zip(&others).all(|(a, b)| a.path == b.path));
+    }
+
+    #[test]
+    fn a_leaders_answer_is_shared_only_with_followers_that_see_what_it_read() {
+        // A learned leader 10 m ahead of two followers; 30 m ahead of it a vehicle stops. One
+        // follower sees that vehicle, the other (its window cut short) does not. In one batch,
+        // in either order, each gets the leader's answer to what it sees, as driven alone.
+        let v = 25.0 / M_PER_FT;
+        let leader = other(1, straight(10.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
+        let stopping_car = other(2, stopping(40.0 / M_PER_FT + 2.0 * DEFAULT_LENGTH_FT, v, 6.0 / M_PER_FT));
+        let own = straight(0.0, v);
+        let config = ReactionConfig::default();
+        let alone = |rest: &[Other]| drive(&config, CAR, &leader.path, leader.speed0, Free::Learned, rest).y;
+        let (braked, as_given) = (alone(std::slice::from_ref(&stopping_car)), alone(&[]));
+        assert_ne!(braked, as_given, "the leader answers the stopping car");
+        let pool = [leader.clone(), stopping_car.clone()];
+        for sees_first in [true, false] {
+            let batch = Batch::of(&pool);
+            for sees in [sees_first, !sees_first] {
+                let seen: Vec<&Other> = if sees { pool.iter().collect() } else { vec![&pool[0]] };
+                let y: Vec<f32> = leaders_answering(&config, seen, CAR, &[&own], &batch)[0].path.iter().map(|p| p[1]).collect();
+                assert_eq!(y, if sees { braked.clone() } else { as_given.clone() }, "sees the stopping car: {sees}, first: {sees_first}");
+            }
+        }
     }
 
     #[test]
