@@ -118,11 +118,15 @@ pub struct ReactionConfig {
     /// one it follows, even where a lower level predicts it driving through.
     pub multi_anticipation: MultiAnticipation,
     /// Leaders answer too: before a follower answers a vehicle ahead, that vehicle's learned
-    /// path is made to answer the vehicles ahead of it (the same step, one deep, against the
-    /// same level-(k-1) predictions). A driver behind a car that is cut into knows it will
-    /// brake, though the level below predicts it driving on. A plan, and CV's periphery, are
-    /// taken as given.
+    /// path is made to answer the vehicles ahead of it (the same step, against the same
+    /// level-(k-1) predictions, `leaders_depth` deep). A driver behind a car that is cut into
+    /// knows it will brake, though the level below predicts it driving on. A plan, and CV's
+    /// periphery, are taken as given.
     pub leaders_answer: LeadersAnswer,
+    /// How deep leaders answer: 1, each against the paths ahead of it as the level below
+    /// predicts them; 2 (the default), against those vehicles' own depth-1 answers, so the
+    /// vehicle ahead is answered as it answers its own leaders; and so on.
+    pub leaders_depth: usize,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -173,6 +177,7 @@ impl Default for ReactionConfig {
             own_time_gap: true,
             multi_anticipation: MultiAnticipation::Braking,
             leaders_answer: LeadersAnswer::All,
+            leaders_depth: 2,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -198,6 +203,9 @@ impl ReactionConfig {
             ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
             ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
         ];
+        if !(1..=4).contains(&self.leaders_depth) {
+            return Err(Error::invalid(format!("reaction leadersDepth = {} is outside 1 to 4", self.leaders_depth)));
+        }
         match checks.iter().find(|(_, v, lo, hi)| !(v.is_finite() && (lo..=hi).contains(&v))) {
             Some((name, v, lo, hi)) => Err(Error::invalid(format!("reaction {name} = {v} is outside {lo} to {hi}"))),
             None => Ok(()),
@@ -355,35 +363,62 @@ struct Batch {
     pool: Vec<Option<Other>>,
     /// Per pair (l * n + r): 0 not asked yet, 1 no, 2 yes.
     reach: RefCell<Vec<u8>>,
-    /// Per leader, once driven: its [`Batch::answer_of`] every vehicle of the batch.
-    answers: RefCell<Vec<Option<LeaderAnswer>>>,
+    /// Per (depth, leader), once driven: its [`Batch::shared`] answer.
+    answers: RefCell<HashMap<(usize, usize), LeaderAnswer>>,
 }
 
-/// A leader re-driven (None: its path as given), and the pool indices its answer read.
-type LeaderAnswer = (Option<Other>, Vec<usize>);
+/// A leader re-driven (None: its path as given), the pool indices its drive read, and those
+/// of the vehicles whose own answers it was driven against (`depth` > 1).
+#[derive(Clone)]
+struct LeaderAnswer {
+    driven: Option<Other>,
+    read: Vec<usize>,
+    answered: Vec<usize>,
+}
 
 impl Batch {
     fn new(pool: Vec<Option<Other>>) -> Self {
         let n = pool.len();
-        Batch { pool, reach: RefCell::new(vec![0; n * n]), answers: RefCell::new(vec![None; n]) }
+        Batch { pool, reach: RefCell::new(vec![0; n * n]), answers: RefCell::new(HashMap::new()) }
     }
 
-    /// Whether `r` can reach `l` (both of the pool).
-    fn can_reach(&self, r: &Other, l: &Other) -> bool {
+    /// Whether `r` can lead `l` when `l` answers on a follower's behalf (both of the pool): it
+    /// [`can_reach`] it and is not queued behind it now (in its corridor, its front behind
+    /// l's). A queued vehicle only comes ahead of a leader where its lower-level path drives
+    /// through it, and the follower that asks is such a vehicle itself.
+    fn can_lead(&self, r: &Other, l: &Other) -> bool {
         let at = l.index * self.pool.len() + r.index;
         let mut known = self.reach.borrow_mut();
         if known[at] == 0 {
             let own: &[&[[f32; 2]]] = &[&l.path];
-            known[at] = 1 + can_reach(r, lowest_rear(own, l.size.0), l.size.1, own) as u8;
+            let queued_behind = r.path[0][1] <= l.path[0][1] && side_by_side(r.path[0], r.size.1, l.path[0], l.size.1);
+            known[at] = 1 + (!queued_behind && can_reach(r, lowest_rear(own, l.size.0), l.size.1, own)) as u8;
         }
         known[at] == 2
     }
 
-    /// Leader `l` re-driven against the vehicles of `candidates` that `config.leaders_answer`
-    /// names and that can reach it (None: its path as given), and the pool indices it read.
-    fn answer_of<'o>(&self, config: &ReactionConfig, l: &Other, candidates: impl Iterator<Item = &'o Other>) -> LeaderAnswer {
-        let rest: Vec<&Other> =
-            candidates.filter(|r| r.index != l.index && (config.leaders_answer == LeadersAnswer::All || !r.learned) && self.can_reach(r, l)).collect();
+    /// Leader `l` re-driven `depth` deep against the vehicles of the batch that `in_view`
+    /// keeps, `config.leaders_answer` names and can reach it, each learned one of them first
+    /// answering `depth - 1` deep (`sub`).
+    fn drive_leader(
+        &self,
+        config: &ReactionConfig,
+        l: &Other,
+        depth: usize,
+        in_view: impl Fn(&Other) -> bool,
+        sub: impl Fn(&Other) -> Option<Other>,
+    ) -> LeaderAnswer {
+        let mut answered = Vec::new();
+        let rest: Vec<Cow<Other>> = (self.pool.iter().flatten())
+            .filter(|r| in_view(r) && r.index != l.index && (config.leaders_answer == LeadersAnswer::All || !r.learned) && self.can_lead(r, l))
+            .map(|r| {
+                if depth < 2 || !r.learned {
+                    return Cow::Borrowed(r);
+                }
+                answered.push(r.index);
+                sub(r).map_or(Cow::Borrowed(r), Cow::Owned)
+            })
+            .collect();
         let answer = drive(config, l.size, &l.path, l.speed0, Free::Learned, &rest);
         let read = (rest.iter().zip(&answer.read)).filter(|&(_, &read)| read).map(|(r, _)| r.index).collect();
         let driven = answer.reaction.map(|_| {
@@ -392,37 +427,78 @@ impl Batch {
             l.slows = slowing(&l.path);
             l
         });
-        (driven, read)
+        LeaderAnswer { driven, read, answered }
+    }
+
+    /// `l`'s answer, `depth` deep, to every vehicle of the batch (once per batch).
+    fn shared(&self, config: &ReactionConfig, l: &Other, depth: usize) -> LeaderAnswer {
+        if let Some(a) = self.answers.borrow().get(&(depth, l.index)) {
+            return a.clone();
+        }
+        let a = self.drive_leader(config, l, depth, |_| true, |r| self.shared(config, r, depth - 1).driven);
+        self.answers.borrow_mut().insert((depth, l.index), a.clone());
+        a
+    }
+
+    /// Whether `l`'s shared answer, `depth` deep, is its answer to what a follower sees
+    /// (`seen`, per pool index): the follower sees every vehicle the drive read, and each
+    /// it sees whose own answer the drive took holds that answer too. Then the follower's
+    /// vehicles are a subset of the batch's that holds what the drive read, with the same
+    /// paths, in the same order, and the drive is the same ([`Answer::read`]).
+    fn holds(&self, config: &ReactionConfig, l: &Other, depth: usize, seen: &[bool]) -> bool {
+        let a = self.shared(config, l, depth);
+        a.read.iter().all(|&r| seen[r])
+            && a.answered.iter().filter(|&&r| seen[r]).all(|&r| self.pool[r].as_ref().is_some_and(|r| self.holds(config, r, depth - 1, seen)))
+    }
+
+    /// `l`'s answer, `depth` deep, to the vehicles a follower sees (`view`): the shared one
+    /// where it [`Batch::holds`], otherwise driven against what the follower sees.
+    fn answer(&self, config: &ReactionConfig, l: &Other, depth: usize, view: &View) -> Option<Other> {
+        if let Some(a) = view.answers.borrow().get(&(depth, l.index)) {
+            return a.clone();
+        }
+        let a = match self.holds(config, l, depth, &view.seen) {
+            true => self.shared(config, l, depth).driven,
+            false => self.drive_leader(config, l, depth, |r| view.seen[r.index], |r| self.answer(config, r, depth - 1, view)).driven,
+        };
+        view.answers.borrow_mut().insert((depth, l.index), a.clone());
+        a
+    }
+}
+
+/// What one follower sees of a batch: per pool index, whether it is among its vehicles; and
+/// the answers of those, per (depth, index), as it has them (asked again by each leader
+/// whose answer reads them).
+struct View {
+    seen: Vec<bool>,
+    answers: RefCell<HashMap<(usize, usize), Option<Other>>>,
+}
+
+impl View {
+    fn of(others: &[&Other], batch: &Batch) -> Self {
+        let mut seen = vec![false; batch.pool.len()];
+        others.iter().for_each(|o| seen[o.index] = true);
+        View { seen, answers: RefCell::new(HashMap::new()) }
     }
 }
 
 /// `others` with each learned path answering those of the rest `config.leaders_answer` names
-/// (one deep: the answers are driven against the paths as given), for a follower of `size`
-/// on `paths` (its own and its modes'). Only those that [`can_reach`] it answer, and each
-/// answers only the rest that can reach it: neither changes a result, only the cost. A
-/// leader's answer to every vehicle of the `batch` serves each follower that sees all the
-/// vehicles that answer read: against those the same drive gives the same answer
-/// ([`Answer::read`]); for the others it is driven against what the follower sees.
+/// (`config.leaders_depth` deep: at depth 1 the answers are driven against the paths as
+/// given, at depth 2 against their own leaders' depth-1 answers), for a follower of `size`
+/// on `paths` (its own and its modes'), all within what the follower sees (`others`). Only
+/// those that [`can_reach`] it answer, and each answers only the rest that can reach it:
+/// neither changes a result, only the cost. The answers are shared across the `batch`'s
+/// followers where they can be ([`Batch::answer`]).
 fn leaders_answering<'a>(config: &ReactionConfig, others: Vec<&'a Other>, size: (f32, f32), paths: &[&[[f32; 2]]], batch: &Batch) -> Vec<Cow<'a, Other>> {
     if config.leaders_answer == LeadersAnswer::Off {
         return others.into_iter().map(Cow::Borrowed).collect();
     }
     let rear = lowest_rear(paths, size.0);
-    let mut seen = vec![false; batch.pool.len()];
-    others.iter().for_each(|o| seen[o.index] = true);
+    let view = View::of(&others, batch);
     (others.iter())
-        .map(|&o| {
-            if !(o.learned && can_reach(o, rear, size.1, paths)) {
-                return Cow::Borrowed(o);
-            }
-            let shared = batch.answers.borrow()[o.index].clone();
-            let (shared, read) = shared.unwrap_or_else(|| {
-                let a = batch.answer_of(config, o, batch.pool.iter().flatten());
-                batch.answers.borrow_mut()[o.index] = Some(a.clone());
-                a
-            });
-            let driven = if read.iter().all(|&r| seen[r]) { shared } else { batch.answer_of(config, o, others.iter().copied()).0 };
-            driven.map_or(Cow::Borrowed(o), Cow::Owned)
+        .map(|&o| match o.learned && can_reach(o, rear, size.1, paths) {
+            true => batch.answer(config, o, config.leaders_depth, &view).map_or(Cow::Borrowed(o), Cow::Owned),
+            false => Cow::Borrowed(o),
         })
         .collect()
 }
@@ -458,7 +534,8 @@ struct Answer {
     /// None: the path as given.
     reaction: Option<Reaction>,
     /// Per other, whether the answer read it: one that first made the path unsafe (or
-    /// showed brake lights ahead), the nearest ahead now, every one it weighed at a step.
+    /// showed brake lights ahead), the nearest ahead now, and at each step the one that
+    /// asked the most with those queued before it that its room counts.
     /// Driven against any of the others that holds all these, in the same order, the answer
     /// is the same: at every step the same vehicles are ahead of the same position.
     read: Vec<bool>,
@@ -551,20 +628,23 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
         leaders.clear();
         if k > first_answer {
             leaders.extend(ahead_of(seen, y[seen]));
-            leaders.iter().for_each(|&(j, _, _)| read[j] = true);
         }
-        // The room the vehicles queued between (ahead of the follower now, behind j now) take.
+        // Whether j is answered over the room of the vehicles queued between (ahead of the
+        // follower now, behind j now), and those vehicles.
+        let anticipated = |j: usize| match config.multi_anticipation {
+            MultiAnticipation::Off => false,
+            MultiAnticipation::Braking => braked_by[j].is_some_and(|b| b <= seen),
+            MultiAnticipation::Always => true,
+        };
+        let between = |j: usize| {
+            let (others, y_j, y_own) = (&others, others[j].path[0][1], path[0][1]);
+            leaders.iter().filter(move |&&(m, _, _)| m != j && (y_own..y_j).contains(&others[m].path[0][1])).map(|&(m, _, _)| m)
+        };
         let queued = |j: usize| -> f32 {
-            let anticipated = match config.multi_anticipation {
-                MultiAnticipation::Off => false,
-                MultiAnticipation::Braking => braked_by[j].is_some_and(|b| b <= seen),
-                MultiAnticipation::Always => true,
-            };
-            if !anticipated {
+            if !anticipated(j) {
                 return 0.0;
             }
-            let (y_j, y_own) = (others[j].path[0][1], path[0][1]);
-            leaders.iter().filter(|&&(m, _, _)| m != j && (y_own..y_j).contains(&others[m].path[0][1])).map(|&(m, _, _)| others[m].size.0 + s0).sum()
+            between(j).map(|m| others[m].size.0 + s0).sum()
         };
         let interaction = leaders
             .iter()
@@ -575,6 +655,15 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
                 (j, if s <= 0.0 { f32::INFINITY } else { a_max * (s_star / s).powi(2) })
             })
             .max_by(|a, b| a.1.total_cmp(&b.1));
+        // What this step's answer read: the vehicle that asks the most and those its room
+        // counts. Without any other, the rest ask no more (fewer queued ahead of one only
+        // widen its room), so the same one asks the most.
+        if let Some((j, _)) = interaction {
+            read[j] = true;
+            if anticipated(j) {
+                between(j).for_each(|m| read[m] = true);
+            }
+        }
         let braking = |a: f32| a.max(-b_max).max(accel_prev - jerk * DT_S);
         let (vk, answered) = match free {
             Free::Learned => {
@@ -873,28 +962,31 @@ mod tests {
         // A planned ego at 22 m/s cuts in (within 1 s) 8 m ahead of a follower at 25 m/s,
         // whose lower-level (learned) path drives on; the vehicle two back, 5 m behind the
         // follower at its speed, stays 2.5 m clear of the ego and of that path.
+        // One deep (two deep, the cutting car, when learned, would answer the follower's
+        // learned path driving on past it: see the two-deep test).
+        let one_deep = ReactionConfig { leaders_depth: 1, ..Default::default() };
         let (v, v_ego) = (25.0 / M_PER_FT, 22.0 / M_PER_FT);
         let ego_y = 8.0 / M_PER_FT + DEFAULT_LENGTH_FT;
         let cut: Vec<[f32; 2]> = (0..=FUT_LEN).map(|k| [18.0 - 12.0 * (k as f32 / 5.0).min(1.0), ego_y + v_ego * DT_S * k as f32]).collect();
         let ego = Other { learned: false, ..other(1, cut) };
         let others = vec![ego, other(2, straight(0.0, v))];
         let own = straight(-5.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
-        let answered = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&own], &Batch::of(&others));
+        let answered = leaders_answering(&one_deep, others.iter().collect(), CAR, &[&own], &Batch::of(&others));
         // The plan is taken as given; the follower's path is its own answer to the cut-in.
         assert_eq!(answered[0].path, others[0].path);
-        let Answer { y: y1, reaction: r1, .. } = drive(&ReactionConfig::default(), CAR, &others[1].path, v, Free::Learned, &others[..1]);
+        let Answer { y: y1, reaction: r1, .. } = drive(&one_deep, CAR, &others[1].path, v, Free::Learned, &others[..1]);
         assert!(r1.is_some_and(|r| r.to == 1));
         assert!(answered[1].path.iter().zip(&y1).all(|(p, y)| p[1] == *y));
         let meets = |y: &[f32]| (0..=FUT_LEN).any(|k| footprints_overlap([6.0, y[k]], CAR, [6.0, y1[k]], CAR));
         // Answering that, it never meets the follower; against the follower's learned path it does.
-        let Answer { y: y2, .. } = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &answered);
+        let Answer { y: y2, .. } = drive(&one_deep, CAR, &own, v, Free::Learned, &answered);
         assert!(!meets(&y2), "meets the follower's answer");
-        let Answer { y: y0, .. } = drive(&ReactionConfig::default(), CAR, &own, v, Free::Learned, &others);
+        let Answer { y: y0, .. } = drive(&one_deep, CAR, &own, v, Free::Learned, &others);
         assert!(meets(&y0), "the learned path alone was enough here: the test shows nothing");
         // `given` answers the plan as `all` does, `off` nothing; were the cutting car a
         // learned path, `given` would leave the follower's path as it is.
         fn with<'a>(l: LeadersAnswer, o: &'a [Other], own: &[[f32; 2]]) -> Vec<Cow<'a, Other>> {
-            leaders_answering(&ReactionConfig { leaders_answer: l, ..Default::default() }, o.iter().collect(), CAR, &[own], &Batch::of(o))
+            leaders_answering(&ReactionConfig { leaders_answer: l, leaders_depth: 1, ..Default::default() }, o.iter().collect(), CAR, &[own], &Batch::of(o))
         }
         assert_eq!(with(LeadersAnswer::Given, &others, &own)[1].path, answered[1].path);
         assert_eq!(with(LeadersAnswer::Off, &others, &own)[1].path, others[1].path);
@@ -903,7 +995,7 @@ mod tests {
         assert_eq!(with(LeadersAnswer::All, &learned_cut, &own)[1].path, answered[1].path);
         // A follower two lanes over shares no corridor with either: nobody answers on its behalf.
         let far: Vec<[f32; 2]> = own.iter().map(|p| [p[0] + 24.0, p[1]]).collect();
-        let for_far = leaders_answering(&ReactionConfig::default(), others.iter().collect(), CAR, &[&far], &Batch::of(&others));
+        let for_far = leaders_answering(&one_deep, others.iter().collect(), CAR, &[&far], &Batch::of(&others));
         assert!(for_far.iter().zip(&others).all(|(a, b)| a.path == b.path));
     }
 
@@ -928,6 +1020,39 @@ mod tests {
                 let y: Vec<f32> = leaders_answering(&config, seen, CAR, &[&own], &batch)[0].path.iter().map(|p| p[1]).collect();
                 assert_eq!(y, if sees { braked.clone() } else { as_given.clone() }, "sees the stopping car: {sees}, first: {sees_first}");
             }
+        }
+    }
+
+    #[test]
+    fn two_deep_the_vehicle_ahead_is_answered_as_it_answers_its_own_leaders() {
+        // A planned ego slows gently (under the brake cue) 12 m ahead of a queue of three at
+        // 25 m/s whose learned paths drive on, each a little further right (the third shares
+        // a corridor with the second only). The third answers the second: one deep, as the
+        // second answers the first's learned path; two deep, as the second answers the
+        // first's answer, which is what the second itself predicts. Only two deep does the
+        // third stay clear of it.
+        let right = |p: Vec<[f32; 2]>, x: f32| -> Vec<[f32; 2]> { p.into_iter().map(|q| [q[0] + x, q[1]]).collect() };
+        let v = 25.0 / M_PER_FT;
+        let at = |gap_m: f32, n: f32| n * (gap_m / M_PER_FT + DEFAULT_LENGTH_FT);
+        let ego = Other { learned: false, ..other(1, stopping(at(12.0, 3.0), v, 2.0 / M_PER_FT)) };
+        let (first, second) = (other(2, straight(at(12.0, 2.0), v)), other(3, right(straight(at(12.0, 1.0), v), 4.0)));
+        let own = right(straight(0.0, v), 8.0);
+        let pool = [ego, first, second];
+        for depth in [1, 2] {
+            let config = ReactionConfig { leaders_depth: depth, ..Default::default() };
+            let batch = Batch::of(&pool);
+            let answered = leaders_answering(&config, pool.iter().collect(), CAR, &[&own], &batch);
+            let third = drive(&config, CAR, &own, v, Free::Learned, &answered).y;
+            // The second's own prediction: its reactive step as a follower of the ego and the first.
+            let its_leaders = leaders_answering(&config, pool[..2].iter().collect(), CAR, &[&pool[2].path], &batch);
+            let second_own = drive(&config, CAR, &pool[2].path, pool[2].speed0, Free::Learned, &its_leaders).y;
+            let meets = (0..=FUT_LEN).any(|k| footprints_overlap([14.0, third[k]], CAR, [10.0, second_own[k]], CAR));
+            let as_answered: Vec<f32> = answered[2].path.iter().map(|p| p[1]).collect();
+            // Two deep, the second as answered is its own prediction but where the first's
+            // answer reads the second itself (in the second's own view it is not there).
+            let apart = (0..=FUT_LEN).map(|k| (as_answered[k] - second_own[k]).abs()).fold(0.0, f32::max) * M_PER_FT;
+            assert!(if depth == 2 { apart < 0.2 } else { apart > 3.0 }, "depth {depth}: the second as answered is {apart} m from its own prediction");
+            assert_eq!(meets, depth == 1, "depth {depth}: the third meets the second's own prediction");
         }
     }
 
