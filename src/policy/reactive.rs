@@ -19,6 +19,7 @@
 use std::borrow::{Borrow, Cow};
 use std::cell::RefCell;
 use std::collections::HashMap;
+use std::rc::Rc;
 
 use serde::{Deserialize, Serialize};
 
@@ -356,15 +357,15 @@ fn can_reach(other: &Other, rear: f32, width: f32, paths: &[&[[f32; 2]]]) -> boo
     other.path.iter().any(|p| p[1] + 1.0 > rear) && paths.iter().any(|p| p.iter().zip(&other.path).any(|(&a, &b)| side_by_side(a, width, b, other.size.1)))
 }
 
-/// One batch's vehicles ([`as_others`]) and what its followers share: which can reach which
-/// ([`can_reach`] of r on l's path), and each learned leader's answer to every vehicle of the
-/// batch that can reach it, with the vehicles that answer read ([`Answer::read`]).
+/// One batch's vehicles ([`as_others`]) and what its followers share: which can lead which
+/// ([`Batch::can_lead`]), and each learned leader's answer to every vehicle of the batch that
+/// can lead it, with the vehicles that answer read ([`Answer::read`]).
 struct Batch {
     pool: Vec<Option<Other>>,
-    /// Per pair (l * n + r): 0 not asked yet, 1 no, 2 yes.
-    reach: RefCell<Vec<u8>>,
+    /// Per pair (l * n + r), once asked: [`Batch::can_lead`].
+    leads: RefCell<Vec<Option<bool>>>,
     /// Per (depth, leader), once driven: its [`Batch::shared`] answer.
-    answers: RefCell<HashMap<(usize, usize), LeaderAnswer>>,
+    answers: RefCell<HashMap<(usize, usize), Rc<LeaderAnswer>>>,
 }
 
 /// A leader re-driven (None: its path as given), the pool indices its drive read, and those
@@ -379,7 +380,7 @@ struct LeaderAnswer {
 impl Batch {
     fn new(pool: Vec<Option<Other>>) -> Self {
         let n = pool.len();
-        Batch { pool, reach: RefCell::new(vec![0; n * n]), answers: RefCell::new(HashMap::new()) }
+        Batch { pool, leads: RefCell::new(vec![None; n * n]), answers: RefCell::new(HashMap::new()) }
     }
 
     /// Whether `r` can lead `l` when `l` answers on a follower's behalf (both of the pool): it
@@ -388,13 +389,11 @@ impl Batch {
     /// through it, and the follower that asks is such a vehicle itself.
     fn can_lead(&self, r: &Other, l: &Other) -> bool {
         let at = l.index * self.pool.len() + r.index;
-        let mut known = self.reach.borrow_mut();
-        if known[at] == 0 {
+        *self.leads.borrow_mut()[at].get_or_insert_with(|| {
             let own: &[&[[f32; 2]]] = &[&l.path];
             let queued_behind = r.path[0][1] <= l.path[0][1] && side_by_side(r.path[0], r.size.1, l.path[0], l.size.1);
-            known[at] = 1 + (!queued_behind && can_reach(r, lowest_rear(own, l.size.0), l.size.1, own)) as u8;
-        }
-        known[at] == 2
+            !queued_behind && can_reach(r, lowest_rear(own, l.size.0), l.size.1, own)
+        })
     }
 
     /// Leader `l` re-driven `depth` deep against the vehicles of the batch that `in_view`
@@ -431,12 +430,12 @@ impl Batch {
     }
 
     /// `l`'s answer, `depth` deep, to every vehicle of the batch (once per batch).
-    fn shared(&self, config: &ReactionConfig, l: &Other, depth: usize) -> LeaderAnswer {
+    fn shared(&self, config: &ReactionConfig, l: &Other, depth: usize) -> Rc<LeaderAnswer> {
         if let Some(a) = self.answers.borrow().get(&(depth, l.index)) {
-            return a.clone();
+            return Rc::clone(a);
         }
-        let a = self.drive_leader(config, l, depth, |_| true, |r| self.shared(config, r, depth - 1).driven);
-        self.answers.borrow_mut().insert((depth, l.index), a.clone());
+        let a = Rc::new(self.drive_leader(config, l, depth, |_| true, |r| self.shared(config, r, depth - 1).driven.clone()));
+        self.answers.borrow_mut().insert((depth, l.index), Rc::clone(&a));
         a
     }
 
@@ -458,7 +457,7 @@ impl Batch {
             return a.clone();
         }
         let a = match self.holds(config, l, depth, &view.seen) {
-            true => self.shared(config, l, depth).driven,
+            true => self.shared(config, l, depth).driven.clone(),
             false => self.drive_leader(config, l, depth, |r| view.seen[r.index], |r| self.answer(config, r, depth - 1, view)).driven,
         };
         view.answers.borrow_mut().insert((depth, l.index), a.clone());
@@ -486,8 +485,8 @@ impl View {
 /// (`config.leaders_depth` deep: at depth 1 the answers are driven against the paths as
 /// given, at depth 2 against their own leaders' depth-1 answers), for a follower of `size`
 /// on `paths` (its own and its modes'), all within what the follower sees (`others`). Only
-/// those that [`can_reach`] it answer, and each answers only the rest that can reach it:
-/// neither changes a result, only the cost. The answers are shared across the `batch`'s
+/// those that [`can_reach`] it answer, each the rest that [`Batch::can_lead`] it; the first
+/// changes no result, only the cost. The answers are shared across the `batch`'s
 /// followers where they can be ([`Batch::answer`]).
 fn leaders_answering<'a>(config: &ReactionConfig, others: Vec<&'a Other>, size: (f32, f32), paths: &[&[[f32; 2]]], batch: &Batch) -> Vec<Cow<'a, Other>> {
     if config.leaders_answer == LeadersAnswer::Off {
@@ -917,7 +916,7 @@ mod tests {
         let late = ReactionConfig { anticipation_s: 0.0, ..Default::default() };
         let cut: Vec<[f32; 2]> =
             (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
-        let Answer { y: _, reaction: r, .. } = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
+        let Answer { reaction: r, .. } = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
         assert!(r.unwrap().from_step >= 7);
         assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
     }
