@@ -315,15 +315,21 @@ fn a_plan_update_equals_a_full_prediction_and_recomputes_the_egos_neighbours() {
             assert_eq!(update.recomputed[0], [10]);
             // Level 1: exactly the agents with the ego in their grid (its lane and the lanes beside,
             // |dy| < 90 ft) and, with the reactive step, those the ego could lead (within two
-            // lanes and a car's width across, 30 m behind to 150 m ahead of them).
-            let (x_ego, y_ego) = (scene.agents.iter().find(|a| a.id == 10).unwrap().history[15][0], 30.0);
-            let in_grid = |a: &AgentInput| (a.lane.unwrap() as i32 - 2).abs() <= 1 && (a.history[15][1] - y_ego).abs() < 90.0 * M_PER_FT;
+            // lanes and a car's width across, 30 m behind to 150 m ahead of them) or that could
+            // be led by one with the ego in its grid (whose learned path at this level they answer).
+            let ego = scene.agents.iter().find(|a| a.id == 10).unwrap();
+            let in_grid = |a: &AgentInput| a.id != 10 && (a.lane.unwrap() as i32 - 2).abs() <= 1 && (a.history[15][1] - 30.0).abs() < 90.0 * M_PER_FT;
             // (Agents exactly 30 m ahead of the ego are on the boundary, which rounding in feet decides: left out.)
-            let leads = |a: &AgentInput| (a.history[15][0] - x_ego).abs() <= 30.0 * M_PER_FT && (-29.99..=150.0).contains(&(y_ego - a.history[15][1]));
+            let leads = |l: &AgentInput, a: &AgentInput| {
+                l.id != a.id
+                    && (a.history[15][0] - l.history[15][0]).abs() <= 30.0 * M_PER_FT
+                    && (-29.99..=150.0).contains(&(l.history[15][1] - a.history[15][1]))
+            };
+            let answers = |a: &AgentInput| leads(ego, a) || scene.agents.iter().any(|l| in_grid(l) && leads(l, a));
             let mut near: Vec<u32> = scene
                 .agents
                 .iter()
-                .filter(|a| a.id != 10 && (in_grid(a) || (reactive && leads(a))))
+                .filter(|a| a.id != 10 && (in_grid(a) || (reactive && answers(a))))
                 .map(|a| a.id)
                 .filter(|id| full.iter().any(|o| o.id == *id && o.role == EgoRole::Full))
                 .collect();

@@ -10,8 +10,8 @@ use mfrbp::eval::reactions::{evaluate, ReactionOptions};
 use mfrbp::ngsim::{Agent, Scene};
 use mfrbp::policy::maneuver::{PlanSpec, Road};
 use mfrbp::policy::nn::{Experiment, WeightSet};
-use mfrbp::policy::reactive::{footprint_ft, footprints_overlap, LeadersAnswer, MultiAnticipation};
-use mfrbp::policy::{Cv, Policy, ReactionConfig, Reactive};
+use mfrbp::policy::reactive::{footprint_ft, footprints_overlap, LeadersAnswer, LeadersLevel, MultiAnticipation};
+use mfrbp::policy::{Cv, Gaussian, Policy, Prediction, ReactionConfig, Reactive};
 use mfrbp::scheduler::{Configuration, Policies};
 use mfrbp::units::{FUT_LEN, M_PER_FT};
 
@@ -162,4 +162,79 @@ fn a_plan_session_with_the_reactive_step_equals_a_full_prediction_and_reaches_pa
     let raw = p.predict(&input, &learned).unwrap();
     let follower = raw.iter().find(|a| a.id == 2).unwrap();
     assert!(follower.overlaps.iter().any(|o| o.with == 1 && o.t_s > 0.0 && o.t_s <= 5.0), "{:?}", follower.overlaps);
+}
+
+/// A network stand-in for the reactive step's own tests: each agent's learned path is given
+/// (feet, 25 points), with maneuver probabilities so the step takes it for a network's.
+struct Scripted(Vec<Vec<[f32; 2]>>);
+
+fn learned_prediction(path: &[[f32; 2]]) -> Prediction {
+    let mut p = Prediction::of_steps(path.iter().map(|&mean| Gaussian { mean, sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 }).collect());
+    (p.lat_probs, p.lon_probs) = (Some([1.0, 0.0, 0.0]), Some([1.0, 0.0]));
+    p
+}
+
+impl Policy for Scripted {
+    fn name(&self) -> &str {
+        "scripted"
+    }
+    fn predict(&self, _: &Scene, targets: &[usize], _: &[Option<&Prediction>]) -> mfrbp::Result<Vec<Prediction>> {
+        Ok(targets.iter().map(|&i| learned_prediction(&self.0[i])).collect())
+    }
+}
+
+/// From `y0` (feet) at `v` ft/s, braking at `decel` ft/s^2 from step `from` down to a stop.
+fn slowing(x: f32, y0: f32, v: f32, decel: f32, from: usize) -> Vec<[f32; 2]> {
+    let (mut y, mut speed) = (y0, v);
+    (1..=FUT_LEN)
+        .map(|k| {
+            if k > from {
+                speed = (speed - decel * 0.2).max(0.0);
+            }
+            y += speed * 0.2;
+            [x, y]
+        })
+        .collect()
+}
+
+#[test]
+fn a_follower_answers_what_its_leader_does_at_the_same_level_and_a_leader_ignores_the_raw_path_of_one_queued_behind() {
+    // Leader (index 0) and follower (index 1, 20 m back bumper to bumper) in lane 2 at 20 m/s.
+    let v = 20.0 / M_PER_FT;
+    let (y_lead, y_follow) = (300.0, 300.0 - 15.0 - 20.0 / M_PER_FT);
+    let scene = Scene::new(0, vec![cv_agent(1, 2, [18.0, y_lead], [0.0, v * 0.2]), cv_agent(2, 2, [18.0, y_follow], [0.0, v * 0.2])]).unwrap();
+    // The level below predicts both driving on; at this level the network has the leader
+    // braking hard (as if it answered something the follower cannot see) and the follower
+    // driving on.
+    let below = [learned_prediction(&slowing(18.0, y_lead, v, 0.0, 0)), learned_prediction(&slowing(18.0, y_follow, v, 0.0, 0))];
+    let net = Scripted(vec![slowing(18.0, y_lead, v, 6.0 / M_PER_FT, 0), slowing(18.0, y_follow, v, 0.0, 0)]);
+    let size = footprint_ft(&scene.agents[0]);
+    let meets = |a: &Prediction, b: &Prediction| a.means().zip(b.means()).any(|(p, q)| footprints_overlap(p, size, q, size));
+    let run = |level: LeadersLevel, below: &[Prediction]| {
+        let reactive = Reactive::new(&net, ReactionConfig { leaders_level: level, ..ReactionConfig::default() }).unwrap();
+        reactive.predict(&scene, &[0, 1], &below.iter().map(Some).collect::<Vec<_>>()).unwrap()
+    };
+    // Level-k reasoning as it is: the follower answers the leader's level-(k-1) path, which
+    // drives on, and meets what the leader does at this level.
+    let strict = run(LeadersLevel::Below, &below);
+    assert!(strict[1].reaction.is_none() && meets(&strict[1], &strict[0]), "the test would not notice a fix");
+    // Answering the leader's own learned path at this level, the follower stays behind it.
+    for level in [LeadersLevel::Same, LeadersLevel::Fresh] {
+        let out = run(level, &below);
+        assert_eq!(out[0].means().collect::<Vec<_>>(), net.0[0], "{level:?}: the leader keeps its learned path");
+        assert!(out[1].reaction.is_some_and(|r| r.to == 1) && !meets(&out[1], &out[0]), "{level:?}: {:?}", out[1].reaction);
+    }
+    // `fresh` keeps a level-below prediction that is an answer (a reactive step changed it).
+    let mut answered = below.clone();
+    answered[0].reaction = Some(mfrbp::policy::Reaction { to: 9, from_step: 0, max_decel_mps2: 1.0, shift_m: 1.0 });
+    assert!(run(LeadersLevel::Fresh, &answered)[1].reaction.is_none(), "fresh: the leader's answer below is what the follower answers");
+    assert!(run(LeadersLevel::Same, &answered)[1].reaction.is_some(), "same: the leader's learned path at this level");
+    // A leader does not answer the raw path of a vehicle queued behind it that drives through
+    // it (a lower level's follower that does not answer): it keeps its own learned path.
+    let through = [learned_prediction(&slowing(18.0, y_lead, v, 0.0, 0)), learned_prediction(&slowing(18.0, y_follow, 2.0 * v, 0.0, 0))];
+    let keeps = Scripted(vec![slowing(18.0, y_lead, v, 0.0, 0), slowing(18.0, y_follow, v, 0.0, 0)]);
+    let reactive = Reactive::new(&keeps, ReactionConfig::default()).unwrap();
+    let out = reactive.predict(&scene, &[0, 1], &through.iter().map(Some).collect::<Vec<_>>()).unwrap();
+    assert!(meets(&through[1], &through[0]), "the follower's raw path drives through the leader");
+    assert!(out[0].reaction.is_none(), "the leader does not brake for the car behind it: {:?}", out[0].reaction);
 }

@@ -18,7 +18,7 @@ use super::Interval;
 use crate::error::Result;
 use crate::ngsim::{Agent, Scene, Split};
 use crate::policy::maneuver::{PlanSpec, Road, Side, LANE_CHANGE_S};
-use crate::policy::reactive::{footprint_ft, footprints_overlap, idm_reference, overlaps, LeadersAnswer, MultiAnticipation};
+use crate::policy::reactive::{footprint_ft, footprints_overlap, idm_reference, overlaps, LeadersAnswer, LeadersLevel, MultiAnticipation};
 use crate::policy::{cv, Policy, Prediction, ReactionConfig, Reactive};
 use crate::rng::Rng;
 use crate::scheduler::{within_range, Configuration, Policies};
@@ -112,6 +112,7 @@ impl Default for ReactionOptions {
                 own_time_gap: false,
                 multi_anticipation: MultiAnticipation::Off,
                 leaders_answer: LeadersAnswer::Off,
+                leaders_level: LeadersLevel::Below,
                 ..ReactionConfig::default()
             },
             desired_mps: 120.0 / 3.6,

@@ -12,7 +12,10 @@
 //! anticipation time, so a vehicle cutting in is answered as it starts to move in; of the
 //! vehicles ahead, the one whose IDM term asks the most is answered. Because the answer at level k reads the others'
 //! level-(k-1) predictions, a braking ego is answered by its follower at level 1, by the
-//! follower's follower at level 2, and so on: level-k reasoning's stop-and-go wave.
+//! follower's follower at level 2, and so on: level-k reasoning's stop-and-go wave. A
+//! learned leader is taken at the follower's own level where its level below is no answer
+//! ([`LeadersLevel::Fresh`]): its network's output there already answers what the level
+//! below did, and a level-(k-1) path that does not would be met.
 //!
 //! No candle here: the wrapper runs any [`Policy`] and rewrites its means.
 
@@ -128,6 +131,10 @@ pub struct ReactionConfig {
     /// predicts them; 2 (the default), against those vehicles' own depth-1 answers, so the
     /// vehicle ahead is answered as it answers its own leaders; and so on.
     pub leaders_depth: usize,
+    /// Which prediction of a learned vehicle ahead a follower answers (and drives on its
+    /// behalf): its level-(k-1) one, as level-k reasoning has it, or its own learned one at
+    /// this level, so that the vehicles of one level answer what the others do at that level.
+    pub leaders_level: LeadersLevel,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -145,6 +152,22 @@ pub enum MultiAnticipation {
     Braking,
     /// Every one.
     Always,
+}
+
+/// Which prediction of a learned leader a follower answers ([`ReactionConfig::leaders_level`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum LeadersLevel {
+    /// Its prediction one level below (level-k reasoning: the others at level k-1).
+    Below,
+    /// Its network's prediction at the follower's own level (before its own reactive step).
+    /// Every network-predicted agent of a configuration shares one level, so a learned leader
+    /// of a level-k follower is predicted at level k too.
+    Same,
+    /// The same level's where the level below is the network's own (at level 1: history
+    /// only, CSP), the level below's where that one is an answer (a reactive step changed
+    /// it): a vehicle's answer to those ahead of it is not undone by its raw prediction.
+    Fresh,
 }
 
 /// Which vehicles a follower's leaders answer on its behalf ([`ReactionConfig::leaders_answer`]).
@@ -179,6 +202,7 @@ impl Default for ReactionConfig {
             multi_anticipation: MultiAnticipation::Braking,
             leaders_answer: LeadersAnswer::All,
             leaders_depth: 2,
+            leaders_level: LeadersLevel::Fresh,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -357,6 +381,12 @@ fn can_reach(other: &Other, rear: f32, width: f32, paths: &[&[[f32; 2]]]) -> boo
     other.path.iter().any(|p| p[1] + 1.0 > rear) && paths.iter().any(|p| p.iter().zip(&other.path).any(|(&a, &b)| side_by_side(a, width, b, other.size.1)))
 }
 
+/// Whether `o` is queued behind a vehicle of `width` whose front is at `front` now: in its
+/// corridor, its own front not ahead.
+fn queued_behind(o: &Other, front: [f32; 2], width: f32) -> bool {
+    o.path[0][1] <= front[1] && side_by_side(o.path[0], o.size.1, front, width)
+}
+
 /// One batch's vehicles ([`as_others`]) and what its followers share: which can lead which
 /// ([`Batch::can_lead`]), and each learned leader's answer to every vehicle of the batch that
 /// can lead it, with the vehicles that answer read ([`Answer::read`]).
@@ -391,8 +421,7 @@ impl Batch {
         let at = l.index * self.pool.len() + r.index;
         *self.leads.borrow_mut()[at].get_or_insert_with(|| {
             let own: &[&[[f32; 2]]] = &[&l.path];
-            let queued_behind = r.path[0][1] <= l.path[0][1] && side_by_side(r.path[0], r.size.1, l.path[0], l.size.1);
-            !queued_behind && can_reach(r, lowest_rear(own, l.size.0), l.size.1, own)
+            !queued_behind(r, l.path[0], l.size.1) && can_reach(r, lowest_rear(own, l.size.0), l.size.1, own)
         })
     }
 
@@ -736,7 +765,10 @@ impl Reactive<'_> {
     /// along the road, all modes too).
     fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, batch: &Batch) {
         let agent = &scene.agents[i];
-        let leaders = leaders_of(scene, i, &self.config, &batch.pool);
+        // Not the vehicles queued behind it now: one comes ahead only where its lower-level
+        // (or not yet answered) path drives through this one, which then is no leader.
+        let (front, width) = (agent.position(), footprint_ft(agent).1);
+        let leaders: Vec<&Other> = leaders_of(scene, i, &self.config, &batch.pool).into_iter().filter(|o| !queued_behind(o, front, width)).collect();
         if leaders.is_empty() || pred.steps.len() != FUT_LEN {
             return;
         }
@@ -770,7 +802,30 @@ impl Policy for Reactive<'_> {
 
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
         let mut out = self.inner_predictions(scene, targets, others)?;
-        let batch = Batch::new(as_others(scene, others));
+        let pool = match self.config.leaders_level {
+            LeadersLevel::Below => as_others(scene, others),
+            LeadersLevel::Same | LeadersLevel::Fresh => {
+                // The learned vehicles the targets may answer, at this level: the targets' own
+                // learned predictions, and those of the rest (a plan update's agents not
+                // recomputed: from the memo, their inputs unchanged).
+                let fresh = self.config.leaders_level == LeadersLevel::Fresh;
+                let learned = |j: usize| others[j].is_some_and(|p| p.lat_probs.is_some() && !(fresh && p.reaction.is_some()));
+                let mut in_batch = vec![false; scene.len()];
+                targets.iter().for_each(|&i| in_batch[i] = true);
+                let mut rest: Vec<usize> = targets.iter().flat_map(|&i| candidates(scene, i, &self.config)).filter(|&j| !in_batch[j] && learned(j)).collect();
+                rest.sort_unstable();
+                rest.dedup();
+                let rest_predictions = self.inner_predictions(scene, &rest, others)?;
+                let mut at_level: Vec<Option<&Prediction>> = others.to_vec();
+                for (&i, p) in targets.iter().zip(&out).chain(rest.iter().zip(&rest_predictions)) {
+                    if learned(i) {
+                        at_level[i] = Some(p);
+                    }
+                }
+                as_others(scene, &at_level)
+            }
+        };
+        let batch = Batch::new(pool);
         for (&i, p) in targets.iter().zip(&mut out) {
             self.react(scene, i, p, &batch);
         }
@@ -779,7 +834,12 @@ impl Policy for Reactive<'_> {
 
     fn reads(&self, scene: &Scene, i: usize) -> Vec<usize> {
         let mut r = self.inner.reads(scene, i);
-        r.extend(candidates(scene, i, &self.config));
+        let leaders = candidates(scene, i, &self.config);
+        if self.config.leaders_level != LeadersLevel::Below {
+            // A leader's learned prediction at this level reads its own grid.
+            leaders.iter().for_each(|&j| r.extend(self.inner.reads(scene, j)));
+        }
+        r.extend(leaders);
         r.sort_unstable();
         r.dedup();
         r
