@@ -49,8 +49,9 @@ export function renderKeepup() {
   const pct = (v) => `${Math.floor(v * 100)} %`;
   const all = k.onTime >= 0.995;
   el.keepup.dataset.state = all ? 'ok' : 'skipping';
-  el.keepup.dataset.onTime = k.onTime.toFixed(3);
-  el.keepup.dataset.predicted = k.predicted.toFixed(3);
+  // Unrounded: the text floors these, and a rounded copy could read one percent above it.
+  el.keepup.dataset.onTime = String(k.onTime);
+  el.keepup.dataset.predicted = String(k.predicted);
   el.keepup.dataset.lagS = k.lagS.toFixed(1);
   const late = k.predicted > k.onTime + 0.005 ? `, ${pct(k.predicted - k.onTime)} shown late` : '';
   const head = state.playing ? '' : 'Last play: ';
