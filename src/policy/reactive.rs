@@ -742,9 +742,9 @@ fn as_others(scene: &Scene, others: &[Option<&Prediction>]) -> Vec<Option<Other>
         .collect()
 }
 
-/// The others of agent `i` it may answer: its candidates with a prediction (`pool`: [`as_others`]).
-fn leaders_of<'a>(scene: &Scene, i: usize, config: &ReactionConfig, pool: &'a [Option<Other>]) -> Vec<&'a Other> {
-    candidates(scene, i, config).into_iter().filter_map(|j| pool[j].as_ref()).collect()
+/// The others an agent may answer: those of its [`candidates`] with a prediction (`pool`: [`as_others`]).
+fn leaders_of<'a>(candidates: &[usize], pool: &'a [Option<Other>]) -> Vec<&'a Other> {
+    candidates.iter().filter_map(|&j| pool[j].as_ref()).collect()
 }
 
 /// The physical reference: agent `i` driven by the Intelligent Driver Model alone (free-road
@@ -756,19 +756,19 @@ pub fn idm_reference(config: &ReactionConfig, scene: &Scene, i: usize, others: &
     let p = agent.position();
     let lane: Vec<[f32; 2]> = vec![p; FUT_LEN + 1];
     let free = Free::Idm { desired: desired_mps / M_PER_FT };
-    let y = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(scene, i, config, &as_others(scene, others))).y;
+    let y = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(&candidates(scene, i, config), &as_others(scene, others))).y;
     y[1..].iter().map(|&yk| [p[0], yk]).collect()
 }
 
 impl Reactive<'_> {
-    /// `pred` (of agent `i`) made to answer the others' predictions `others` (steps shifted
-    /// along the road, all modes too).
-    fn react(&self, scene: &Scene, i: usize, pred: &mut Prediction, batch: &Batch) {
+    /// `pred` (of agent `i`, whose [`candidates`] are `near`) made to answer the others'
+    /// predictions in `batch` (steps shifted along the road, all modes too).
+    fn react(&self, scene: &Scene, i: usize, near: &[usize], pred: &mut Prediction, batch: &Batch) {
         let agent = &scene.agents[i];
         // Not the vehicles queued behind it now: one comes ahead only where its lower-level
         // (or not yet answered) path drives through this one, which then is no leader.
         let (front, width) = (agent.position(), footprint_ft(agent).1);
-        let leaders: Vec<&Other> = leaders_of(scene, i, &self.config, &batch.pool).into_iter().filter(|o| !queued_behind(o, front, width)).collect();
+        let leaders: Vec<&Other> = leaders_of(near, &batch.pool).into_iter().filter(|o| !queued_behind(o, front, width)).collect();
         if leaders.is_empty() || pred.steps.len() != FUT_LEN {
             return;
         }
@@ -802,6 +802,7 @@ impl Policy for Reactive<'_> {
 
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
         let mut out = self.inner_predictions(scene, targets, others)?;
+        let near: Vec<Vec<usize>> = targets.iter().map(|&i| candidates(scene, i, &self.config)).collect();
         let pool = match self.config.leaders_level {
             LeadersLevel::Below => as_others(scene, others),
             LeadersLevel::Same | LeadersLevel::Fresh => {
@@ -809,16 +810,16 @@ impl Policy for Reactive<'_> {
                 // learned predictions, and those of the rest (a plan update's agents not
                 // recomputed: from the memo, their inputs unchanged).
                 let fresh = self.config.leaders_level == LeadersLevel::Fresh;
-                let learned = |j: usize| others[j].is_some_and(|p| p.lat_probs.is_some() && !(fresh && p.reaction.is_some()));
+                let at_this_level = |j: usize| others[j].is_some_and(|p| p.lat_probs.is_some() && !(fresh && p.reaction.is_some()));
                 let mut in_batch = vec![false; scene.len()];
                 targets.iter().for_each(|&i| in_batch[i] = true);
-                let mut rest: Vec<usize> = targets.iter().flat_map(|&i| candidates(scene, i, &self.config)).filter(|&j| !in_batch[j] && learned(j)).collect();
+                let mut rest: Vec<usize> = near.iter().flatten().copied().filter(|&j| !in_batch[j] && at_this_level(j)).collect();
                 rest.sort_unstable();
                 rest.dedup();
                 let rest_predictions = self.inner_predictions(scene, &rest, others)?;
                 let mut at_level: Vec<Option<&Prediction>> = others.to_vec();
                 for (&i, p) in targets.iter().zip(&out).chain(rest.iter().zip(&rest_predictions)) {
-                    if learned(i) {
+                    if at_this_level(i) {
                         at_level[i] = Some(p);
                     }
                 }
@@ -826,8 +827,8 @@ impl Policy for Reactive<'_> {
             }
         };
         let batch = Batch::new(pool);
-        for (&i, p) in targets.iter().zip(&mut out) {
-            self.react(scene, i, p, &batch);
+        for ((&i, near), p) in targets.iter().zip(&near).zip(&mut out) {
+            self.react(scene, i, near, p, &batch);
         }
         Ok(out)
     }
