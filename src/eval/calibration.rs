@@ -13,7 +13,7 @@ use super::uncertainty::{radial_d2, radial_nll, regions, scaled_mahalanobis_sq, 
 use super::{eval_ego_pass, eval_policy, eval_rbp, Errors, HORIZON_STEPS};
 use crate::error::Result;
 use crate::ngsim::{Scene, Split};
-use crate::policy::nn::calibration::confidence_factor;
+use crate::policy::nn::calibration::{confidence_factor, MAX_SPEED_SLOPE};
 use crate::policy::nn::{Calibration, Experiment, SetCalibration, WeightSet};
 use crate::policy::Cv;
 use crate::rng::Rng;
@@ -41,10 +41,15 @@ pub enum Method {
     /// the 1σ region holds 39.3 % (β = ln 2 / ln(r₂ / r₁), r the radii holding those shares):
     /// both ellipses hold, whatever the tail.
     Radius,
+    /// The radius map with σ's factor a function of the prediction's own mean speed v:
+    /// exp(a + γ v) per step, γ the slope of ln of the radius that holds 86.5 % against v
+    /// over speed bins, a such that the 2σ ellipse holds 86.5 % of all the samples, then the
+    /// radius mapped as `radius` does: slow traffic can get wider ellipses than fast.
+    Speed,
 }
 
-/// One step's fitted factors: [σx, σy], the confidence power β (0: none) and the radius
-/// map's power (1: none).
+/// One step's fitted factors: [σx, σy], the confidence power β (0: none), the radius map's
+/// power (1: none) and the speed slope γ (0: none).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepFit {
     /// Factors of σx and σy.
@@ -53,54 +58,53 @@ pub struct StepFit {
     pub beta: f64,
     /// The radius map's power (1: none).
     pub power: f64,
+    /// The slope γ of ln σ's factor per m/s of the prediction's mean speed (0: none).
+    pub slope: f64,
 }
 
 impl StepFit {
     fn of(scale: [f64; 2]) -> Self {
-        StepFit { scale, beta: 0.0, power: 1.0 }
+        StepFit { scale, beta: 0.0, power: 1.0, slope: 0.0 }
     }
 
-    /// The confidence factor of a sample (1 without a confidence power).
-    fn confidence(&self, z: &[f32; 4]) -> f64 {
-        if self.beta == 0.0 {
-            1.0
-        } else {
-            confidence_factor(z[3], self.beta as f32) as f64
-        }
+    /// The factor of a sample's σ beyond `scale`: its confidence's and its speed's (1 without either).
+    fn factor(&self, z: &[f32; 5]) -> f64 {
+        let c = if self.beta == 0.0 { 1.0 } else { confidence_factor(z[3], self.beta as f32) as f64 };
+        c * (self.slope * z[4] as f64).exp()
     }
 
     /// The squared Mahalanobis distance of a sample under the calibrated σ, before the radius map.
-    fn scaled_d2(&self, z: &[f32; 4]) -> f64 {
-        let t = self.confidence(z);
+    fn scaled_d2(&self, z: &[f32; 5]) -> f64 {
+        let t = self.factor(z);
         scaled_mahalanobis_sq([z[0], z[1], z[2]], self.scale.map(|s| s * t))
     }
 
     /// The squared radius a sample's regions are measured in, once calibrated.
-    fn d2(&self, z: &[f32; 4]) -> f64 {
+    fn d2(&self, z: &[f32; 5]) -> f64 {
         radial_d2(self.scaled_d2(z), self.power)
     }
 
     /// How much the calibration adds to a sample's NLL (nats).
-    fn nll_shift(&self, z: &[f32; 4]) -> f64 {
-        let t = self.confidence(z);
+    fn nll_shift(&self, z: &[f32; 5]) -> f64 {
+        let t = self.factor(z);
         // σx, σy times a t, b t add ln(a b t²); the radius map changes the radial term.
         radial_nll(self.scaled_d2(z), self.power) - 0.5 * StepFit::of([1.0, 1.0]).d2(z) + (self.scale[0] * self.scale[1] * t * t).ln()
     }
 }
 
 /// The fraction of `z` (standardized offsets) inside `region` once calibrated by `fit`.
-pub fn coverage_of(z: &[[f32; 4]], region: &Region, fit: StepFit) -> f64 {
+pub fn coverage_of(z: &[[f32; 5]], region: &Region, fit: StepFit) -> f64 {
     z.iter().filter(|z| fit.d2(z) <= region.d2).count() as f64 / z.len().max(1) as f64
 }
 
 /// The larger miss of the 1σ and 2σ ellipses' coverage from nominal under `fit`.
-fn ellipse_miss(z: &[[f32; 4]], fit: StepFit) -> f64 {
+fn ellipse_miss(z: &[[f32; 5]], fit: StepFit) -> f64 {
     let [one, two] = [regions()[0], regions()[1]];
     (coverage_of(z, &one, fit) - one.nominal).abs().max((coverage_of(z, &two, fit) - two.nominal).abs())
 }
 
 /// The factors of one step by `method` (none without samples).
-pub fn fit_step(z: &[[f32; 4]], method: Method) -> StepFit {
+pub fn fit_step(z: &[[f32; 5]], method: Method) -> StepFit {
     if z.is_empty() {
         return StepFit::of([1.0, 1.0]);
     }
@@ -126,7 +130,7 @@ pub fn fit_step(z: &[[f32; 4]], method: Method) -> StepFit {
             if !(r1 > 0.0 && r2 > r1) {
                 return StepFit::of([1.0, 1.0]);
             }
-            StepFit { scale: [r2 / 2.0; 2], beta: 0.0, power: (2f64.ln() / (r2 / r1).ln()).clamp(0.2, 5.0) }
+            StepFit { power: (2f64.ln() / (r2 / r1).ln()).clamp(0.2, 5.0), ..StepFit::of([r2 / 2.0; 2]) }
         }
         Method::Coverage => {
             let coarse = best(&mut grid(centre, half, 400).map(|s| StepFit::of([s, s])));
@@ -138,21 +142,66 @@ pub fn fit_step(z: &[[f32; 4]], method: Method) -> StepFit {
         }
         Method::Confidence => {
             let betas = |centre: f64, half: f64, n: usize| (0..=n).map(move |i| centre + half * (2.0 * i as f64 / n as f64 - 1.0));
-            let coarse = best(&mut grid(centre, half, 60).flat_map(|s| betas(0.0, 2.0, 40).map(move |beta| StepFit { scale: [s, s], beta, power: 1.0 })));
-            best(&mut grid(coarse.scale[0], step, 24).flat_map(|s| betas(coarse.beta, 0.1, 20).map(move |beta| StepFit { scale: [s, s], beta, power: 1.0 })))
+            let coarse = best(&mut grid(centre, half, 60).flat_map(|s| betas(0.0, 2.0, 40).map(move |beta| StepFit { beta, ..StepFit::of([s, s]) })));
+            best(&mut grid(coarse.scale[0], step, 24).flat_map(|s| betas(coarse.beta, 0.1, 20).map(move |beta| StepFit { beta, ..StepFit::of([s, s]) })))
+        }
+        Method::Speed => {
+            // Offsets as if σ were already multiplied by exp(γ v): the radius map fits the rest.
+            let slope = speed_slope(z);
+            let rescaled: Vec<[f32; 5]> = z
+                .iter()
+                .map(|z| {
+                    let t = (slope * z[4] as f64).exp() as f32;
+                    [z[0] / t, z[1] / t, z[2], z[3], z[4]]
+                })
+                .collect();
+            StepFit { slope, ..fit_step(&rescaled, Method::Radius) }
         }
     }
 }
 
+/// Speed bins of the `speed` fit: this many of equal count, each of at least [`SPEED_BIN_MIN`] samples.
+pub const SPEED_BINS: usize = 8;
+
+/// The fewest samples a speed bin of the `speed` fit holds.
+pub const SPEED_BIN_MIN: usize = 50;
+
+/// The slope γ (per m/s) of ln r against the samples' mean predicted speed v over
+/// [`SPEED_BINS`] bins of equal count, r the radius that holds 86.5 % of a bin (least
+/// squares, each bin weighted by its samples), within ±[`MAX_SPEED_SLOPE`]; 0 with under two bins.
+pub fn speed_slope(z: &[[f32; 5]]) -> f64 {
+    let mut sorted: Vec<[f32; 5]> = z.to_vec();
+    sorted.sort_by(|a, b| a[4].total_cmp(&b[4]));
+    let bins = SPEED_BINS.min(sorted.len() / SPEED_BIN_MIN);
+    if bins < 2 {
+        return 0.0;
+    }
+    let points: Vec<[f64; 3]> = (0..bins)
+        .map(|b| {
+            let bin = &sorted[b * sorted.len() / bins..(b + 1) * sorted.len() / bins];
+            let v = bin.iter().map(|z| z[4] as f64).sum::<f64>() / bin.len() as f64;
+            [v, radius_holding(bin, regions()[1].nominal).max(1e-6).ln(), bin.len() as f64]
+        })
+        .collect();
+    let w: f64 = points.iter().map(|p| p[2]).sum();
+    let (mv, mr) = (points.iter().map(|p| p[2] * p[0]).sum::<f64>() / w, points.iter().map(|p| p[2] * p[1]).sum::<f64>() / w);
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p[2] * (p[0] - mv) * (p[1] - mr), b + p[2] * (p[0] - mv).powi(2)));
+    if sxx <= 0.0 {
+        return 0.0;
+    }
+    let limit = MAX_SPEED_SLOPE as f64;
+    (sxy / sxx).clamp(-limit, limit)
+}
+
 /// The raw Mahalanobis radius that holds the share `p` of the samples (their p-quantile).
-pub fn radius_holding(z: &[[f32; 4]], p: f64) -> f64 {
+pub fn radius_holding(z: &[[f32; 5]], p: f64) -> f64 {
     let mut d2: Vec<f64> = z.iter().map(|z| StepFit::of([1.0, 1.0]).d2(z)).collect();
     d2.sort_by(f64::total_cmp);
     d2.get(((d2.len().max(1) - 1) as f64 * p).round() as usize).map_or(f64::NAN, |x| x.sqrt())
 }
 
 /// The factors [σx, σy] of one step by `method`, as stored.
-pub fn fit_scale(z: &[[f32; 4]], method: Method) -> [f32; 2] {
+pub fn fit_scale(z: &[[f32; 5]], method: Method) -> [f32; 2] {
     fit_step(z, method).scale.map(|s| s as f32)
 }
 
@@ -162,7 +211,8 @@ pub fn fit(errors: &Errors, method: Method) -> Calibration {
     Calibration {
         sigma_scale: steps.iter().map(|f| f.scale.map(|s| s as f32)).collect(),
         confidence_power: (method == Method::Confidence).then(|| steps.iter().map(|f| f.beta as f32).collect()),
-        radial_power: (method == Method::Radius).then(|| steps.iter().map(|f| f.power as f32).collect()),
+        radial_power: matches!(method, Method::Radius | Method::Speed).then(|| steps.iter().map(|f| f.power as f32).collect()),
+        speed_slope: (method == Method::Speed).then(|| steps.iter().map(|f| f.slope as f32).collect()),
     }
 }
 
@@ -173,6 +223,7 @@ impl StepFit {
             scale: c.sigma_scale[k].map(f64::from),
             beta: c.confidence_power.as_ref().map_or(0.0, |b| b[k] as f64),
             power: c.radial_power.as_ref().map_or(1.0, |b| b[k] as f64),
+            slope: c.speed_slope.as_ref().map_or(0.0, |b| b[k] as f64),
         }
     }
 }
@@ -223,6 +274,8 @@ pub struct HorizonReport {
     pub confidence_power: f32,
     /// The radius map's power (1: none).
     pub radial_power: f32,
+    /// The speed slope γ, per m/s (0: none).
+    pub speed_slope: f32,
     /// Per region (1σ, 2σ, 50 %, 90 %, 95 %): raw and calibrated.
     pub raw: Vec<f64>,
     /// Coverage per region after the calibration.
@@ -251,6 +304,7 @@ fn report(network: &str, e: &Errors, c: &Calibration) -> NetworkReport {
                 sigma_scale: c.sigma_scale[k],
                 confidence_power: fit.beta as f32,
                 radial_power: fit.power as f32,
+                speed_slope: fit.slope as f32,
                 raw: regions().iter().map(|r| coverage_of(z, r, raw)).collect(),
                 calibrated: regions().iter().map(|r| coverage_of(z, r, fit)).collect(),
                 radius_1s: radius_holding(z, regions()[0].nominal),
@@ -316,6 +370,9 @@ pub fn fit_set(set: &WeightSet, scenes: &[Scene], data: &str, method: Method, op
         Method::Radius => {
             "radius (per step, σ scaled so that the 2σ ellipse holds 86.5 % and the radius d mapped to 2 (d/2)^β so that the 1σ region holds 39.3 %)"
         }
+        Method::Speed => {
+            "speed (per step, σ times exp(a + γ v), v the prediction's mean speed in m/s, γ from the 86.5 % radius over speed bins, a so that the 2σ ellipse holds 86.5 %, then the radius mapped as radius)"
+        }
     };
     let fitted_on = format!(
         "validation split of {data} ({} CSP samples at 5 s), raw {} weights; {protocol}; method {method_name}",
@@ -333,13 +390,13 @@ mod tests {
 
     /// Standardized offsets of n draws from a Gaussian whose σx, σy are `too_narrow` times
     /// the predicted ones (ρ 0).
-    fn draws(n: usize, too_narrow: [f64; 2]) -> Vec<[f32; 4]> {
+    fn draws(n: usize, too_narrow: [f64; 2]) -> Vec<[f32; 5]> {
         let mut rng = Rng::new(5);
         let mut normal = || {
             let (u, v) = (1.0 - rng.uniform() as f64, rng.uniform() as f64);
             (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
         };
-        (0..n).map(|_| [(normal() * too_narrow[0]) as f32, (normal() * too_narrow[1]) as f32, 0.0, 1.0]).collect()
+        (0..n).map(|_| [(normal() * too_narrow[0]) as f32, (normal() * too_narrow[1]) as f32, 0.0, 1.0, 0.0]).collect()
     }
 
     #[test]
@@ -358,7 +415,7 @@ mod tests {
         // Samples whose error is 3 times the predicted σ when the mode's probability is 0.1,
         // right when it is 1: only the confidence power finds it (β = ln 3 / ln 0.1).
         let mut z = draws(20_000, [1.0, 1.0]);
-        z.iter_mut().step_by(3).for_each(|z| *z = [z[0] * 3.0, z[1] * 3.0, 0.0, 0.1]);
+        z.iter_mut().step_by(3).for_each(|z| *z = [z[0] * 3.0, z[1] * 3.0, 0.0, 0.1, 0.0]);
         let f = fit_step(&z, Method::Confidence);
         assert!((f.beta - 3f64.ln() / 0.1f64.ln()).abs() < 0.1 && (f.scale[0] - 1.0).abs() < 0.05, "{f:?}");
         assert!(ellipse_miss(&z, f) < 0.01 && ellipse_miss(&z, fit_step(&z, Method::Coverage)) > 0.03);
@@ -369,7 +426,7 @@ mod tests {
     fn the_radius_map_holds_both_ellipses_where_no_factor_can() {
         // Heavy-tailed errors: 70 % as predicted, 30 % three times wider.
         let (near, far) = (draws(14_000, [1.0; 2]), draws(6_000, [3.0; 2]));
-        let z: Vec<[f32; 4]> = near.into_iter().chain(far).collect();
+        let z: Vec<[f32; 5]> = near.into_iter().chain(far).collect();
         let f = fit_step(&z, Method::Radius);
         assert!(f.power < 0.9 && ellipse_miss(&z, f) < 0.005, "{f:?}: miss {}", ellipse_miss(&z, f));
         for method in [Method::Coverage, Method::Nll] {
@@ -383,6 +440,36 @@ mod tests {
         assert!(nll(f) < nll(fit_step(&z, Method::Nll)), "{} against {}", nll(f), nll(fit_step(&z, Method::Nll)));
         let c = fit(&Errors { standardized: vec![z; FUT_LEN], ..Default::default() }, Method::Radius).checked().unwrap();
         assert!(c.radial_power.is_some_and(|b| b.len() == FUT_LEN) && c.confidence_power.is_none());
+    }
+
+    #[test]
+    fn the_speed_fit_finds_how_the_error_scale_falls_with_speed() {
+        // Errors exp(-0.1 v) times the predicted σ at speeds 0..30 m/s: only the speed fit
+        // holds both ellipses in the slow and the fast half alike.
+        let z: Vec<[f32; 5]> = draws(40_000, [1.0; 2])
+            .into_iter()
+            .enumerate()
+            .map(|(i, z)| {
+                let v = 30.0 * (i % 300) as f32 / 300.0;
+                let t = (-0.1 * v).exp();
+                [z[0] * t, z[1] * t, 0.0, 1.0, v]
+            })
+            .collect();
+        let f = fit_step(&z, Method::Speed);
+        assert!((f.slope + 0.1).abs() < 0.01 && (f.power - 1.0).abs() < 0.05 && (f.scale[0] - 1.0).abs() < 0.05, "{f:?}");
+        let (slow, fast): (Vec<[f32; 5]>, Vec<[f32; 5]>) = z.iter().partition(|z| z[4] < 15.0);
+        let radius = fit_step(&z, Method::Radius);
+        for half in [&slow, &fast] {
+            assert!(ellipse_miss(half, f) < 0.01 && ellipse_miss(half, radius) > 0.05, "{} against {}", ellipse_miss(half, f), ellipse_miss(half, radius));
+        }
+        // Without a speed relation it is the radius map; too few samples for two bins, no slope.
+        let g =
+            fit_step(&draws(20_000, [1.0; 2]).into_iter().enumerate().map(|(i, z)| [z[0], z[1], 0.0, 1.0, (i % 30) as f32]).collect::<Vec<_>>(), Method::Speed);
+        assert!(g.slope.abs() < 0.005 && (g.power - 1.0).abs() < 0.05, "{g:?}");
+        assert_eq!(speed_slope(&z[..2 * SPEED_BIN_MIN - 1]), 0.0);
+        let c = fit(&Errors { standardized: vec![z; FUT_LEN], ..Default::default() }, Method::Speed).checked().unwrap();
+        assert!(c.speed_slope.as_ref().is_some_and(|b| b.len() == FUT_LEN) && c.radial_power.is_some());
+        assert_eq!(StepFit::of_calibration(&c, 3).slope, c.speed_slope.as_ref().unwrap()[3] as f64);
     }
 
     fn synth_scenes() -> Vec<Scene> {

@@ -16,6 +16,7 @@ pub mod uncertainty;
 
 use crate::error::Result;
 use crate::ngsim::{Agent, Scene, Split};
+use crate::policy::nn::calibration::predicted_speed;
 use crate::policy::{Policy, Prediction};
 use crate::rng::Rng;
 use crate::scheduler::{is_peripheral, AgentPrediction, Configuration, Policies};
@@ -36,10 +37,11 @@ pub struct Errors {
     pub count: Vec<u64>,
     /// Per step, how many truths lay in each of [`uncertainty::regions`].
     pub within: Vec<[u64; REGIONS]>,
-    /// Per step, each sample's offset in σ units with ρ and the probability of its most
-    /// likely mode: (dx/σx, dy/σy, ρ, p), what a calibration is fitted to.
+    /// Per step, each sample's offset in σ units with ρ, the probability of its most likely
+    /// mode and the prediction's mean speed (m/s): (dx/σx, dy/σy, ρ, p, v), what a
+    /// calibration is fitted to.
     #[serde(skip)]
-    pub standardized: Vec<Vec<[f32; 4]>>,
+    pub standardized: Vec<Vec<[f32; 5]>>,
     /// Sum of the NLL of the mixture of the modes (nats, metres).
     pub nll_mixture: Vec<f64>,
     /// Sums (metres) of ADE, FDE, minADE and minFDE up to / at each step.
@@ -93,7 +95,7 @@ impl Errors {
         let vehicle = self.by_vehicle.entry(agent.id).or_default();
         let regions = regions();
         let displacements = uncertainty::displacements(pred, &agent.fut);
-        let p_best = uncertainty::best_mode_probability(pred);
+        let (p_best, speed) = (uncertainty::best_mode_probability(pred), predicted_speed(pred));
         for (k, ((truth, g), d)) in agent.fut.iter().zip(&pred.steps).zip(displacements).enumerate() {
             let (dx, dy) = ((truth[0] - g.mean[0]) as f64, (truth[1] - g.mean[1]) as f64);
             self.sq[k] += dx * dx + dy * dy;
@@ -105,7 +107,7 @@ impl Errors {
             let (d2, power) = (uncertainty::scaled_mahalanobis_sq(z, [1.0, 1.0]), pred.radial_power_at(k));
             self.nll[k] += uncertainty::radial_nll(d2, power) + uncertainty::log_norm_m(g);
             self.nll_mixture[k] += uncertainty::mixture_nll_m(pred, k, *truth);
-            self.standardized[k].push([z[0], z[1], z[2], p_best]);
+            self.standardized[k].push([z[0], z[1], z[2], p_best, speed]);
             let d2 = uncertainty::radial_d2(d2, power);
             for (j, region) in regions.iter().enumerate() {
                 let inside = u64::from(d2 <= region.d2);

@@ -98,19 +98,20 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<()> {
 /// holding 39.3 % and 86.5 % (in raw σ) and the NLL raw -> calibrated.
 fn report_text(r: &NetworkReport) -> String {
     let mut s = format!("  {} ({} samples at 5 s), coverage % raw -> calibrated:\n", r.network, r.samples_5s);
-    // β: the confidence power; radial: the radius map's power (1: a Gaussian's radius).
-    s += &format!("  {:>3} {:>11} {:>6} {:>6}", "h", "scale x/y", "β", "radial");
+    // β: the confidence power; radial: the radius map's power (1: a Gaussian's radius); γ: the speed slope.
+    s += &format!("  {:>3} {:>11} {:>6} {:>6} {:>7}", "h", "scale x/y", "β", "radial", "γ");
     for g in regions() {
         s += &format!(" {:>14}", format!("{} ({:.1})", g.name, 100.0 * g.nominal));
     }
     s += &format!(" {:>8} {:>8} {:>16}\n", "r(39.3%)", "r(86.5%)", "NLL");
     for h in &r.horizons {
         s += &format!(
-            "  {:>2}s {:>11} {:>6.2} {:>6.3}",
+            "  {:>2}s {:>11} {:>6.2} {:>6.3} {:>7.4}",
             h.horizon_s,
             format!("{:.3}/{:.3}", h.sigma_scale[0], h.sigma_scale[1]),
             h.confidence_power,
-            h.radial_power
+            h.radial_power,
+            h.speed_slope
         );
         for (a, b) in h.raw.iter().zip(&h.calibrated) {
             s += &format!(" {:>14}", format!("{:.1} -> {:.1}", 100.0 * a, 100.0 * b));
