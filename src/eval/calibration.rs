@@ -493,13 +493,16 @@ mod tests {
         let set = WeightSet::embedded(Experiment::Planning).unwrap();
         let scenes = synth_scenes();
         let opts = FitOptions { passes: 1, range_ft: 200.0, seed: 1 };
-        let fit = |scenes: &[Scene]| fit_set(&set, scenes, "synth", Method::Coverage, &opts).unwrap().0;
-        let base = fit(&scenes);
-        let others = fit(&moved(&scenes, |s| s != Some(Split::Val)));
-        assert_eq!((&base.csp, &base.fccsp), (&others.csp, &others.fccsp), "test and training futures changed the fit");
-        let val = fit(&moved(&scenes, |s| s == Some(Split::Val)));
-        assert_ne!(base.csp, val.csp, "the validation futures are what it is fitted to");
-        assert!(base.fitted_on.starts_with("validation split of synth"), "{}", base.fitted_on);
+        // The speed fit reads a feature of each sample too: the same holds for it.
+        for method in [Method::Coverage, Method::Speed] {
+            let fit = |scenes: &[Scene]| fit_set(&set, scenes, "synth", method, &opts).unwrap().0;
+            let base = fit(&scenes);
+            let others = fit(&moved(&scenes, |s| s != Some(Split::Val)));
+            assert_eq!((&base.csp, &base.fccsp), (&others.csp, &others.fccsp), "{method:?}: test and training futures changed the fit");
+            let val = fit(&moved(&scenes, |s| s == Some(Split::Val)));
+            assert_ne!(base.csp, val.csp, "{method:?}: the validation futures are what it is fitted to");
+            assert!(base.fitted_on.starts_with("validation split of synth"), "{}", base.fitted_on);
+        }
     }
 
     #[test]
