@@ -10,7 +10,7 @@ use mfrbp::eval::reactions::{evaluate, ReactionOptions};
 use mfrbp::ngsim::{Agent, Scene};
 use mfrbp::policy::maneuver::{PlanSpec, Road};
 use mfrbp::policy::nn::{Experiment, WeightSet};
-use mfrbp::policy::reactive::{footprint_ft, footprints_overlap, LeadersAnswer, LeadersLevel, MultiAnticipation};
+use mfrbp::policy::reactive::{footprint_ft, footprints_overlap, LeadersAnswer, LeadersLevel, MultiAnticipation, PeripheryRead};
 use mfrbp::policy::{Cv, Gaussian, Policy, Prediction, ReactionConfig, Reactive};
 use mfrbp::scheduler::{Configuration, Policies};
 use mfrbp::units::{FUT_LEN, M_PER_FT};
@@ -237,4 +237,52 @@ fn a_follower_answers_what_its_leader_does_at_the_same_level_and_a_leader_ignore
     let out = reactive.predict(&scene, &[0, 1], &through.iter().map(Some).collect::<Vec<_>>()).unwrap();
     assert!(meets(&through[1], &through[0]), "the follower's raw path drives through the leader");
     assert!(out[0].reaction.is_none(), "the leader does not brake for the car behind it: {:?}", out[0].reaction);
+}
+
+#[test]
+fn a_cv_vehicle_drifting_into_the_lane_is_answered_only_as_its_path_has_it_and_a_plan_always() {
+    // A learned follower (index 0) in lane 2 at 20 m/s; 15 m ahead of it bumper to bumper,
+    // in lane 1, a slower vehicle (index 1, 10 m/s) whose path drifts into lane 2 by 2 s.
+    let (v, slow) = (20.0 / M_PER_FT, 10.0 / M_PER_FT);
+    let (y_follow, y_other) = (300.0, 300.0 + 15.0 + 15.0 / M_PER_FT);
+    let follower = cv_agent(1, 2, [18.0, y_follow], [0.0, v * 0.2]);
+    let drifting = Scene::new(0, vec![follower.clone(), cv_agent(2, 1, [6.0, y_other], [0.0, slow * 0.2])]).unwrap();
+    let in_lane = Scene::new(0, vec![follower, cv_agent(2, 2, [18.0, y_other], [0.0, slow * 0.2])]).unwrap();
+    let own = slowing(18.0, y_follow, v, 0.0, 0);
+    // The other's path, at CV's σ or a plan's (nominal), from where it is now.
+    let given = |scene: &Scene, sigma: f32| {
+        let x0 = scene.agents[1].position()[0];
+        let steps = (1..=FUT_LEN).map(|k| Gaussian {
+            mean: [(x0 + 1.2 * k as f32).min(18.0), y_other + slow * 0.2 * k as f32],
+            sigma_x: sigma,
+            sigma_y: sigma,
+            rho: 0.0,
+        });
+        Prediction::of_steps(steps.collect())
+    };
+    let reaction = |scene: &Scene, periphery: PeripheryRead, sigma: f32| {
+        let net = Scripted(vec![own.clone(), Vec::new()]);
+        let reactive = Reactive::new(&net, ReactionConfig { periphery, ..ReactionConfig::default() }).unwrap();
+        let below = [learned_prediction(&own), given(scene, sigma)];
+        reactive.predict(scene, &[0], &below.iter().map(Some).collect::<Vec<_>>()).unwrap()[0].reaction
+    };
+    let answered = |scene: &Scene, periphery: PeripheryRead, sigma: f32| reaction(scene, periphery, sigma).map(|r| r.to);
+    let (cv, plan) = (2.0, mfrbp::policy::plan::PLAN_SIGMA_FT);
+    assert_eq!(answered(&drifting, PeripheryRead::Path, cv), Some(2), "its CV path cuts in: answered");
+    assert_eq!(answered(&drifting, PeripheryRead::Lane, cv), None, "held in lane 1, it leads nobody in lane 2");
+    assert_eq!(answered(&drifting, PeripheryRead::Entered, cv), Some(2), "answered once its CV path is in lane 2");
+    let from = |periphery| reaction(&drifting, periphery, cv).unwrap().from_step;
+    assert!(
+        from(PeripheryRead::Entered) > from(PeripheryRead::Path),
+        "not in the 2 s before it enters: {} {}",
+        from(PeripheryRead::Entered),
+        from(PeripheryRead::Path)
+    );
+    assert_eq!(answered(&drifting, PeripheryRead::Off, cv), None);
+    for periphery in [PeripheryRead::Path, PeripheryRead::Lane, PeripheryRead::Entered, PeripheryRead::Off] {
+        assert_eq!(answered(&drifting, periphery, plan), Some(2), "{periphery:?}: a plan is answered as planned");
+    }
+    // Already in the follower's lane, a CV vehicle is answered there, unless `off`.
+    let in_lane_answers = [PeripheryRead::Path, PeripheryRead::Lane, PeripheryRead::Entered, PeripheryRead::Off].map(|p| answered(&in_lane, p, cv));
+    assert_eq!(in_lane_answers, [Some(2), Some(2), Some(2), None]);
 }

@@ -11,6 +11,12 @@ use crate::units::FUT_LEN;
 /// A plan is known to the planner: its standard deviation is nominal (feet).
 pub const PLAN_SIGMA_FT: f32 = 0.1;
 
+/// Whether `p` is a plan's: no maneuvers, and every σ the plan's nominal one (a fitted
+/// policy's, CV's, is wider from the first step).
+pub fn is_plan(p: &Prediction) -> bool {
+    p.lat_probs.is_none() && p.steps.iter().all(|g| g.sigma_x <= PLAN_SIGMA_FT && g.sigma_y <= PLAN_SIGMA_FT)
+}
+
 #[derive(Debug, Clone, Default)]
 /// The planning ego's policy: each planned agent's given points (feet, scene frame, 5 Hz).
 pub struct Plan {

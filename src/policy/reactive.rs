@@ -135,6 +135,10 @@ pub struct ReactionConfig {
     /// behalf): its level-(k-1) one, as level-k reasoning has it, or its own learned one at
     /// this level, so that the vehicles of one level answer what the others do at that level.
     pub leaders_level: LeadersLevel,
+    /// What a follower reads of a vehicle predicted by CV (the periphery of an ego-centric
+    /// configuration): its constant-velocity path, drift across lanes included; that path
+    /// held in the lane it is in now; or nothing.
+    pub periphery: PeripheryRead,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -170,6 +174,20 @@ pub enum LeadersLevel {
     Fresh,
 }
 
+/// What a follower reads of a CV-predicted vehicle ([`ReactionConfig::periphery`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum PeripheryRead {
+    /// Its CV path as predicted.
+    Path,
+    /// Its CV path's longitudinal motion in the lateral position it has now.
+    Lane,
+    /// Its CV path, answered once in the follower's corridor, not as it drifts toward it.
+    Entered,
+    /// Nothing: it leads nobody.
+    Off,
+}
+
 /// Which vehicles a follower's leaders answer on its behalf ([`ReactionConfig::leaders_answer`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]
@@ -203,6 +221,7 @@ impl Default for ReactionConfig {
             leaders_answer: LeadersAnswer::All,
             leaders_depth: 2,
             leaders_level: LeadersLevel::Fresh,
+            periphery: PeripheryRead::Path,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -347,11 +366,14 @@ struct Other {
     slows: [f32; FUT_LEN + 1],
     speed0: f32,
     learned: bool,
+    /// Whether it is answered as it is about to enter a follower's corridor
+    /// ([`ReactionConfig::anticipation_s`]), not only once in it.
+    anticipated: bool,
 }
 
 impl Other {
     fn new(id: u32, index: usize, size: (f32, f32), path: Vec<[f32; 2]>, speed0: f32, learned: bool) -> Self {
-        Other { id, index, size, slows: slowing(&path), path, speed0, learned }
+        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true }
     }
 }
 
@@ -625,7 +647,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     };
     // The path is answered from here. Per other, the steps it is in the corridor then or
     // within the anticipation.
-    let entering: Vec<u64> = in_corridor.iter().map(|&c| (0..=ahead.min(63)).fold(0, |mask, d| mask | c >> d)).collect();
+    let entering: Vec<u64> =
+        (in_corridor.iter().zip(&others)).map(|(&c, o)| if o.anticipated { (0..=ahead.min(63)).fold(0, |mask, d| mask | c >> d) } else { c }).collect();
     let ahead_of = |k: usize, y: f32| ahead_in(&others, &entering, k, y);
     // The first step each has shown brake lights.
     let braked_by: Vec<Option<usize>> = (0..others.len()).map(|j| (1..n).find(|&k| braking(j, k))).collect();
@@ -733,11 +756,22 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
 
 /// Every agent's prediction among `others` as a vehicle a follower may answer (None without
 /// a full one): built once per batch, since a batch's followers share most of their leaders.
-fn as_others(scene: &Scene, others: &[Option<&Prediction>]) -> Vec<Option<Other>> {
+fn as_others(config: &ReactionConfig, scene: &Scene, others: &[Option<&Prediction>]) -> Vec<Option<Other>> {
     (scene.agents.iter().zip(others).enumerate())
         .map(|(index, (a, p))| {
             let p = (*p)?;
-            (p.steps.len() == FUT_LEN).then(|| Other::new(a.id, index, footprint_ft(a), path(a, &p.steps), super::cv::speed_ft_s(a), p.lat_probs.is_some()))
+            let learned = p.lat_probs.is_some();
+            let mut path = path(a, &p.steps);
+            let cv = !learned && !super::plan::is_plan(p);
+            if cv {
+                match config.periphery {
+                    PeripheryRead::Path | PeripheryRead::Entered => {}
+                    PeripheryRead::Lane => path.iter_mut().for_each(|q| q[0] = a.position()[0]),
+                    PeripheryRead::Off => return None,
+                }
+            }
+            let anticipated = !(cv && config.periphery == PeripheryRead::Entered);
+            (p.steps.len() == FUT_LEN).then(|| Other { anticipated, ..Other::new(a.id, index, footprint_ft(a), path, super::cv::speed_ft_s(a), learned) })
         })
         .collect()
 }
@@ -756,7 +790,7 @@ pub fn idm_reference(config: &ReactionConfig, scene: &Scene, i: usize, others: &
     let p = agent.position();
     let lane: Vec<[f32; 2]> = vec![p; FUT_LEN + 1];
     let free = Free::Idm { desired: desired_mps / M_PER_FT };
-    let y = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(&candidates(scene, i, config), &as_others(scene, others))).y;
+    let y = drive(config, footprint_ft(agent), &lane, speed0, free, &leaders_of(&candidates(scene, i, config), &as_others(config, scene, others))).y;
     y[1..].iter().map(|&yk| [p[0], yk]).collect()
 }
 
@@ -804,7 +838,7 @@ impl Policy for Reactive<'_> {
         let mut out = self.inner_predictions(scene, targets, others)?;
         let near: Vec<Vec<usize>> = targets.iter().map(|&i| candidates(scene, i, &self.config)).collect();
         let pool = match self.config.leaders_level {
-            LeadersLevel::Below => as_others(scene, others),
+            LeadersLevel::Below => as_others(&self.config, scene, others),
             LeadersLevel::Same | LeadersLevel::Fresh => {
                 // The learned vehicles the targets may answer, at this level: the targets' own
                 // learned predictions, and those of the rest (a plan update's agents not
@@ -823,7 +857,7 @@ impl Policy for Reactive<'_> {
                         at_level[i] = Some(p);
                     }
                 }
-                as_others(scene, &at_level)
+                as_others(&self.config, scene, &at_level)
             }
         };
         let batch = Batch::new(pool);
