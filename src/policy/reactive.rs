@@ -110,6 +110,11 @@ pub struct ReactionConfig {
     /// default, 2.5, is above the training data's 99th percentile (2.0): a recorded future
     /// rarely holds such braking, so the cue answers the unusual, such as a braking plan.
     pub brake_cue_mps2: f32,
+    /// An answer's brake lights: a vehicle ahead whose prediction is an answer (a reactive
+    /// step slowed it) shows them where it slows harder than this (m/s², over 1 s), below the
+    /// brake cue: its driver brakes because of what is ahead of it, so the one behind knows
+    /// the slowing is real. 0: off.
+    pub answer_cue_mps2: f32,
     /// A vehicle about to enter the corridor (its predicted footprint in it within this long,
     /// s) is answered already: a driver sees a car drifting in before it is in.
     pub anticipation_s: f32,
@@ -216,6 +221,7 @@ impl Default for ReactionConfig {
             unsafe_gap_m: 2.0,
             answer_lead_s: 5.0,
             brake_cue_mps2: 2.5,
+            answer_cue_mps2: 0.0,
             own_time_gap: true,
             multi_anticipation: MultiAnticipation::Braking,
             leaders_answer: LeadersAnswer::All,
@@ -231,7 +237,7 @@ impl Default for ReactionConfig {
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 14] = [
+        let checks: [(&str, f32, f32, f32); 15] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -244,6 +250,7 @@ impl ReactionConfig {
             ("unsafeGapM", self.unsafe_gap_m, 0.0, 20.0),
             ("answerLeadS", self.answer_lead_s, 0.0, 5.0),
             ("brakeCueMps2", self.brake_cue_mps2, 0.0, 15.0),
+            ("answerCueMps2", self.answer_cue_mps2, 0.0, 15.0),
             ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
             ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
         ];
@@ -369,11 +376,13 @@ struct Other {
     /// Whether it is answered as it is about to enter a follower's corridor
     /// ([`ReactionConfig::anticipation_s`]), not only once in it.
     anticipated: bool,
+    /// Whether its path is an answer (a reactive step slowed it): [`ReactionConfig::answer_cue_mps2`].
+    answered: bool,
 }
 
 impl Other {
     fn new(id: u32, index: usize, size: (f32, f32), path: Vec<[f32; 2]>, speed0: f32, learned: bool) -> Self {
-        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true }
+        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, answered: false }
     }
 }
 
@@ -475,6 +484,7 @@ impl Batch {
             let mut l = l.clone();
             l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = y);
             l.slows = slowing(&l.path);
+            l.answered = true;
             l
         });
         LeaderAnswer { driven, read, answered }
@@ -611,7 +621,10 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
         others.iter().map(|o| (0..n).filter(|&m| side_by_side(o.path[m], o.size.1, path[m], own_size.1)).fold(0, |mask, m| mask | 1 << m)).collect();
     // Whether `others[j]` shows brake lights at step k: slowing harder than the cue over 1 s.
     let cue = config.brake_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
-    let braking = |j: usize, k: usize| config.brake_cue_mps2 > 0.0 && others[j].slows[k] > cue;
+    let answer_cue = config.answer_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
+    let braking = |j: usize, k: usize| {
+        (config.brake_cue_mps2 > 0.0 && others[j].slows[k] > cue) || (config.answer_cue_mps2 > 0.0 && others[j].answered && others[j].slows[k] > answer_cue)
+    };
     // A learned path that keeps its distance from everything in its lane is kept: it is what
     // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
     // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
@@ -771,7 +784,12 @@ fn as_others(config: &ReactionConfig, scene: &Scene, others: &[Option<&Predictio
                 }
             }
             let anticipated = !(cv && config.periphery == PeripheryRead::Entered);
-            (p.steps.len() == FUT_LEN).then(|| Other { anticipated, ..Other::new(a.id, index, footprint_ft(a), path, super::cv::speed_ft_s(a), learned) })
+            let answered = p.reaction.is_some();
+            (p.steps.len() == FUT_LEN).then(|| Other {
+                anticipated,
+                answered,
+                ..Other::new(a.id, index, footprint_ft(a), path, super::cv::speed_ft_s(a), learned)
+            })
         })
         .collect()
 }
@@ -989,7 +1007,13 @@ mod tests {
         let Answer { y, reaction: r, .. } = drive(&cue, CAR, &slowing, vb, Free::Learned, &[braking]);
         assert!(r.is_some_and(|r| r.to == 5) && y[FUT_LEN] < slowing[FUT_LEN][1], "the brake lights are answered: {r:?}");
         let gentle = other(6, stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 2.0 / M_PER_FT));
-        assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, &[gentle]).reaction.is_none());
+        assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&gentle)).reaction.is_none());
+        // The same gentle braking by an answer shows brake lights where answers' lights are on.
+        let gentle_answer = Other { answered: true, ..gentle.clone() };
+        assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&gentle_answer)).reaction.is_none());
+        let answer_cue = ReactionConfig { answer_cue_mps2: 0.5, ..Default::default() };
+        assert!(drive(&answer_cue, CAR, &slowing, vb, Free::Learned, &[gentle]).reaction.is_none(), "not an answer");
+        assert!(drive(&answer_cue, CAR, &slowing, vb, Free::Learned, &[gentle_answer]).reaction.is_some_and(|r| r.to == 6));
         // A vehicle in the next lane is nobody's leader.
         let beside = other(2, straight(20.0, 0.0).into_iter().map(|p| [p[0] + 12.0, p[1]]).collect());
         assert!(drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[beside]).reaction.is_none());
