@@ -168,8 +168,13 @@ fn a_plan_session_with_the_reactive_step_equals_a_full_prediction_and_reaches_pa
 /// (feet, 25 points), with maneuver probabilities so the step takes it for a network's.
 struct Scripted(Vec<Vec<[f32; 2]>>);
 
+/// A prediction with no maneuvers of these means (25 points), each with σ `sigma` (feet).
+fn given_path(path: &[[f32; 2]], sigma: f32) -> Prediction {
+    Prediction::of_steps(path.iter().map(|&mean| Gaussian { mean, sigma_x: sigma, sigma_y: sigma, rho: 0.0 }).collect())
+}
+
 fn learned_prediction(path: &[[f32; 2]]) -> Prediction {
-    let mut p = Prediction::of_steps(path.iter().map(|&mean| Gaussian { mean, sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 }).collect());
+    let mut p = given_path(path, 1.0);
     (p.lat_probs, p.lon_probs) = (Some([1.0, 0.0, 0.0]), Some([1.0, 0.0]));
     p
 }
@@ -252,13 +257,7 @@ fn a_cv_vehicle_drifting_into_the_lane_is_answered_only_as_its_path_has_it_and_a
     // The other's path, at CV's σ or a plan's (nominal), from where it is now.
     let given = |scene: &Scene, sigma: f32| {
         let x0 = scene.agents[1].position()[0];
-        let steps = (1..=FUT_LEN).map(|k| Gaussian {
-            mean: [(x0 + 1.2 * k as f32).min(18.0), y_other + slow * 0.2 * k as f32],
-            sigma_x: sigma,
-            sigma_y: sigma,
-            rho: 0.0,
-        });
-        Prediction::of_steps(steps.collect())
+        given_path(&(1..=FUT_LEN).map(|k| [(x0 + 1.2 * k as f32).min(18.0), y_other + slow * 0.2 * k as f32]).collect::<Vec<_>>(), sigma)
     };
     let reaction = |scene: &Scene, periphery: PeripheryRead, sigma: f32| {
         let net = Scripted(vec![own.clone(), Vec::new()]);

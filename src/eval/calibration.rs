@@ -13,7 +13,7 @@ use super::uncertainty::{radial_d2, radial_nll, regions, scaled_mahalanobis_sq, 
 use super::{eval_ego_pass, eval_policy, eval_rbp, Errors, HORIZON_STEPS};
 use crate::error::Result;
 use crate::ngsim::{Scene, Split};
-use crate::policy::nn::calibration::{confidence_factor, MAX_SPEED_SLOPE};
+use crate::policy::nn::calibration::{confidence_factor, speed_factor, MAX_SPEED_SLOPE};
 use crate::policy::nn::{Calibration, Experiment, SetCalibration, WeightSet};
 use crate::policy::Cv;
 use crate::rng::Rng;
@@ -70,7 +70,7 @@ impl StepFit {
     /// The factor of a sample's σ beyond `scale`: its confidence's and its speed's (1 without either).
     fn factor(&self, z: &[f32; 5]) -> f64 {
         let c = if self.beta == 0.0 { 1.0 } else { confidence_factor(z[3], self.beta as f32) as f64 };
-        c * (self.slope * z[4] as f64).exp()
+        c * speed_factor(z[4], self.slope as f32) as f64
     }
 
     /// The squared Mahalanobis distance of a sample under the calibrated σ, before the radius map.
@@ -148,10 +148,11 @@ pub fn fit_step(z: &[[f32; 5]], method: Method) -> StepFit {
         Method::Speed => {
             // Offsets as if σ were already multiplied by exp(γ v): the radius map fits the rest.
             let slope = speed_slope(z);
+            let by_speed = StepFit { slope, ..StepFit::of([1.0, 1.0]) };
             let rescaled: Vec<[f32; 5]> = z
                 .iter()
                 .map(|z| {
-                    let t = (slope * z[4] as f64).exp() as f32;
+                    let t = by_speed.factor(z) as f32;
                     [z[0] / t, z[1] / t, z[2], z[3], z[4]]
                 })
                 .collect();

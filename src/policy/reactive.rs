@@ -377,12 +377,12 @@ struct Other {
     /// ([`ReactionConfig::anticipation_s`]), not only once in it.
     anticipated: bool,
     /// Whether its path is an answer (a reactive step slowed it): [`ReactionConfig::answer_cue_mps2`].
-    answered: bool,
+    is_answer: bool,
 }
 
 impl Other {
     fn new(id: u32, index: usize, size: (f32, f32), path: Vec<[f32; 2]>, speed0: f32, learned: bool) -> Self {
-        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, answered: false }
+        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, is_answer: false }
     }
 }
 
@@ -484,7 +484,7 @@ impl Batch {
             let mut l = l.clone();
             l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = y);
             l.slows = slowing(&l.path);
-            l.answered = true;
+            l.is_answer = true;
             l
         });
         LeaderAnswer { driven, read, answered }
@@ -623,7 +623,7 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     let cue = config.brake_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
     let answer_cue = config.answer_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
     let braking = |j: usize, k: usize| {
-        (config.brake_cue_mps2 > 0.0 && others[j].slows[k] > cue) || (config.answer_cue_mps2 > 0.0 && others[j].answered && others[j].slows[k] > answer_cue)
+        (config.brake_cue_mps2 > 0.0 && others[j].slows[k] > cue) || (config.answer_cue_mps2 > 0.0 && others[j].is_answer && others[j].slows[k] > answer_cue)
     };
     // A learned path that keeps its distance from everything in its lane is kept: it is what
     // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
@@ -772,10 +772,10 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
 fn as_others(config: &ReactionConfig, scene: &Scene, others: &[Option<&Prediction>]) -> Vec<Option<Other>> {
     (scene.agents.iter().zip(others).enumerate())
         .map(|(index, (a, p))| {
-            let p = (*p)?;
+            let p = (*p).filter(|p| p.steps.len() == FUT_LEN)?;
             let learned = p.lat_probs.is_some();
-            let mut path = path(a, &p.steps);
             let cv = !learned && !super::plan::is_plan(p);
+            let mut path = path(a, &p.steps);
             if cv {
                 match config.periphery {
                     PeripheryRead::Path | PeripheryRead::Entered => {}
@@ -784,12 +784,7 @@ fn as_others(config: &ReactionConfig, scene: &Scene, others: &[Option<&Predictio
                 }
             }
             let anticipated = !(cv && config.periphery == PeripheryRead::Entered);
-            let answered = p.reaction.is_some();
-            (p.steps.len() == FUT_LEN).then(|| Other {
-                anticipated,
-                answered,
-                ..Other::new(a.id, index, footprint_ft(a), path, super::cv::speed_ft_s(a), learned)
-            })
+            Some(Other { anticipated, is_answer: p.reaction.is_some(), ..Other::new(a.id, index, footprint_ft(a), path, super::cv::speed_ft_s(a), learned) })
         })
         .collect()
 }
@@ -1009,7 +1004,7 @@ mod tests {
         let gentle = other(6, stopping(60.0 / M_PER_FT + DEFAULT_LENGTH_FT, 25.0 / M_PER_FT, 2.0 / M_PER_FT));
         assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&gentle)).reaction.is_none());
         // The same gentle braking by an answer shows brake lights where answers' lights are on.
-        let gentle_answer = Other { answered: true, ..gentle.clone() };
+        let gentle_answer = Other { is_answer: true, ..gentle.clone() };
         assert!(drive(&cue, CAR, &slowing, vb, Free::Learned, std::slice::from_ref(&gentle_answer)).reaction.is_none());
         let answer_cue = ReactionConfig { answer_cue_mps2: 0.5, ..Default::default() };
         assert!(drive(&answer_cue, CAR, &slowing, vb, Free::Learned, &[gentle]).reaction.is_none(), "not an answer");
