@@ -66,7 +66,7 @@ export interface PredictOptions {
   allLevels?: boolean;
   /** The networks' raw sigma, without the calibration the weights carry (default false: calibrated). */
   uncalibrated?: boolean;
-  /** Levels above 0 answer the vehicles ahead as drivers do (IDM, bounded braking); false: FC-CSP as learned. Default true. */
+  /** Levels above 0 answer the vehicles ahead as drivers do (IDM, bounded braking) and the periphery's CV holds its lane; false: FC-CSP as learned, the paper's CV. Default true. */
   reactive?: boolean;
 }
 /** Where the reactive step changed a prediction: whom it answered, from when, how hard. */

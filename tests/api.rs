@@ -118,6 +118,29 @@ fn each_prediction_says_the_role_the_scheduler_gave_it() {
 }
 
 #[test]
+fn the_periphery_holds_its_lane_with_the_reactive_step_and_drifts_as_the_papers_cv_without() {
+    let p = Predictor::embedded().unwrap();
+    // Every car drifts 0.2 m/s to the right over its history.
+    let mut scene = spread_scene();
+    for a in &mut scene.agents {
+        let n = a.history.len();
+        a.history.iter_mut().enumerate().for_each(|(k, q)| q[0] += 0.2 * 0.2 * (k as f32 - (n - 1) as f32));
+    }
+    let opts = |extra: &str| serde_json::from_str::<Options>(&format!(r#"{{"configuration":"mfrbp","ego":5,"rangeM":40{extra}}}"#)).unwrap();
+    let periphery = |out: &[AgentOutput]| -> Vec<(u32, f64, f64)> {
+        out.iter().filter(|a| a.role == EgoRole::Periphery).map(|a| (a.id, a.mean[0][0], a.mean[24][0])).collect()
+    };
+    let held = periphery(&p.predict(&scene, &opts("")).unwrap());
+    let paper = periphery(&p.predict(&scene, &opts(r#","reactive":false"#)).unwrap());
+    assert!(!held.is_empty() && held.len() == paper.len(), "{held:?} {paper:?}");
+    for (&(id, x0, x5), &(_, p0, p5)) in held.iter().zip(&paper) {
+        let now = scene.agents.iter().find(|a| a.id == id).unwrap().history.last().unwrap()[0] as f64;
+        assert!((x0 - now).abs() < 1e-4 && (x5 - now).abs() < 1e-4, "agent {id}: held at {now}: {x0} .. {x5}");
+        assert!((p5 - p0 - 0.2 * 4.8).abs() < 0.02, "agent {id}: the paper's CV drifts 0.2 m/s: {p0} .. {p5}");
+    }
+}
+
+#[test]
 fn options_refuse_an_unknown_configuration_by_name() {
     let e = serde_json::from_str::<Options>(r#"{"configuration":"l2-rbp"}"#).unwrap_err().to_string();
     assert!(e.contains("unknown configuration \"l2-rbp\"") && e.contains("\"planning\""), "{e}");

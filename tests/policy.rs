@@ -42,6 +42,41 @@ fn cv_extrapolates_an_exact_constant_velocity_track() {
 }
 
 #[test]
+fn cv_holding_its_lane_keeps_the_longitudinal_motion_and_its_own_gaussian() {
+    let a = cv_agent(1, 2, [18.0, 500.0], [0.25, 9.0]);
+    let scene = Scene::new(0, vec![a]).unwrap();
+    let paper = &Cv::default().predict(&scene, &[0], &[None]).unwrap()[0];
+    let held = &Cv::default().holding_lane().predict(&scene, &[0], &[None]).unwrap()[0];
+    let held_sigma = mfrbp::policy::CvConfig::default().held_sigma;
+    assert_eq!(held_sigma.len(), FUT_LEN, "weights/cv.json holds the held variant's fit");
+    for (k, (p, h)) in paper.steps.iter().zip(&held.steps).enumerate() {
+        assert_eq!(h.mean, [18.0, p.mean[1]], "step {k}: the lateral position held, the longitudinal as CV's");
+        assert_eq!([h.sigma_x, h.sigma_y, h.rho], held_sigma[k], "step {k}: its own fit");
+    }
+    // Fitted to its own errors: narrower across the road than CV's (its drift is gone).
+    assert!(held.steps[FUT_LEN - 1].sigma_x < paper.steps[FUT_LEN - 1].sigma_x);
+    assert_eq!(Cv::default().holding_lane().name(), "CV");
+}
+
+#[test]
+fn the_cv_fit_fits_each_variant_to_its_own_errors() {
+    // Cars drifting right over their history whose futures keep their lane: the held
+    // variant has no lateral error, CV's grows with its drift; neither has one along the road.
+    let agents: Vec<_> = (0..4)
+        .map(|i| {
+            let mut a = cv_agent(i, 2, [18.0, 100.0 * i as f32], [0.5, 9.0]);
+            a.fut = (1..=FUT_LEN).map(|k| [18.0, 100.0 * i as f32 + 9.0 * k as f32]).collect();
+            a
+        })
+        .collect();
+    let fit = mfrbp::policy::CvConfig::fit(&agents, "synthetic").unwrap();
+    for k in 0..FUT_LEN {
+        assert!((fit.sigma[k][0] - 0.5 * (k + 1) as f32).abs() < 1e-3, "step {k}: {:?}", fit.sigma[k]);
+        assert!(fit.held_sigma[k][0] <= 1e-3 && fit.held_sigma[k][1] <= 1e-3 && fit.sigma[k][1] <= 1e-3, "step {k}: {:?}", fit.held_sigma[k]);
+    }
+}
+
+#[test]
 fn csp_has_the_reference_parameter_count() {
     let (vm, dev) = random_vars();
     let _ = csp(&vm, &dev, &CspConfig::default());

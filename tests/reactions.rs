@@ -101,7 +101,7 @@ fn the_benchmark_on_the_queue_counts_the_learned_collisions_and_none_of_the_reac
     let m = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
     let cv = Cv::default();
     let opts = ReactionOptions { stride: 1, bootstrap: 50, ..ReactionOptions::default() };
-    let report = evaluate(&[scene], None, Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp }, &opts, &|| {}).unwrap();
+    let report = evaluate(&[scene], None, Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp }, &cv.clone().holding_lane(), &opts, &|| {}).unwrap();
     assert_eq!(report.egos, 1, "only the ego has a recorded future");
     let cell = |iv: &str, column: &str| report.cells[iv]["0-27 m"].iter().find(|c| c.column == column).unwrap().clone();
     for iv in ["brake 3 m/s^2", "brake 6 m/s^2"] {

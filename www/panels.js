@@ -128,7 +128,7 @@ export function renderFocus() {
       html += `<table class="modes"><tr><th>mode</th><th>normal</th><th>braking</th></tr>${[0, 1, 2].map((lat) => `<tr><td>${LAT_NAMES[lat]}</td>${cell(lat, 0)}${cell(lat, 1)}</tr>`).join('')}</table>`;
     }
   } else {
-    html += `<p class="note">${p.policy === 'plan' ? `The ego's plan (${esc(planText(state.plan))}) is its prediction: no maneuver model.` : 'Constant velocity (level 0) has no maneuver model: one Gaussian around the last second\'s velocity.'}</p>`;
+    html += `<p class="note">${p.policy === 'plan' ? `The ego's plan (${esc(planText(state.plan))}) is its prediction: no maneuver model.` : 'Constant velocity (level 0) has no maneuver model: the last second\'s speed along the road, held in the lane it is in, with one Gaussian.'}</p>`;
   }
 
   const errs = state.last && state.last.errors ? state.last.errors.perAgent.get(car.id) : null;

@@ -131,7 +131,8 @@ pub struct Options {
     #[serde(default)]
     pub uncalibrated: bool,
     /// Levels above 0 answer the vehicles ahead as drivers do (the reactive step, see
-    /// [`crate::policy::reactive`]); false gives FC-CSP's learned predictions alone. Default true.
+    /// [`crate::policy::reactive`]), and the periphery's CV holds its lane; false gives
+    /// FC-CSP's learned predictions alone and the paper's CV. Default true.
     pub reactive: Option<bool>,
 }
 

@@ -58,7 +58,9 @@ impl Predictor {
         }
     }
 
-    /// The CV policy and the networks of `options`' configuration, decoding the modes it asks for.
+    /// The periphery's CV policy and the networks of `options`' configuration, decoding the
+    /// modes it asks for. With the reactive step (the default) the periphery's CV holds its
+    /// lane; without it, it is the paper's (both axes extrapolated).
     pub(super) fn policies(&self, options: &Options) -> (Cv, Csp, FcCsp) {
         let ms = self.models(options.configuration);
         // Decoding all 6 modes costs 6 times the most likely one's decoder: only on request.
@@ -67,7 +69,8 @@ impl Predictor {
         if options.uncalibrated {
             (csp, fccsp) = (csp.with_calibration(None), fccsp.with_calibration(None));
         }
-        (self.cv.clone(), csp, fccsp)
+        let cv = if options.is_reactive() { self.cv.clone().holding_lane() } else { self.cv.clone() };
+        (cv, csp, fccsp)
     }
 
     /// Predicts a JS scene under `options` with the weights of its configuration: one output

@@ -313,10 +313,18 @@ fn idm_paths(sub: &Scene, cv: &Paths, chain: &[usize], opts: &ReactionOptions) -
 }
 
 /// Runs the benchmark on `scenes` (egos from `split`) with the learned policies `policies`
-/// (the reactive step wraps their FC-CSP).
-pub fn evaluate(scenes: &[Scene], split: Option<Split>, policies: Policies, opts: &ReactionOptions, progress: &dyn Fn()) -> Result<ReactionReport> {
+/// (the reactive step wraps their FC-CSP; the reactive columns' periphery is `held`, the
+/// library's CV that holds its lane).
+pub fn evaluate(
+    scenes: &[Scene],
+    split: Option<Split>,
+    policies: Policies,
+    held: &dyn Policy,
+    opts: &ReactionOptions,
+    progress: &dyn Fn(),
+) -> Result<ReactionReport> {
     let reactive_fccsp = Reactive::new(policies.fccsp, opts.reaction)?;
-    let reactive = Policies { fccsp: &reactive_fccsp as &dyn Policy, ..policies };
+    let reactive = Policies { cv: held, fccsp: &reactive_fccsp as &dyn Policy, ..policies };
     let columns = column_names(opts.max_level);
     let mut cases: Vec<Case> = Vec::new();
     let mut egos = 0;

@@ -143,7 +143,9 @@ impl Table {
                 Some(r) => r,
                 None => &fc,
             };
-            let p = Policies { cv: &cv, csp: &csp, fccsp: level_policy };
+            // The periphery as the library has it: with the reactive step its CV holds its lane.
+            let periphery = if reactive.is_some() { cv.clone().holding_lane() } else { cv.clone() };
+            let p = Policies { cv: &periphery, csp: &csp, fccsp: level_policy };
             let names: Vec<String> = (1..=max_level).map(|k| level_column(name, k)).collect();
             match experiment {
                 Experiment::Mfrbp | Experiment::Planning => {

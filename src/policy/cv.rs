@@ -4,6 +4,12 @@
 //! maximum-likelihood values of a zero-mean Gaussian over CV's own errors on the training
 //! split (the RMS error per axis and its correlation), fitted by `mfrbp fit-cv` and stored
 //! in `weights/cv.json`.
+//!
+//! [`Cv::holding_lane`] is the variant the library's reactive prediction gives the periphery
+//! of an ego-centric scene: the same longitudinal motion, its lateral position held. The
+//! lateral velocity of the last second, extrapolated 5 s, mostly drifts a car out of a lane
+//! it keeps (the held variant's RMSE is lower at every horizon on the validation and test
+//! splits), and followers answered that drift as a cut-in or were drawn through it.
 
 use serde::{Deserialize, Serialize};
 
@@ -30,11 +36,21 @@ pub fn extrapolate(agent: &Agent) -> [[f32; 2]; FUT_LEN] {
     std::array::from_fn(|k| [p[0] + v[0] * (k + 1) as f32, p[1] + v[1] * (k + 1) as f32])
 }
 
+/// The same, its lateral position held where it is now ([`Cv::holding_lane`]).
+pub fn extrapolate_in_lane(agent: &Agent) -> [[f32; 2]; FUT_LEN] {
+    let x = agent.position()[0];
+    extrapolate(agent).map(|[_, y]| [x, y])
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 /// CV's fitted Gaussian (`weights/cv.json`, written by `mfrbp fit-cv`).
 pub struct CvConfig {
     /// Per future step: [sigma_x, sigma_y, rho] (feet).
     pub sigma: Vec<[f32; 3]>,
+    /// The same for the variant that holds its lane ([`extrapolate_in_lane`]), fitted to its
+    /// own errors; empty (an older file): `sigma`.
+    #[serde(default)]
+    pub held_sigma: Vec<[f32; 3]>,
     /// What the figures were fitted on, for the record.
     #[serde(default)]
     pub fitted_on: String,
@@ -48,54 +64,71 @@ impl Default for CvConfig {
 }
 
 impl CvConfig {
-    /// Fit to CV's errors on the given agents (those with ground truth): per step, the RMS
-    /// error per axis and the correlation of the errors.
+    /// Fit to CV's errors on the given agents (those with ground truth), and to those of
+    /// the variant that holds its lane: per step, the RMS error per axis and the correlation
+    /// of the errors.
     pub fn fit<'a>(agents: impl IntoIterator<Item = &'a Agent>, fitted_on: impl Into<String>) -> Result<Self> {
-        let mut sums = [[0.0f64; 4]; FUT_LEN]; // sum ex^2, ey^2, ex*ey, count
+        let mut sums = [[[0.0f64; 4]; FUT_LEN]; 2]; // per variant: sum ex^2, ey^2, ex*ey, count
         for a in agents {
-            let pred = extrapolate(a);
-            for (k, truth) in a.fut.iter().enumerate() {
-                let (ex, ey) = ((truth[0] - pred[k][0]) as f64, (truth[1] - pred[k][1]) as f64);
-                let s = &mut sums[k];
-                s[0] += ex * ex;
-                s[1] += ey * ey;
-                s[2] += ex * ey;
-                s[3] += 1.0;
+            for (sums, pred) in sums.iter_mut().zip([extrapolate(a), extrapolate_in_lane(a)]) {
+                for (k, truth) in a.fut.iter().enumerate() {
+                    let (ex, ey) = ((truth[0] - pred[k][0]) as f64, (truth[1] - pred[k][1]) as f64);
+                    let s = &mut sums[k];
+                    s[0] += ex * ex;
+                    s[1] += ey * ey;
+                    s[2] += ex * ey;
+                    s[3] += 1.0;
+                }
             }
         }
-        if let Some(k) = sums.iter().position(|s| s[3] < 2.0) {
+        if let Some(k) = sums[0].iter().position(|s| s[3] < 2.0) {
             return Err(Error::invalid(format!("cannot fit CV: fewer than 2 samples reach future step {}", k + 1)));
         }
-        let sigma = sums
-            .iter()
-            .map(|s| {
-                let (sx, sy) = ((s[0] / s[3]).sqrt(), (s[1] / s[3]).sqrt());
-                let rho = (s[2] / s[3] / (sx * sy).max(1e-12)).clamp(-0.99, 0.99);
-                [sx.max(1e-3) as f32, sy.max(1e-3) as f32, rho as f32]
-            })
-            .collect();
-        Ok(CvConfig { sigma, fitted_on: fitted_on.into() })
+        let [sigma, held_sigma] = sums.map(|sums| {
+            sums.iter()
+                .map(|s| {
+                    let (sx, sy) = ((s[0] / s[3]).sqrt(), (s[1] / s[3]).sqrt());
+                    let rho = (s[2] / s[3] / (sx * sy).max(1e-12)).clamp(-0.99, 0.99);
+                    [sx.max(1e-3) as f32, sy.max(1e-3) as f32, rho as f32]
+                })
+                .collect()
+        });
+        Ok(CvConfig { sigma, held_sigma, fitted_on: fitted_on.into() })
     }
 }
 
-/// The default is the fit shipped in `weights/cv.json`.
+/// The default is the fit shipped in `weights/cv.json`, extrapolating both axes (the paper's CV).
 #[derive(Debug, Clone, Default)]
 pub struct Cv {
     cfg: CvConfig,
+    hold_lane: bool,
 }
 
 impl Cv {
-    /// CV with this Gaussian (which must have 25 steps).
+    /// CV with this Gaussian (which must have 25 steps, and so must `held_sigma` where given).
     pub fn new(cfg: CvConfig) -> Result<Self> {
-        if cfg.sigma.len() != FUT_LEN {
-            return Err(Error::invalid(format!("CV config has {} sigma steps; expected {FUT_LEN}", cfg.sigma.len())));
+        for (name, s) in [("sigma", &cfg.sigma), ("held_sigma", &cfg.held_sigma)] {
+            if s.len() != FUT_LEN && !(name == "held_sigma" && s.is_empty()) {
+                return Err(Error::invalid(format!("CV config has {} {name} steps; expected {FUT_LEN}", s.len())));
+            }
         }
-        Ok(Cv { cfg })
+        Ok(Cv { cfg, hold_lane: false })
+    }
+
+    /// The variant that holds its lateral position ([`extrapolate_in_lane`]), with the
+    /// Gaussian fitted to its own errors.
+    pub fn holding_lane(self) -> Self {
+        Cv { hold_lane: true, ..self }
     }
 
     /// The constant-velocity prediction of one agent.
     pub fn predict_agent(&self, agent: &Agent) -> Prediction {
-        let steps = extrapolate(agent).iter().zip(&self.cfg.sigma).map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] }).collect();
+        let (means, sigma) = match self.hold_lane {
+            true if !self.cfg.held_sigma.is_empty() => (extrapolate_in_lane(agent), &self.cfg.held_sigma),
+            true => (extrapolate_in_lane(agent), &self.cfg.sigma),
+            false => (extrapolate(agent), &self.cfg.sigma),
+        };
+        let steps = means.iter().zip(sigma).map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] }).collect();
         Prediction::of_steps(steps)
     }
 }

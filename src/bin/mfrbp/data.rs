@@ -160,9 +160,18 @@ pub fn fit_cv(args: &DataArgs, out: &Path) -> Result<()> {
     }
     let cfg = CvConfig::fit(&agents, format!("training split of {} ({} samples)", names.join(", "), agents.len()))?;
     println!("CV Gaussian fitted on {} training samples:", agents.len());
-    println!("{:>6} {:>10} {:>10} {:>6}", "t (s)", "sigma_x m", "sigma_y m", "rho");
-    for (k, s) in cfg.sigma.iter().enumerate().filter(|(k, _)| (k + 1) % 5 == 0) {
-        println!("{:>6.1} {:>10.3} {:>10.3} {:>6.2}", (k + 1) as f32 * DT_S, s[0] * M_PER_FT, s[1] * M_PER_FT, s[2]);
+    println!("{:>6} {:>10} {:>10} {:>6}   holding its lane: {:>10} {:>10} {:>6}", "t (s)", "sigma_x m", "sigma_y m", "rho", "sigma_x m", "sigma_y m", "rho");
+    for (k, (s, h)) in cfg.sigma.iter().zip(&cfg.held_sigma).enumerate().filter(|(k, _)| (k + 1) % 5 == 0) {
+        let t = (k + 1) as f32 * DT_S;
+        println!(
+            "{t:>6.1} {:>10.3} {:>10.3} {:>6.2}   {:>28.3} {:>10.3} {:>6.2}",
+            s[0] * M_PER_FT,
+            s[1] * M_PER_FT,
+            s[2],
+            h[0] * M_PER_FT,
+            h[1] * M_PER_FT,
+            h[2]
+        );
     }
     std::fs::write(out, serde_json::to_string_pretty(&cfg)? + "\n").with_context(|| format!("writing {}", out.display()))?;
     println!("wrote {}", out.display());

@@ -87,7 +87,8 @@ pub fn eval_reactions(args: &ReactionArgs) -> Result<()> {
         ..ReactionOptions::default()
     };
     let bar = count_bar(scenes.len().div_ceil(args.stride.max(1)) as u64, "reactions [{bar:30}] {pos}/{len} scenes eta {eta}");
-    let report = evaluate(&scenes, split, Policies { cv: &cv, csp: &csp, fccsp: &fccsp }, &opts, &|| bar.inc(1))?;
+    let held = cv.clone().holding_lane();
+    let report = evaluate(&scenes, split, Policies { cv: &cv, csp: &csp, fccsp: &fccsp }, &held, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
     println!(
         "Reactions to the ego's plan on the {} split ({} scenes, {}; {} egos), planning-aware MFRBP at {} m, weights {}",
