@@ -144,6 +144,12 @@ pub struct ReactionConfig {
     /// configuration): its constant-velocity path, drift across lanes included; that path
     /// held in the lane it is in now; or nothing.
     pub periphery: PeripheryRead,
+    /// Side touches: where a path's footprint would meet a vehicle's in the next lane by at
+    /// most this much across the road (m), as one passes the other near the lane line, it is
+    /// held that much (and 1 cm) to its own side at that step: drivers keep clear of a car
+    /// alongside. Deeper overlaps are cut-ins, answered along the road. 0 (the default): off;
+    /// measured at 0.3 and not kept (the model card).
+    pub side_touch_m: f32,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -228,6 +234,7 @@ impl Default for ReactionConfig {
             leaders_depth: 2,
             leaders_level: LeadersLevel::Fresh,
             periphery: PeripheryRead::Path,
+            side_touch_m: 0.0,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -237,7 +244,7 @@ impl Default for ReactionConfig {
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 15] = [
+        let checks: [(&str, f32, f32, f32); 16] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -251,6 +258,7 @@ impl ReactionConfig {
             ("answerLeadS", self.answer_lead_s, 0.0, 5.0),
             ("brakeCueMps2", self.brake_cue_mps2, 0.0, 15.0),
             ("answerCueMps2", self.answer_cue_mps2, 0.0, 15.0),
+            ("sideTouchM", self.side_touch_m, 0.0, 1.0),
             ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
             ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
         ];
@@ -767,6 +775,25 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     Answer { y, reaction, read }
 }
 
+/// `steps` (a path's 25 means, along `path`'s steps 1..=25) held clear of side touches with
+/// `others` ([`ReactionConfig::side_touch_m`]): at each step where the footprint of `size`
+/// would meet one of theirs by at most `touch` feet across the road, moved that much (and a
+/// hundredth of a foot) away from it. The vehicle touched first, if any.
+fn clear_side_touches(steps: &mut [Gaussian], size: (f32, f32), others: &[&Other], touch: f32) -> Option<(u32, usize)> {
+    let mut first = None;
+    for (k, g) in steps.iter_mut().enumerate() {
+        for o in others {
+            let q = o.path[k + 1];
+            let depth = (size.1 + o.size.1) / 2.0 - (g.mean[0] - q[0]).abs();
+            if depth > 0.0 && depth <= touch && g.mean[0] != q[0] && footprints_overlap(g.mean, size, q, o.size) {
+                g.mean[0] += (depth + 0.01).copysign(g.mean[0] - q[0]);
+                first = first.or(Some((o.id, k)));
+            }
+        }
+    }
+    first
+}
+
 /// Every agent's prediction among `others` as a vehicle a follower may answer (None without
 /// a full one): built once per batch, since a batch's followers share most of their leaders.
 fn as_others(config: &ReactionConfig, scene: &Scene, others: &[Option<&Prediction>]) -> Vec<Option<Other>> {
@@ -838,6 +865,15 @@ impl Reactive<'_> {
         pred.reaction = apply(&mut pred.steps, &paths[0]);
         for (m, own) in pred.modes.iter_mut().zip(&paths[1..]) {
             apply(&mut m.steps, own);
+        }
+        if self.config.side_touch_m > 0.0 {
+            let (touch, others) = (self.config.side_touch_m / M_PER_FT, leaders.iter().map(|o| o.as_ref()).collect::<Vec<_>>());
+            // A lateral hold of under `touch` is no answer: the path stays the learned one for
+            // the levels above (`LeadersLevel::Fresh`), and says so.
+            clear_side_touches(&mut pred.steps, size, &others, touch);
+            for m in &mut pred.modes {
+                clear_side_touches(&mut m.steps, size, &others, touch);
+            }
         }
     }
 }
@@ -925,6 +961,25 @@ mod tests {
             others.iter().for_each(|o| pool[o.index] = Some(o.clone()));
             Batch::new(pool)
         }
+    }
+
+    #[test]
+    fn a_side_touch_is_held_clear_and_a_cut_in_is_not() {
+        let v = 20.0 / M_PER_FT;
+        // A car in the next lane, its centre 5.9 ft across (widths 6: a touch of 0.1 ft), passed.
+        let beside = other(1, (0..=FUT_LEN).map(|k| [11.9, 10.0 + v * 0.5 * DT_S * k as f32]).collect());
+        let mut steps: Vec<Gaussian> = straight(0.0, v)[1..].iter().map(|&mean| Gaussian { mean, sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 }).collect();
+        let touched = clear_side_touches(&mut steps, CAR, &[&beside], 0.3 / M_PER_FT);
+        assert_eq!(touched.map(|(id, _)| id), Some(1));
+        for (k, g) in steps.iter().enumerate() {
+            assert!(!footprints_overlap(g.mean, CAR, beside.path[k + 1], CAR), "step {k}: still touching");
+            assert!(g.mean[0] <= 6.0 && g.mean[0] > 5.8, "step {k}: held to its own side by the touch only: {:?}", g.mean);
+        }
+        // One 2 ft into the lane is a cut-in, left to the longitudinal answer.
+        let cutting = other(2, (0..=FUT_LEN).map(|k| [10.0, 10.0 + v * 0.5 * DT_S * k as f32]).collect());
+        let mut kept: Vec<Gaussian> = straight(0.0, v)[1..].iter().map(|&mean| Gaussian { mean, sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 }).collect();
+        assert_eq!(clear_side_touches(&mut kept, CAR, &[&cutting], 0.3 / M_PER_FT), None);
+        assert!(kept.iter().all(|g| g.mean[0] == 6.0));
     }
 
     #[test]
