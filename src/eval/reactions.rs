@@ -113,6 +113,7 @@ impl Default for ReactionOptions {
                 multi_anticipation: MultiAnticipation::Off,
                 leaders_answer: LeadersAnswer::Off,
                 leaders_level: LeadersLevel::Below,
+                side_touch_m: 0.0,
                 ..ReactionConfig::default()
             },
             desired_mps: 120.0 / 3.6,

@@ -144,11 +144,11 @@ pub struct ReactionConfig {
     /// configuration): its constant-velocity path, drift across lanes included; that path
     /// held in the lane it is in now; or nothing.
     pub periphery: PeripheryRead,
-    /// Side touches: where a path's footprint would meet a vehicle's in the next lane by at
-    /// most this much across the road (m), as one passes the other near the lane line, it is
-    /// held that much (and 1 cm) to its own side at that step: drivers keep clear of a car
-    /// alongside. Deeper overlaps are cut-ins, answered along the road. 0 (the default): off;
-    /// measured at 0.3 and not kept (the model card).
+    /// Side touches: a vehicle whose footprint reaches no deeper than this (m) across the
+    /// road into a path's corridor is not in it (no leader: a car passing near the lane line
+    /// is not braked for), and where the two footprints would meet, the path is held that much
+    /// (and 10 cm) to its own side at that step: drivers keep clear of a car alongside. Deeper
+    /// overlaps are cut-ins, answered along the road. 0: off.
     pub side_touch_m: f32,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
@@ -234,7 +234,7 @@ impl Default for ReactionConfig {
             leaders_depth: 2,
             leaders_level: LeadersLevel::Fresh,
             periphery: PeripheryRead::Path,
-            side_touch_m: 0.0,
+            side_touch_m: 0.5,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -623,10 +623,13 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     let ahead = (config.anticipation_s / DT_S).round() as usize;
     let learned_speed = |k: usize| if k == 0 { speed0 } else { speed_at(path, k) };
     // Per other, the steps (bit m: step m; paths have 26) it is in the follower's corridor,
-    // computed once: the steps below ask at every one.
+    // computed once: the steps below ask at every one. A side touch (no deeper across the
+    // road than `side_touch_m`) is not in it: that is held clear sideways (`clear_side_touches`).
     debug_assert!(n <= 64);
-    let in_corridor: Vec<u64> =
-        others.iter().map(|o| (0..n).filter(|&m| side_by_side(o.path[m], o.size.1, path[m], own_size.1)).fold(0, |mask, m| mask | 1 << m)).collect();
+    let touch = config.side_touch_m / M_PER_FT;
+    let in_corridor: Vec<u64> = (others.iter())
+        .map(|o| (0..n).filter(|&m| (o.size.1 + own_size.1) / 2.0 - (o.path[m][0] - path[m][0]).abs() > touch).fold(0, |mask, m| mask | 1 << m))
+        .collect();
     // Whether `others[j]` shows brake lights at step k: slowing harder than the cue over 1 s.
     let cue = config.brake_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
     let answer_cue = config.answer_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
@@ -775,10 +778,15 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     Answer { y, reaction, read }
 }
 
+/// What a path held clear of a side touch keeps between the two (feet, about 10 cm): each
+/// vehicle holds clear of the other as it reads it, which can differ from the path drawn
+/// for it by a few centimetres.
+const SIDE_CLEARANCE_FT: f32 = 0.3;
+
 /// `steps` (a path's 25 means, along `path`'s steps 1..=25) held clear of side touches with
 /// `others` ([`ReactionConfig::side_touch_m`]): at each step where the footprint of `size`
-/// would meet one of theirs by at most `touch` feet across the road, moved that much (and a
-/// hundredth of a foot) away from it. The vehicle touched first, if any.
+/// would meet one of theirs by at most `touch` feet across the road, moved that much (and
+/// [`SIDE_CLEARANCE_FT`]) away from it. The vehicle touched first, if any.
 fn clear_side_touches(steps: &mut [Gaussian], size: (f32, f32), others: &[&Other], touch: f32) -> Option<(u32, usize)> {
     let mut first = None;
     for (k, g) in steps.iter_mut().enumerate() {
@@ -786,7 +794,7 @@ fn clear_side_touches(steps: &mut [Gaussian], size: (f32, f32), others: &[&Other
             let q = o.path[k + 1];
             let depth = (size.1 + o.size.1) / 2.0 - (g.mean[0] - q[0]).abs();
             if depth > 0.0 && depth <= touch && g.mean[0] != q[0] && footprints_overlap(g.mean, size, q, o.size) {
-                g.mean[0] += (depth + 0.01).copysign(g.mean[0] - q[0]);
+                g.mean[0] += (depth + SIDE_CLEARANCE_FT).copysign(g.mean[0] - q[0]);
                 first = first.or(Some((o.id, k)));
             }
         }
@@ -964,7 +972,7 @@ mod tests {
     }
 
     #[test]
-    fn a_side_touch_is_held_clear_and_a_cut_in_is_not() {
+    fn a_side_touch_is_held_clear_sideways_and_a_cut_in_answered_along_the_road() {
         let v = 20.0 / M_PER_FT;
         // A car in the next lane, its centre 5.9 ft across (widths 6: a touch of 0.1 ft), passed.
         let beside = other(1, (0..=FUT_LEN).map(|k| [11.9, 10.0 + v * 0.5 * DT_S * k as f32]).collect());
@@ -973,13 +981,22 @@ mod tests {
         assert_eq!(touched.map(|(id, _)| id), Some(1));
         for (k, g) in steps.iter().enumerate() {
             assert!(!footprints_overlap(g.mean, CAR, beside.path[k + 1], CAR), "step {k}: still touching");
-            assert!(g.mean[0] <= 6.0 && g.mean[0] > 5.8, "step {k}: held to its own side by the touch only: {:?}", g.mean);
+            assert!(g.mean[0] <= 6.0 && g.mean[0] > 5.5, "step {k}: held to its own side by the touch and the clearance only: {:?}", g.mean);
         }
+        // Along the road it is no leader: a car passing in the next lane whose side touches
+        // the corridor is not braked for (IDM's gap to it is negative: emergency braking).
+        let passing = other(3, (0..=FUT_LEN).map(|k| [11.9, 10.0 + v * 1.5 * DT_S * k as f32]).collect());
+        let (touching, off) = (ReactionConfig::default(), ReactionConfig { side_touch_m: 0.0, ..Default::default() });
+        let braked = drive(&off, CAR, &straight(0.0, v), v, Free::Learned, std::slice::from_ref(&passing)).reaction;
+        assert!(braked.is_some_and(|r| r.max_decel_mps2 > 7.0), "off: {braked:?}");
+        assert!(drive(&touching, CAR, &straight(0.0, v), v, Free::Learned, std::slice::from_ref(&passing)).reaction.is_none());
         // One 2 ft into the lane is a cut-in, left to the longitudinal answer.
         let cutting = other(2, (0..=FUT_LEN).map(|k| [10.0, 10.0 + v * 0.5 * DT_S * k as f32]).collect());
         let mut kept: Vec<Gaussian> = straight(0.0, v)[1..].iter().map(|&mean| Gaussian { mean, sigma_x: 1.0, sigma_y: 1.0, rho: 0.0 }).collect();
         assert_eq!(clear_side_touches(&mut kept, CAR, &[&cutting], 0.3 / M_PER_FT), None);
         assert!(kept.iter().all(|g| g.mean[0] == 6.0));
+        let cutting_in = other(4, (0..=FUT_LEN).map(|k| [10.0, 10.0 + v * 1.5 * DT_S * k as f32]).collect());
+        assert!(drive(&touching, CAR, &straight(0.0, v), v, Free::Learned, &[cutting_in]).reaction.is_some(), "a cut-in is answered");
     }
 
     #[test]
