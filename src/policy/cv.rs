@@ -124,8 +124,7 @@ impl Cv {
     /// The constant-velocity prediction of one agent.
     pub fn predict_agent(&self, agent: &Agent) -> Prediction {
         let (means, sigma) = match self.hold_lane {
-            true if !self.cfg.held_sigma.is_empty() => (extrapolate_in_lane(agent), &self.cfg.held_sigma),
-            true => (extrapolate_in_lane(agent), &self.cfg.sigma),
+            true => (extrapolate_in_lane(agent), if self.cfg.held_sigma.is_empty() { &self.cfg.sigma } else { &self.cfg.held_sigma }),
             false => (extrapolate(agent), &self.cfg.sigma),
         };
         let steps = means.iter().zip(sigma).map(|(&mean, s)| Gaussian { mean, sigma_x: s[0], sigma_y: s[1], rho: s[2] }).collect();

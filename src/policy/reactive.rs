@@ -53,7 +53,13 @@ pub fn footprints_overlap(a: [f32; 2], size_a: (f32, f32), b: [f32; 2], size_b: 
 /// Whether vehicles at `a` and `b` (widths `wa`, `wb`, feet) overlap across the road: one
 /// is in the other's corridor.
 fn side_by_side(a: [f32; 2], wa: f32, b: [f32; 2], wb: f32) -> bool {
-    (a[0] - b[0]).abs() < (wa + wb) / 2.0
+    lateral_depth(a, wa, b, wb) > 0.0
+}
+
+/// How far (feet) vehicles at `a` and `b` (widths `wa`, `wb`) reach into each other across
+/// the road: positive where one is in the other's corridor.
+fn lateral_depth(a: [f32; 2], wa: f32, b: [f32; 2], wb: f32) -> f32 {
+    (wa + wb) / 2.0 - (a[0] - b[0]).abs()
 }
 
 /// Every pair (a < b) of `paths` (per agent of `scene`, 25 points) whose footprints meet, with
@@ -627,9 +633,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     // road than `side_touch_m`) is not in it: that is held clear sideways (`clear_side_touches`).
     debug_assert!(n <= 64);
     let touch = config.side_touch_m / M_PER_FT;
-    let in_corridor: Vec<u64> = (others.iter())
-        .map(|o| (0..n).filter(|&m| (o.size.1 + own_size.1) / 2.0 - (o.path[m][0] - path[m][0]).abs() > touch).fold(0, |mask, m| mask | 1 << m))
-        .collect();
+    let in_corridor: Vec<u64> =
+        (others.iter()).map(|o| (0..n).filter(|&m| lateral_depth(o.path[m], o.size.1, path[m], own_size.1) > touch).fold(0, |mask, m| mask | 1 << m)).collect();
     // Whether `others[j]` shows brake lights at step k: slowing harder than the cue over 1 s.
     let cue = config.brake_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
     let answer_cue = config.answer_cue_mps2 * BRAKE_WINDOW as f32 * DT_S;
@@ -792,7 +797,7 @@ fn clear_side_touches(steps: &mut [Gaussian], size: (f32, f32), others: &[&Other
     for (k, g) in steps.iter_mut().enumerate() {
         for o in others {
             let q = o.path[k + 1];
-            let depth = (size.1 + o.size.1) / 2.0 - (g.mean[0] - q[0]).abs();
+            let depth = lateral_depth(g.mean, size.1, q, o.size.1);
             if depth > 0.0 && depth <= touch && g.mean[0] != q[0] && footprints_overlap(g.mean, size, q, o.size) {
                 g.mean[0] += (depth + SIDE_CLEARANCE_FT).copysign(g.mean[0] - q[0]);
                 first = first.or(Some((o.id, k)));
@@ -876,8 +881,8 @@ impl Reactive<'_> {
         }
         if self.config.side_touch_m > 0.0 {
             let (touch, others) = (self.config.side_touch_m / M_PER_FT, leaders.iter().map(|o| o.as_ref()).collect::<Vec<_>>());
-            // A lateral hold of under `touch` is no answer: the path stays the learned one for
-            // the levels above (`LeadersLevel::Fresh`), and says so.
+            // A lateral hold of under `touch` is no answer (no `reaction`): for the levels above
+            // the path stays the learned one (`LeadersLevel::Fresh`).
             clear_side_touches(&mut pred.steps, size, &others, touch);
             for m in &mut pred.modes {
                 clear_side_touches(&mut m.steps, size, &others, touch);
