@@ -152,6 +152,11 @@ pub struct Policies<'p> {
     pub csp: &'p dyn Policy,
     /// Levels above 0 (conditioned on the others' predictions: FC-CSP).
     pub fccsp: &'p dyn Policy,
+    /// Levels above 0 at the periphery: None, the paper's periphery (level 0 only, CV); Some,
+    /// a low-fidelity policy that answers the others (CV with the reactive step), at every
+    /// level as the agents in range, so that a braking follower's own follower answers it
+    /// where it is beyond the full-fidelity region.
+    pub periphery: Option<&'p dyn Policy>,
 }
 
 /// Levels beyond this are rejected (each level is one more forward of every agent).
@@ -260,7 +265,10 @@ fn rbp_assignment(level: usize, policies: Policies) -> Assignment {
 fn role_assignment<'p>(role: EgoRole, max_level: usize, policies: Policies<'p>, plan: &'p Plan) -> Assignment<'p> {
     match role {
         EgoRole::Plan => Assignment { level: 0, policies: vec![plan] },
-        EgoRole::Periphery => Assignment { level: 0, policies: vec![policies.cv] },
+        EgoRole::Periphery => match policies.periphery {
+            None => Assignment { level: 0, policies: vec![policies.cv] },
+            Some(above) => Assignment { level: max_level, policies: std::iter::once(policies.cv).chain(std::iter::repeat_n(above, max_level)).collect() },
+        },
         EgoRole::Full => rbp_assignment(max_level, policies),
     }
 }
@@ -296,7 +304,7 @@ impl ScenePrediction {
 pub enum EgoRole {
     /// The ego of planning-aware MFRBP: its plan is its level-0 and only prediction.
     Plan,
-    /// At the periphery of the sensor range: level 0, CV.
+    /// At the periphery of the sensor range: CV at level 0 (and, with [`Policies::periphery`], a low-fidelity reactive policy above).
     Periphery,
     /// Everyone else: the full level-k assignment.
     Full,

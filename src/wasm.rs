@@ -66,7 +66,7 @@ export interface PredictOptions {
   allLevels?: boolean;
   /** The networks' raw sigma, without the calibration the weights carry (default false: calibrated). */
   uncalibrated?: boolean;
-  /** Levels above 0 answer the vehicles ahead as drivers do (IDM, bounded braking) and the periphery's CV holds its lane; false: FC-CSP as learned, the paper's CV. Default true. */
+  /** Levels above 0 answer the vehicles ahead as drivers do (IDM, bounded braking); the periphery's CV holds its lane and answers too; false: FC-CSP as learned, the paper's CV at level 0. Default true. */
   reactive?: boolean;
 }
 /** Where the reactive step changed a prediction: whom it answered, from when, how hard. */
@@ -99,8 +99,9 @@ export interface AgentPrediction {
   id: number;
   level: number;
   policy: "CV" | "CSP" | "FC-CSP" | "plan";
-  /** The scheduler's rule: "full" (level k), "periphery" (level 0, CV, at the edge of the
-   * ego's sensor range) or "plan" (the planning ego). Agents beyond the range are not returned. */
+  /** The scheduler's rule: "full" (level k), "periphery" (CV at the edge of the ego's sensor
+   * range: level 0, and with the reactive step answering at every level above) or "plan"
+   * (the planning ego). Agents beyond the range are not returned. */
   role: "full" | "periphery" | "plan";
   /** 25 points at 5 Hz from t + 0.2 s, metres. */
   mean: Point[];

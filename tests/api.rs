@@ -141,6 +141,42 @@ fn the_periphery_holds_its_lane_with_the_reactive_step_and_drifts_as_the_papers_
 }
 
 #[test]
+fn the_periphery_answers_a_braking_queue_with_the_reactive_step_and_is_the_papers_level_0_without() {
+    let p = Predictor::embedded().unwrap();
+    // One lane at 20 m/s: the ego (1) at 0, its follower (2) 15 m behind, and a car (3) 35 m
+    // behind, beyond the full-fidelity region of a 60 m range (its grid reaches past it).
+    let mut agents: Vec<AgentInput> = [(1, 0.0), (2, -15.0), (3, -35.0)]
+        .into_iter()
+        .map(|(id, y0)| {
+            let mut a = agent(id, 5.49, 5);
+            a.history.iter_mut().for_each(|q| q[1] += y0);
+            a.lane = Some(2);
+            a
+        })
+        .collect();
+    agents.iter_mut().for_each(|a| a.width = Some(1.8));
+    let lanes = (0..3).map(|l| LaneInput { id: l + 1, left: 3.66 * l as f32, center: 1.83 + 3.66 * l as f32, right: 3.66 * (l + 1) as f32 }).collect();
+    let scene = SceneInput { agents, frame: 0, lanes: Some(lanes) };
+    let brake = r#"{"kind":"brake","accelMps2":8}"#;
+    let of = |out: &[AgentOutput], id: u32| out.iter().find(|a| a.id == id).unwrap().clone();
+    let answered = p.predict(&scene, &planning(1, brake, "")).unwrap();
+    let (follower, last) = (of(&answered, 2), of(&answered, 3));
+    assert_eq!((follower.role, last.role), (EgoRole::Full, EgoRole::Periphery));
+    assert_eq!((last.level, last.policy.as_str()), (1, "CV"));
+    assert!(follower.reaction.is_some() && follower.overlaps.is_empty(), "{:?} {:?}", follower.reaction, follower.overlaps);
+    let r = last.reaction.as_ref().expect("the periphery's car answers the braking queue");
+    assert!(r.shift_m > 10.0 && r.max_decel_mps2 <= 9.0 + 1e-3, "{r:?}");
+    assert!(last.overlaps.is_empty(), "the periphery stays behind its leader: {:?}", last.overlaps);
+    // Bumper to bumper at every step: its front behind the follower's rear (4.5 m long).
+    assert!(last.mean.iter().zip(&follower.mean).all(|(b, f)| b[1] < f[1] - 4.5), "{:?} {:?}", last.mean[24], follower.mean[24]);
+    // The paper's periphery (no reactive step): level 0, CV, through the braking queue.
+    let paper = p.predict(&scene, &planning(1, brake, r#","reactive":false"#)).unwrap();
+    let last = of(&paper, 3);
+    assert_eq!((last.level, last.reaction.is_none()), (0, true));
+    assert!((last.mean[24][1] - (-35.0 + 100.0)).abs() < 0.5, "CV at 20 m/s: {:?}", last.mean[24]);
+}
+
+#[test]
 fn options_refuse_an_unknown_configuration_by_name() {
     let e = serde_json::from_str::<Options>(r#"{"configuration":"l2-rbp"}"#).unwrap_err().to_string();
     assert!(e.contains("unknown configuration \"l2-rbp\"") && e.contains("\"planning\""), "{e}");
@@ -354,13 +390,15 @@ fn a_plan_update_equals_a_full_prediction_and_recomputes_the_egos_neighbours() {
                 .iter()
                 .filter(|a| a.id != 10 && (in_grid(a) || (reactive && answers(a))))
                 .map(|a| a.id)
-                .filter(|id| full.iter().any(|o| o.id == *id && o.role == EgoRole::Full))
+                // With the reactive step the periphery answers too (CV with the step, the same reads).
+                .filter(|id| full.iter().any(|o| o.id == *id && (o.role == EgoRole::Full || (reactive && o.role == EgoRole::Periphery))))
                 .collect();
             near.sort_unstable();
             let mut got = update.recomputed[1].clone();
             got.sort_unstable();
             assert_eq!(got, near, "max level {max_level}, reactive {reactive}");
-            assert!(update.recomputed[1].len() < full.len() - 1, "not everyone");
+            // (With the reactive step this 72 m scene is all within reach of the ego's leaders.)
+            assert!(reactive || update.recomputed[1].len() < full.len() - 1, "not everyone");
         }
         // A bad plan leaves the session as it was.
         let kept = serde_json::to_value(session.predictions()).unwrap();
@@ -386,7 +424,8 @@ fn every_level_can_be_returned_with_its_shift_from_the_level_below() {
         match a.role {
             EgoRole::Full => assert_eq!(policies, ["CSP", "FC-CSP", "FC-CSP", "FC-CSP"]),
             EgoRole::Plan => assert_eq!(policies, ["plan"]),
-            EgoRole::Periphery => assert_eq!(policies, ["CV"]),
+            // CV, and CV with the reactive step above (it keeps its name; `reaction` says where it answered).
+            EgoRole::Periphery => assert_eq!(policies, ["CV", "CV", "CV", "CV"]),
         }
         assert_eq!(levels[0].shift_m, None);
         for w in levels.windows(2) {

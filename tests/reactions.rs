@@ -37,7 +37,10 @@ fn followers_stay_behind_a_braking_ego_the_queue_answers_at_level_1_and_without_
     let m = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
     let cv = Cv::default();
     let reactive = Reactive::new(&m.fccsp, ReactionConfig::default()).unwrap();
-    let (learned, answered) = (Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp }, Policies { cv: &cv, csp: &m.csp, fccsp: &reactive as &dyn Policy });
+    let (learned, answered) = (
+        Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp, periphery: None },
+        Policies { cv: &cv, csp: &m.csp, fccsp: &reactive as &dyn Policy, periphery: None },
+    );
     let plan = brake(&scene, 6.0);
     let run = |plan: &[[f32; 2]], p: Policies| {
         Configuration::Planning { ego: 1, range_ft: 200.0 / M_PER_FT, max_level: 3, plan: plan.to_vec() }.predict(&scene, p).unwrap()
@@ -75,7 +78,7 @@ fn followers_stay_behind_a_braking_ego_the_queue_answers_at_level_1_and_without_
     // (it answers the first's level-1 answer), level 3 the third further than level 2.
     let single = ReactionConfig { multi_anticipation: MultiAnticipation::Off, leaders_answer: LeadersAnswer::Off, ..ReactionConfig::default() };
     let reactive_single = Reactive::new(&m.fccsp, single).unwrap();
-    let answered_single = Policies { cv: &cv, csp: &m.csp, fccsp: &reactive_single as &dyn Policy };
+    let answered_single = Policies { cv: &cv, csp: &m.csp, fccsp: &reactive_single as &dyn Policy, periphery: None };
     let (out_s, recorded_s) = (run(&plan, answered_single), run(&scene.agents[0].fut, answered_single));
     let response_s = |a: usize, k: usize| {
         (recorded_s.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1] - out_s.agents[a].predictions[k].steps[FUT_LEN - 1].mean[1]) * M_PER_FT
@@ -101,7 +104,8 @@ fn the_benchmark_on_the_queue_counts_the_learned_collisions_and_none_of_the_reac
     let m = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
     let cv = Cv::default();
     let opts = ReactionOptions { stride: 1, bootstrap: 50, ..ReactionOptions::default() };
-    let report = evaluate(&[scene], None, Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp }, &cv.clone().holding_lane(), &opts, &|| {}).unwrap();
+    let report =
+        evaluate(&[scene], None, Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp, periphery: None }, &cv.clone().holding_lane(), &opts, &|| {}).unwrap();
     assert_eq!(report.egos, 1, "only the ego has a recorded future");
     let cell = |iv: &str, column: &str| report.cells[iv]["0-27 m"].iter().find(|c| c.column == column).unwrap().clone();
     for iv in ["brake 3 m/s^2", "brake 6 m/s^2"] {

@@ -130,11 +130,11 @@ fn paper_policies() -> (Recorder, Recorder, Recorder) {
 fn rbp_is_csp_then_fccsp_for_everyone() {
     let scene = traffic(15);
     let (cv, csp, fc) = paper_policies();
-    let out = Configuration::Rbp { max_level: 1 }.predict(&scene, Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    let out = Configuration::Rbp { max_level: 1 }.predict(&scene, Policies { cv: &cv, csp: &csp, fccsp: &fc, periphery: None }).unwrap();
     assert_eq!(out.agents.len(), 15);
     assert!(out.agents.iter().all(|a| a.level == 1 && a.policies == ["CSP", "FC-CSP"]));
     assert!(cv.calls.borrow().is_empty());
-    let out = Configuration::Rbp { max_level: 2 }.predict(&scene, Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    let out = Configuration::Rbp { max_level: 2 }.predict(&scene, Policies { cv: &cv, csp: &csp, fccsp: &fc, periphery: None }).unwrap();
     assert!(out.agents.iter().all(|a| a.policies == ["CSP", "FC-CSP", "FC-CSP"]));
 }
 
@@ -159,7 +159,7 @@ fn peripheral_agents_are_those_whose_grid_reaches_beyond_the_range() {
 fn mfrbp_keeps_agents_in_range_and_gives_the_periphery_cv() {
     let (cv, csp, fc) = paper_policies();
     let cfg = Configuration::Mfrbp { ego: 1, range_ft: 200.0, max_level: 1 };
-    let out = cfg.predict(&ego_scene(), Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    let out = cfg.predict(&ego_scene(), Policies { cv: &cv, csp: &csp, fccsp: &fc, periphery: None }).unwrap();
     let ids: Vec<u32> = out.scene.agents.iter().map(|a| a.id).collect();
     assert_eq!(ids, [1, 2, 3, 4], "agent 5 is 250 ft away, beyond the 200 ft range");
     let assigned: Vec<(u32, usize, &str)> = out.agents.iter().map(|a| (a.id, a.level, a.policy())).collect();
@@ -171,11 +171,28 @@ fn mfrbp_keeps_agents_in_range_and_gives_the_periphery_cv() {
 }
 
 #[test]
+fn a_periphery_policy_above_level_0_gives_the_periphery_every_level_and_reads_the_level_below() {
+    let (cv, csp, fc) = paper_policies();
+    let above = Recorder::new("CV answering", 2.0);
+    let cfg = Configuration::Mfrbp { ego: 1, range_ft: 200.0, max_level: 2 };
+    let out = cfg.predict(&ego_scene(), Policies { cv: &cv, csp: &csp, fccsp: &fc, periphery: Some(&above) }).unwrap();
+    let assigned: Vec<(u32, usize, Vec<String>)> = out.agents.iter().map(|a| (a.id, a.level, a.policies.clone())).collect();
+    let (full, edge) = (vec!["CSP".to_string(), "FC-CSP".into(), "FC-CSP".into()], vec!["CV".to_string(), "CV answering".into(), "CV answering".into()]);
+    assert_eq!(assigned, [(1, 2, full.clone()), (2, 2, full.clone()), (3, 2, full), (4, 2, edge)]);
+    // The periphery's agent 4 at level k read the others' level k-1: CSP's (tag 0), then FC-CSP's (1).
+    let calls = above.calls.borrow();
+    assert_eq!(calls.len(), 2);
+    assert_eq!((calls[0].0.clone(), calls[0].1[0], calls[1].1[0]), (vec![4], Some((1.0, 0.0)), Some((1.0, 1.0))));
+    // And the agents in range read its level k-1: CV's at level 1, its answer at level 2.
+    assert_eq!((fc.calls.borrow()[0].1[3], fc.calls.borrow()[1].1[3]), (Some((4.0, 0.0)), Some((4.0, 2.0))));
+}
+
+#[test]
 fn planning_gives_the_ego_its_plan_at_level_0() {
     let (cv, csp, fc) = paper_policies();
     let plan: Vec<[f32; 2]> = (1..=10).map(|k| [18.0, 1000.0 + 9.0 * k as f32]).collect();
     let cfg = Configuration::Planning { ego: 1, range_ft: 200.0, max_level: 1, plan: plan.clone() };
-    let out = cfg.predict(&ego_scene(), Policies { cv: &cv, csp: &csp, fccsp: &fc }).unwrap();
+    let out = cfg.predict(&ego_scene(), Policies { cv: &cv, csp: &csp, fccsp: &fc, periphery: None }).unwrap();
     let ego = &out.agents[0];
     assert_eq!((ego.level, ego.policy()), (0, "plan"));
     let means: Vec<[f32; 2]> = ego.prediction().means().collect();
@@ -191,7 +208,7 @@ fn planning_gives_the_ego_its_plan_at_level_0() {
 #[test]
 fn bad_egos_and_ranges_are_clear_errors() {
     let (cv, csp, fc) = paper_policies();
-    let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+    let p = Policies { cv: &cv, csp: &csp, fccsp: &fc, periphery: None };
     let err = |cfg: Configuration| cfg.predict(&ego_scene(), p).unwrap_err().to_string();
     assert!(err(Configuration::Mfrbp { ego: 99, range_ft: 200.0, max_level: 1 }).contains("ego 99 is not in the scene"));
     for r in [-5.0, 0.0, f32::NAN, f32::INFINITY, 20_000.0] {
@@ -251,7 +268,7 @@ fn reached(scene: &Scene, roles: &[EgoRole], ego: usize, max_level: usize) -> Ve
 fn a_new_plan_recomputes_the_k_hop_neighbourhood_and_equals_a_full_run() {
     let scene = traffic(40);
     let (cv, csp) = (Recorder::new("CV", 0.0), Cv::default());
-    let p = Policies { cv: &cv, csp: &csp, fccsp: &Social };
+    let p = Policies { cv: &cv, csp: &csp, fccsp: &Social, periphery: None };
     let ego = scene.agents[17].id;
     let plan = |s: f32| -> Vec<[f32; 2]> {
         (1..=FUT_LEN).map(|k| [scene.agents[17].position()[0] + s * k as f32, scene.agents[17].position()[1] + 9.0 * k as f32]).collect()
@@ -280,7 +297,7 @@ fn a_new_plan_recomputes_the_k_hop_neighbourhood_and_equals_a_full_run() {
 fn replanning_refuses_bad_plans_and_keeps_its_predictions() {
     let scene = traffic(20);
     let (cv, csp) = (Cv::default(), Cv::default());
-    let p = Policies { cv: &cv, csp: &csp, fccsp: &Social };
+    let p = Policies { cv: &cv, csp: &csp, fccsp: &Social, periphery: None };
     let ego = scene.agents[7].id;
     let plan: Vec<[f32; 2]> = (1..=FUT_LEN).map(|k| [30.0, scene.agents[7].position()[1] + 9.0 * k as f32]).collect();
     let mut session = Configuration::Planning { ego, range_ft: 300.0, max_level: 2, plan: plan.clone() }.predict(&scene, p).unwrap();
@@ -314,7 +331,7 @@ fn on_real_scenes_a_plan_update_equals_a_full_prediction_at_levels_1_to_3() {
     let Some(data) = dense_ngsim() else { return };
     let models = Models::of(&WeightSet::embedded(Experiment::Planning).unwrap()).unwrap();
     let cv = Cv::default();
-    let full_policies = Policies { cv: &cv, csp: &models.csp, fccsp: &models.fccsp };
+    let full_policies = Policies { cv: &cv, csp: &models.csp, fccsp: &models.fccsp, periphery: None };
     let mut rng = mfrbp::rng::Rng::new(13);
     // Busy scenes spread over the recording.
     let mut order: Vec<usize> = (0..data.scenes.len()).collect();
@@ -342,7 +359,7 @@ fn on_real_scenes_a_plan_update_equals_a_full_prediction_at_levels_1_to_3() {
             let cfg = |plan: Vec<[f32; 2]>| Configuration::Planning { ego, range_ft: 60.0 / mfrbp::units::M_PER_FT, max_level, plan };
             let memo = std::cell::RefCell::new(Encodings::default());
             let fc = Memoised { net: &models.fccsp, memo: &memo };
-            let session_policies = Policies { cv: &cv, csp: &models.csp, fccsp: &fc };
+            let session_policies = Policies { cv: &cv, csp: &models.csp, fccsp: &fc, periphery: None };
             let mut session = cfg(random_plan()).predict(&scene, session_policies).unwrap();
             for _ in 0..3 {
                 let plan = random_plan();

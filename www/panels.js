@@ -23,7 +23,7 @@ const LON_NAMES = ['normal', 'braking'];
 /** What the library's role of an agent means (AgentPrediction.role). */
 const ROLE_TEXT = {
   full: 'full: the level-k assignment',
-  periphery: "periphery: its neighbour grid reaches beyond the ego's sensor range, so level 0 and CV",
+  periphery: "periphery: its neighbour grid reaches beyond the ego's sensor range, so CV (above level 0 answering the vehicles ahead, with the reactive step)",
   plan: "plan: the planning ego, whose plan is its prediction",
 };
 
@@ -128,7 +128,7 @@ export function renderFocus() {
       html += `<table class="modes"><tr><th>mode</th><th>normal</th><th>braking</th></tr>${[0, 1, 2].map((lat) => `<tr><td>${LAT_NAMES[lat]}</td>${cell(lat, 0)}${cell(lat, 1)}</tr>`).join('')}</table>`;
     }
   } else {
-    html += `<p class="note">${p.policy === 'plan' ? `The ego's plan (${esc(planText(state.plan))}) is its prediction: no maneuver model.` : 'Constant velocity (level 0) has no maneuver model: the last second\'s speed along the road, held in the lane it is in, with one Gaussian.'}</p>`;
+    html += `<p class="note">${p.policy === 'plan' ? `The ego's plan (${esc(planText(state.plan))}) is its prediction: no maneuver model.` : 'Constant velocity has no maneuver model: the last second\'s speed along the road, held in the lane it is in, with one Gaussian.' + (p.level > 0 ? ` Above level 0 (here to ${p.level}) the reactive step makes it answer the vehicles ahead.` : '')}</p>`;
   }
 
   const errs = state.last && state.last.errors ? state.last.errors.perAgent.get(car.id) : null;
@@ -269,7 +269,7 @@ export function renderRangeWhy() {
   const small = r <= corner;
   el.rangeWhy.dataset.small = String(small);
   const egoToo = preds.some((p) => p.id === last.options.ego && p.role === 'periphery') ? ', the ego too' : '';
-  el.rangeWhy.innerHTML = `<strong>Range ${r} m: every agent is CV</strong> (level 0, the periphery)${egoToo}. MFRBP gives the full level-k assignment only to an agent whose whole neighbour grid (±${fmt(GRID_HALF_WIDTH_M, 1)} m across, ±${fmt(GRID_REACH_M, 1)} m along the road) lies within the ego's sensor range${small ? `; its far corner is ${fmt(corner, 1)} m from the agent, more than ${r} m, so no grid fits, not even the ego's. Widen the range to ${Math.ceil(corner + 0.01)} m or more.` : '; at this frame none does. Widen the range.'}`;
+  el.rangeWhy.innerHTML = `<strong>Range ${r} m: every agent is CV</strong> (the periphery)${egoToo}. MFRBP gives the full level-k assignment only to an agent whose whole neighbour grid (±${fmt(GRID_HALF_WIDTH_M, 1)} m across, ±${fmt(GRID_REACH_M, 1)} m along the road) lies within the ego's sensor range${small ? `; its far corner is ${fmt(corner, 1)} m from the agent, more than ${r} m, so no grid fits, not even the ego's. Widen the range to ${Math.ceil(corner + 0.01)} m or more.` : '; at this frame none does. Widen the range.'}`;
 }
 
 /** The cards that follow the shown frame and settings (the table follows predictions only). */
@@ -320,7 +320,7 @@ export function buildLegend() {
   const cover = coverageText();
   const groups = [
     ['vehicles', 'Vehicles', [
-      sw(COLORS.CV, 'CV (level 0, periphery)'),
+      sw(COLORS.CV, 'CV (periphery)'),
       sw(COLORS.CSP, 'CSP'),
       sw(COLORS['FC-CSP'], 'FC-CSP level 1'),
       sw(colorOf({ policy: 'FC-CSP', level: 2 }), 'level 2'),

@@ -4,6 +4,7 @@
 use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Include, Options, PlanSession, SceneInput};
 use crate::error::{Error, Result};
 use crate::policy::nn::{Experiment, WeightSet};
+use crate::policy::reactive::InnerMemo;
 use crate::policy::{Csp, Cv, FcCsp, Modes, Policy, ReactionConfig, Reactive};
 use crate::scheduler::Policies;
 
@@ -79,9 +80,8 @@ impl Predictor {
         let y0 = y_origin(scene);
         let c = configured(scene, options, y0)?;
         let (cv, csp, fccsp) = self.policies(options);
-        let reactive = Reactive::new(&fccsp, ReactionConfig::default())?;
-        let fccsp: &dyn Policy = if options.is_reactive() { &reactive } else { &fccsp };
-        let out = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp })?;
+        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &fccsp, None)).transpose()?;
+        let out = c.config.predict(&c.scene, level_policies(&cv, &csp, &fccsp, reactive.as_ref()))?;
         Ok(outputs(&out, y0, Include::of(options, c.planned)))
     }
 
@@ -89,5 +89,37 @@ impl Predictor {
     /// recomputes only the agents a new plan reaches. `options` must be "planning".
     pub fn prepare(&self, scene: &SceneInput, options: &Options) -> Result<PlanSession> {
         PlanSession::new(self, scene, options)
+    }
+}
+
+/// The reactive step of the levels above 0 (the library's default): FC-CSP's predictions
+/// answering the vehicles ahead, and the periphery's CV answering them in turn.
+pub(super) struct ReactiveLevels<'a> {
+    fccsp: Reactive<'a>,
+    periphery: Reactive<'a>,
+}
+
+impl<'a> ReactiveLevels<'a> {
+    /// Over the periphery's `cv` and the level network `fccsp` (with a plan session's `memo`
+    /// of its predictions).
+    pub(super) fn new(cv: &'a dyn Policy, fccsp: &'a dyn Policy, memo: Option<&'a InnerMemo>) -> Result<Self> {
+        let config = ReactionConfig::default();
+        let fc = match memo {
+            Some(m) => Reactive::with_memo(fccsp, config, m)?,
+            None => Reactive::new(fccsp, config)?,
+        };
+        let periphery = match memo {
+            Some(m) => Reactive::with_memo(cv, config, m)?,
+            None => Reactive::new(cv, config)?,
+        };
+        Ok(ReactiveLevels { fccsp: fc, periphery: periphery.with_leaders(fccsp) })
+    }
+}
+
+/// The scheduler's policies: levels above 0 `fccsp` itself, or with `reactive` its reactive step.
+pub(super) fn level_policies<'a>(cv: &'a dyn Policy, csp: &'a dyn Policy, fccsp: &'a dyn Policy, reactive: Option<&'a ReactiveLevels<'a>>) -> Policies<'a> {
+    match reactive {
+        Some(r) => Policies { cv, csp, fccsp: &r.fccsp, periphery: Some(&r.periphery) },
+        None => Policies { cv, csp, fccsp, periphery: None },
     }
 }

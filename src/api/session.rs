@@ -5,13 +5,14 @@
 use serde::Serialize;
 
 use super::plan::points_of;
+use super::predictor::{level_policies, ReactiveLevels};
 use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Include, Options, PlanInput, Predictor, SceneInput};
 use crate::error::{Error, Result};
 use crate::policy::maneuver::Road;
 use crate::policy::memo::{Encodings, Memoised};
 use crate::policy::reactive::InnerMemo;
-use crate::policy::{Csp, Cv, FcCsp, Policy, ReactionConfig, Reactive};
-use crate::scheduler::{Policies, ScenePrediction};
+use crate::policy::{Csp, Cv, FcCsp};
+use crate::scheduler::ScenePrediction;
 use std::cell::RefCell;
 
 /// What a plan change gives back.
@@ -55,9 +56,8 @@ impl PlanSession {
         let encodings = RefCell::new(Encodings::default());
         let memo = Memoised { net: &fccsp, memo: &encodings };
         let learned = InnerMemo::default();
-        let reactive = Reactive::with_memo(&memo, ReactionConfig::default(), &learned)?;
-        let level_policy: &dyn Policy = if options.is_reactive() { &reactive } else { &memo };
-        let prediction = c.config.predict(&c.scene, Policies { cv: &cv, csp: &csp, fccsp: level_policy })?;
+        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &memo, Some(&learned))).transpose()?;
+        let prediction = c.config.predict(&c.scene, level_policies(&cv, &csp, &memo, reactive.as_ref()))?;
         let ego = options.ego.ok_or_else(|| Error::invalid("configuration \"planning\" needs an ego id"))?;
         let reactive = options.is_reactive();
         Ok(PlanSession { cv, csp, fccsp, encodings, learned, y0, road: c.road, ego, include: Include::of(options, c.planned), reactive, prediction })
@@ -75,9 +75,8 @@ impl PlanSession {
         let points = points_of(plan, &self.prediction.scene, self.ego, &self.road, self.y0)?;
         let planned = points.len();
         let memo = Memoised { net: &self.fccsp, memo: &self.encodings };
-        let reactive = Reactive::with_memo(&memo, ReactionConfig::default(), &self.learned)?;
-        let level_policy: &dyn Policy = if self.reactive { &reactive } else { &memo };
-        let recomputed = self.prediction.replan(points, Policies { cv: &self.cv, csp: &self.csp, fccsp: level_policy })?;
+        let reactive = self.reactive.then(|| ReactiveLevels::new(&self.cv, &memo, Some(&self.learned))).transpose()?;
+        let recomputed = self.prediction.replan(points, level_policies(&self.cv, &self.csp, &memo, reactive.as_ref()))?;
         self.include.planned = Some(planned);
         let p = &self.prediction;
         let agents = outputs(p, self.y0, self.include);

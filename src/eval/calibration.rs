@@ -334,7 +334,7 @@ pub fn fit_set(set: &WeightSet, scenes: &[Scene], data: &str, method: Method, op
         None => None,
         Some(fc) => {
             let fc = fc.with_calibration(None);
-            let p = Policies { cv: &cv, csp: &csp, fccsp: &fc };
+            let p = Policies { cv: &cv, csp: &csp, fccsp: &fc, periphery: None };
             let errors = match set.experiment {
                 Experiment::Mfrbp | Experiment::Planning => {
                     let mut pooled = Errors::default();

@@ -19,7 +19,7 @@ use crate::ngsim::{Agent, Scene, Split};
 use crate::policy::nn::calibration::predicted_speed;
 use crate::policy::{Policy, Prediction};
 use crate::rng::Rng;
-use crate::scheduler::{is_peripheral, AgentPrediction, Configuration, Policies};
+use crate::scheduler::{is_peripheral, AgentPrediction, Configuration, EgoRole, Policies};
 use crate::units::{FUT_LEN, M_PER_FT};
 use uncertainty::{regions, MISS_M, REGIONS};
 
@@ -321,8 +321,9 @@ pub fn eval_ego_pass(
             };
             let out = cfg.predict(s, policies)?;
             pass.egos += 1;
-            for (a, p) in out.scene.agents.iter().zip(&out.agents) {
-                if p.level >= 1 {
+            for ((a, p), role) in out.scene.agents.iter().zip(&out.agents).zip(&out.roles) {
+                // The full-fidelity agents: the periphery is no sample of the experiment.
+                if *role == EgoRole::Full {
                     if let Some(k) = open.iter().position(|&i| s.agents[i].id == a.id) {
                         add_levels(&mut pass.errors, a, p);
                         open.swap_remove(k);
@@ -409,7 +410,7 @@ mod tests {
         let scenes = scenes();
         let m = Models::of(&WeightSet::embedded(Experiment::Mfrbp).unwrap()).unwrap();
         let cv = Cv::default();
-        let p = Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp };
+        let p = Policies { cv: &cv, csp: &m.csp, fccsp: &m.fccsp, periphery: None };
         let one = eval_rbp(&scenes, None, p, 1, &|| {}).unwrap();
         let three = eval_rbp(&scenes, None, p, 3, &|| {}).unwrap();
         assert_eq!(three.len(), 3);

@@ -325,7 +325,8 @@ pub fn evaluate(
     progress: &dyn Fn(),
 ) -> Result<ReactionReport> {
     let reactive_fccsp = Reactive::new(policies.fccsp, opts.reaction)?;
-    let reactive = Policies { cv: held, fccsp: &reactive_fccsp as &dyn Policy, ..policies };
+    let answering = Reactive::new(held, opts.reaction)?.with_leaders(policies.fccsp);
+    let reactive = Policies { cv: held, fccsp: &reactive_fccsp as &dyn Policy, periphery: Some(&answering), ..policies };
     let columns = column_names(opts.max_level);
     let mut cases: Vec<Case> = Vec::new();
     let mut egos = 0;

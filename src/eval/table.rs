@@ -145,7 +145,8 @@ impl Table {
             };
             // The periphery as the library has it: with the reactive step its CV holds its lane.
             let periphery = if reactive.is_some() { cv.clone().holding_lane() } else { cv.clone() };
-            let p = Policies { cv: &periphery, csp: &csp, fccsp: level_policy };
+            let answering = opts.reaction.map(|c| crate::policy::Reactive::new(&periphery, c).map(|r| r.with_leaders(&fc))).transpose()?;
+            let p = Policies { cv: &periphery, csp: &csp, fccsp: level_policy, periphery: answering.as_ref().map(|r| r as &dyn crate::policy::Policy) };
             let names: Vec<String> = (1..=max_level).map(|k| level_column(name, k)).collect();
             match experiment {
                 Experiment::Mfrbp | Experiment::Planning => {

@@ -296,8 +296,12 @@ pub struct Reaction {
 /// prediction, made physical against the others' lower-level predictions.
 /// It keeps the inner policy's name: a prediction it changed says so in [`Prediction::reaction`].
 pub struct Reactive<'a> {
-    /// The policy whose predictions are answered (FC-CSP, or CSP).
+    /// The policy whose predictions are answered (FC-CSP, or CSP; the periphery's CV).
     pub inner: &'a dyn Policy,
+    /// The policy of the learned vehicles ahead, whose predictions at this level a follower
+    /// may answer ([`LeadersLevel::Same`], [`LeadersLevel::Fresh`]): `inner` itself, but for
+    /// the periphery's reactive CV, which answers the network-predicted agents in range.
+    pub leaders: &'a dyn Policy,
     /// The reactive step's parameters.
     pub config: ReactionConfig,
     /// Inner predictions of one scene kept across calls (a plan session's): see [`InnerMemo`].
@@ -318,7 +322,13 @@ impl<'a> Reactive<'a> {
     /// `inner`'s predictions with the reactive step (`config` checked).
     pub fn new(inner: &'a dyn Policy, config: ReactionConfig) -> Result<Self> {
         config.check()?;
-        Ok(Reactive { inner, config, memo: None })
+        Ok(Reactive { inner, leaders: inner, config, memo: None })
+    }
+
+    /// The same, with the learned vehicles ahead predicted by `leaders` (the periphery's
+    /// reactive CV: its inner policy is CV, the vehicles it follows are FC-CSP's).
+    pub fn with_leaders(self, leaders: &'a dyn Policy) -> Self {
+        Reactive { leaders, ..self }
     }
 
     /// The same, reusing and filling `memo` (which must only ever see one scene).
@@ -326,12 +336,14 @@ impl<'a> Reactive<'a> {
         Ok(Reactive { memo: Some(memo), ..Reactive::new(inner, config)? })
     }
 
-    /// The inner policy's predictions of `targets`, from the memo where it has them.
-    fn inner_predictions(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
-        let Some(memo) = self.memo else { return self.inner.predict(scene, targets, others) };
+    /// `policy`'s predictions of `targets` (`policy`: `inner` or `leaders`), from the memo
+    /// where it has them. The memo holds the leaders' policy's only (a key does not name the policy).
+    fn predictions_of(&self, policy: &dyn Policy, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
+        let memo = self.memo.filter(|_| std::ptr::addr_eq(policy as *const dyn Policy, self.leaders as *const dyn Policy));
+        let Some(memo) = memo else { return policy.predict(scene, targets, others) };
         let key = |i: usize| -> Vec<u32> {
             let mut k = vec![i as u32];
-            for j in self.inner.reads(scene, i) {
+            for j in policy.reads(scene, i) {
                 k.push(u32::MAX - j as u32); // separator and index
                 if let Some(p) = others[j] {
                     k.extend(p.steps.iter().flat_map(|g| [g.mean[0].to_bits(), g.mean[1].to_bits()]));
@@ -347,7 +359,7 @@ impl<'a> Reactive<'a> {
         let missing: Vec<usize> = (0..targets.len()).filter(|&t| !map.contains_key(&keys[t])).collect();
         if !missing.is_empty() {
             let picked: Vec<usize> = missing.iter().map(|&t| targets[t]).collect();
-            for (&t, p) in missing.iter().zip(self.inner.predict(scene, &picked, others)?) {
+            for (&t, p) in missing.iter().zip(policy.predict(scene, &picked, others)?) {
                 map.insert(keys[t].clone(), p);
             }
         }
@@ -897,7 +909,7 @@ impl Policy for Reactive<'_> {
     }
 
     fn predict(&self, scene: &Scene, targets: &[usize], others: &[Option<&Prediction>]) -> Result<Vec<Prediction>> {
-        let mut out = self.inner_predictions(scene, targets, others)?;
+        let mut out = self.predictions_of(self.inner, scene, targets, others)?;
         let near: Vec<Vec<usize>> = targets.iter().map(|&i| candidates(scene, i, &self.config)).collect();
         let pool = match self.config.leaders_level {
             LeadersLevel::Below => as_others(&self.config, scene, others),
@@ -912,7 +924,7 @@ impl Policy for Reactive<'_> {
                 let mut rest: Vec<usize> = near.iter().flatten().copied().filter(|&j| !in_batch[j] && at_this_level(j)).collect();
                 rest.sort_unstable();
                 rest.dedup();
-                let rest_predictions = self.inner_predictions(scene, &rest, others)?;
+                let rest_predictions = self.predictions_of(self.leaders, scene, &rest, others)?;
                 let mut at_level: Vec<Option<&Prediction>> = others.to_vec();
                 for (&i, p) in targets.iter().zip(&out).chain(rest.iter().zip(&rest_predictions)) {
                     if at_this_level(i) {
@@ -934,7 +946,7 @@ impl Policy for Reactive<'_> {
         let leaders = candidates(scene, i, &self.config);
         if self.config.leaders_level != LeadersLevel::Below {
             // A leader's learned prediction at this level reads its own grid.
-            leaders.iter().for_each(|&j| r.extend(self.inner.reads(scene, j)));
+            leaders.iter().for_each(|&j| r.extend(self.leaders.reads(scene, j)));
         }
         r.extend(leaders);
         r.sort_unstable();

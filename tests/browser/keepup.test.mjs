@@ -313,7 +313,7 @@ test('a range too small for any neighbour grid says why every agent is CV', asyn
   assert.ok(preds.length > 0 && preds.every((p) => p.role === 'periphery' && p.policy === 'CV'), 'the library makes every agent CV');
   assert.equal(await page.isVisible('#range-why'), true);
   const text = await page.textContent('#range-why');
-  assert.match(text, /Range 20 m: every agent is CV \(level 0, the periphery\), the ego too\./);
+  assert.match(text, /Range 20 m: every agent is CV \(the periphery\), the ego too\./);
   assert.match(text, /Widen the range to 28 m or more/);
   await shot('k06-range-too-small', page, false);
   await page.fill('#range-number', '60');

@@ -88,7 +88,7 @@ pub fn eval_reactions(args: &ReactionArgs) -> Result<()> {
     };
     let bar = count_bar(scenes.len().div_ceil(args.stride.max(1)) as u64, "reactions [{bar:30}] {pos}/{len} scenes eta {eta}");
     let held = cv.clone().holding_lane();
-    let report = evaluate(&scenes, split, Policies { cv: &cv, csp: &csp, fccsp: &fccsp }, &held, &opts, &|| bar.inc(1))?;
+    let report = evaluate(&scenes, split, Policies { cv: &cv, csp: &csp, fccsp: &fccsp, periphery: None }, &held, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
     println!(
         "Reactions to the ego's plan on the {} split ({} scenes, {}; {} egos), planning-aware MFRBP at {} m, weights {}",
