@@ -289,3 +289,27 @@ fn a_cv_vehicle_drifting_into_the_lane_is_answered_only_as_its_path_has_it_and_a
     let in_lane_answers = [PeripheryRead::Path, PeripheryRead::Lane, PeripheryRead::Entered, PeripheryRead::Off].map(|p| answered(&in_lane, p, cv));
     assert_eq!(in_lane_answers, [Some(2), Some(2), Some(2), None]);
 }
+
+#[test]
+fn of_two_cars_touching_across_the_lane_line_only_the_one_behind_holds_clear_so_no_level_draws_them_meeting() {
+    // A car (1) in lane 1 and one (2) passing it in lane 2, 50 ft behind now and 5 m/s faster,
+    // 0.55 ft apart across the line and drifting toward it: by CV their footprints touch, less
+    // than half a metre deep, while one passes the other (steps 11-19). A pass, not a cut-in.
+    let v = |mps: f32| mps / M_PER_FT * 0.2;
+    let scene = Scene::new(0, vec![cv_agent(1, 1, [8.95, 100.0], [0.0, v(20.0)]), cv_agent(2, 2, [15.5, 50.0], [-0.05, v(25.0)])]).unwrap();
+    let cv = Cv::default();
+    let reactive = Reactive::new(&cv, ReactionConfig::default()).unwrap();
+    let out = Configuration::Rbp { max_level: 3 }.predict(&scene, Policies { cv: &cv, csp: &cv, fccsp: &reactive, periphery: None }).unwrap();
+    let (a, b) = (&out.agents[0], &out.agents[1]);
+    let size = footprint_ft(&scene.agents[0]);
+    let touching =
+        |pa: &[Gaussian], pb: &[Gaussian]| -> Vec<usize> { (0..FUT_LEN).filter(|&s| footprints_overlap(pa[s].mean, size, pb[s].mean, size)).collect() };
+    assert!(!touching(&a.predictions[0].steps, &b.predictions[0].steps).is_empty(), "the level-0 paths touch");
+    for k in 1..=3 {
+        let (pa, pb) = (&a.predictions[k].steps, &b.predictions[k].steps);
+        assert!(pa.iter().all(|g| g.mean[0] == 8.95), "level {k}: the car ahead keeps its path");
+        assert!(pb.iter().zip(&b.predictions[0].steps).any(|(g, raw)| g.mean[0] > raw.mean[0]), "level {k}: the car behind holds to its own side");
+        assert!(touching(pa, pb).is_empty(), "level {k}: they meet at steps {:?}", touching(pa, pb));
+        assert!(a.predictions[k].reaction.is_none() && b.predictions[k].reaction.is_none(), "level {k}: nobody brakes for a pass");
+    }
+}

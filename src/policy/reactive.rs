@@ -152,8 +152,9 @@ pub struct ReactionConfig {
     pub periphery: PeripheryRead,
     /// Side touches: a vehicle whose footprint reaches no deeper than this (m) across the
     /// road into a path's corridor is not in it (no leader: a car passing near the lane line
-    /// is not braked for), and where the two footprints would meet, the path is held that much
-    /// (and 10 cm) to its own side at that step: drivers keep clear of a car alongside. Deeper
+    /// is not braked for), and where the two footprints would meet, the path of the one behind
+    /// now is held that much (and 10 cm) to its own side at that step: drivers keep clear of a
+    /// car they pass. Deeper
     /// overlaps are cut-ins, answered along the road. 0: off.
     pub side_touch_m: f32,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
@@ -892,7 +893,11 @@ impl Reactive<'_> {
             apply(&mut m.steps, own);
         }
         if self.config.side_touch_m > 0.0 {
-            let (touch, others) = (self.config.side_touch_m / M_PER_FT, leaders.iter().map(|o| o.as_ref()).collect::<Vec<_>>());
+            // Only the vehicle behind holds clear (now, front to front; ties by id): where both
+            // did, each read the other's held path at the level above, neither held, and they met.
+            let ahead_of = |o: &Other| o.path[0][1] > front[1] || (o.path[0][1] == front[1] && o.id > agent.id);
+            let touch = self.config.side_touch_m / M_PER_FT;
+            let others: Vec<&Other> = leaders.iter().map(|o| o.as_ref()).filter(|o| ahead_of(o)).collect();
             // A lateral hold of under `touch` is no answer (no `reaction`): for the levels above
             // the path stays the learned one (`LeadersLevel::Fresh`).
             clear_side_touches(&mut pred.steps, size, &others, touch);
