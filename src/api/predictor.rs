@@ -80,7 +80,9 @@ impl Predictor {
         let y0 = y_origin(scene);
         let c = configured(scene, options, y0)?;
         let (cv, csp, fccsp) = self.policies(options);
-        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &fccsp, None)).transpose()?;
+        // One scene: the periphery's step reads the learned leaders' predictions the network's own step made.
+        let memo = InnerMemo::default();
+        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &fccsp, &memo)).transpose()?;
         let out = c.config.predict(&c.scene, level_policies(&cv, &csp, &fccsp, reactive.as_ref()))?;
         Ok(outputs(&out, y0, Include::of(options, c.planned)))
     }
@@ -100,19 +102,11 @@ pub(super) struct ReactiveLevels<'a> {
 }
 
 impl<'a> ReactiveLevels<'a> {
-    /// Over the periphery's `cv` and the level network `fccsp` (with a plan session's `memo`
-    /// of its predictions).
-    pub(super) fn new(cv: &'a dyn Policy, fccsp: &'a dyn Policy, memo: Option<&'a InnerMemo>) -> Result<Self> {
+    /// Over the periphery's `cv` and the level network `fccsp`, sharing `memo` (of one scene)
+    /// for the network's predictions.
+    pub(super) fn new(cv: &'a dyn Policy, fccsp: &'a dyn Policy, memo: &'a InnerMemo) -> Result<Self> {
         let config = ReactionConfig::default();
-        let fc = match memo {
-            Some(m) => Reactive::with_memo(fccsp, config, m)?,
-            None => Reactive::new(fccsp, config)?,
-        };
-        let periphery = match memo {
-            Some(m) => Reactive::with_memo(cv, config, m)?,
-            None => Reactive::new(cv, config)?,
-        };
-        Ok(ReactiveLevels { fccsp: fc, periphery: periphery.with_leaders(fccsp) })
+        Ok(ReactiveLevels { fccsp: Reactive::with_memo(fccsp, config, memo)?, periphery: Reactive::with_memo(cv, config, memo)?.with_leaders(fccsp) })
     }
 }
 

@@ -56,7 +56,7 @@ impl PlanSession {
         let encodings = RefCell::new(Encodings::default());
         let memo = Memoised { net: &fccsp, memo: &encodings };
         let learned = InnerMemo::default();
-        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &memo, Some(&learned))).transpose()?;
+        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &memo, &learned)).transpose()?;
         let prediction = c.config.predict(&c.scene, level_policies(&cv, &csp, &memo, reactive.as_ref()))?;
         let ego = options.ego.ok_or_else(|| Error::invalid("configuration \"planning\" needs an ego id"))?;
         let reactive = options.is_reactive();
@@ -75,7 +75,7 @@ impl PlanSession {
         let points = points_of(plan, &self.prediction.scene, self.ego, &self.road, self.y0)?;
         let planned = points.len();
         let memo = Memoised { net: &self.fccsp, memo: &self.encodings };
-        let reactive = self.reactive.then(|| ReactiveLevels::new(&self.cv, &memo, Some(&self.learned))).transpose()?;
+        let reactive = self.reactive.then(|| ReactiveLevels::new(&self.cv, &memo, &self.learned)).transpose()?;
         let recomputed = self.prediction.replan(points, level_policies(&self.cv, &self.csp, &memo, reactive.as_ref()))?;
         self.include.planned = Some(planned);
         let p = &self.prediction;
