@@ -389,7 +389,7 @@ test('every level of the focused vehicle is drawn, and a maximum level of 2 look
   assert.deepEqual(d.levelPaths.filter((l) => l.id === options.ego).map((l) => l.level), [0], 'the ego\'s level-0 path is drawn under its level-1 path');
   assert.deepEqual(d.levelTags.map((t) => t.text).sort(), [`L0 ${ego.levels[0].policy}`, `L1 ${ego.levels[1].policy}`].sort(), 'both levels are tagged at their 5 s points');
   await stageShot('16-levels-L1');
-  const l1Badge = await page.$eval('#agents tbody tr[data-level="1"] .badge', (b) => getComputedStyle(b).backgroundColor);
+  const l1Badge = await page.$eval('#agents tbody tr[data-level="1"][data-role="full"] .badge', (b) => getComputedStyle(b).backgroundColor);
   // The table shows the library's shift of each agent's level-1 mean from its level 0 at 5 s.
   const shifts = await page.$$eval('#agents tbody tr[data-id]', (rs) => rs.map((r) => ({ id: Number(r.dataset.id), shift: r.dataset.shift === undefined ? null : Number(r.dataset.shift) })));
   for (const { id, shift } of shifts) {
@@ -410,7 +410,7 @@ test('every level of the focused vehicle is drawn, and a maximum level of 2 look
   const r2 = await checkAgainstLibrary();
   const top = r2.want.filter((p) => p.level === 2);
   assert.ok(top.length > 0, 'some agent reasons at level 2');
-  const l2Badge = await page.$eval('#agents tbody tr[data-level="2"] .badge', (b) => getComputedStyle(b).backgroundColor);
+  const l2Badge = await page.$eval('#agents tbody tr[data-level="2"][data-role="full"] .badge', (b) => getComputedStyle(b).backgroundColor);
   assert.notEqual(l2Badge, l1Badge, `a level-2 FC-CSP prediction has another colour than level 1 (${l2Badge} vs ${l1Badge})`);
   d = await drawn();
   if (r2.want.find((p) => p.id === r2.options.ego).level === 2) {
@@ -799,9 +799,19 @@ test('planning: a plan dragged into the vehicle ahead shows the predicted overla
   const leader = want.find((p) => p.id === ahead.id);
   // The plan's end dragged into the middle of the leader's predicted footprint at 5 s.
   const [lx, ly] = leader.mean[24];
-  const target = await page.evaluate(([x, y]) => window.mfrbpState.toScreen(x, y), [lx, ly - (ahead.length || 4.5) / 2]);
   const road = await page.locator('#road').boundingBox();
-  assert.ok(target.x > road.x && target.x < road.x + road.width && target.y > road.y && target.y < road.y + road.height, 'the leader\'s 5 s point is on the canvas');
+  const onRoad = (p) => p.x > road.x && p.x < road.x + road.width && p.y > road.y && p.y < road.y + road.height;
+  let target = await page.evaluate(([x, y]) => window.mfrbpState.toScreen(x, y), [lx, ly - (ahead.length || 4.5) / 2]);
+  // Where the leader's 5 s point lies past the canvas's edge, zoom out as a user would (the
+  // wheel; the view keeps following the ego) until it is on the road.
+  for (let k = 0; k < 4 && !onRoad(target); k++) {
+    await page.mouse.move(road.x + road.width / 2, road.y + road.height / 2);
+    await page.mouse.wheel(0, 200);
+    await page.waitForTimeout(150);
+    await page.mouse.move(5, 5);
+    target = await page.evaluate(([x, y]) => window.mfrbpState.toScreen(x, y), [lx, ly - (ahead.length || 4.5) / 2]);
+  }
+  assert.ok(onRoad(target), `the leader's 5 s point is on the canvas (vehicle ${ahead.id}, ${leader.role} at level ${leader.level}, 5 s point ${lx.toFixed(1)}, ${ly.toFixed(1)} m; on screen ${target.x.toFixed(0)}, ${target.y.toFixed(0)}; the road ${JSON.stringify(road)})`);
   const h = (await drawn()).handles;
   await page.mouse.move(h.end.x, h.end.y);
   await page.mouse.down();
@@ -835,6 +845,7 @@ test('planning: a plan dragged into the vehicle ahead shows the predicted overla
   const back = await checkAgainstLibrary();
   const still = back.want.find((p) => p.id === ego).overlaps.some((o) => o.with === ahead.id);
   assert.equal((await drawn()).overlaps.some((o) => o.a === a && o.b === b), still, 'the marker follows the library\'s answer for the new plan');
+  await page.click('#reset-view'); // the default zoom again, if this test zoomed out
   await page.click('#config button[data-config="mfrbp"]');
   await setRangeNumber(range0);
   await page.waitForFunction((r) => window.mfrbpState.rangeM === r, range0);
