@@ -173,7 +173,8 @@ pub enum Configuration {
         max_level: usize,
     },
     /// L-k MFRBP: only agents within `range_ft` of the ego are in the scene; peripheral
-    /// agents (see [`is_peripheral`]) get level 0 and CV, the others RBP's assignment.
+    /// agents (see [`is_peripheral`]) get CV at level 0 (and [`Policies::periphery`] above, if
+    /// given), the others RBP's assignment.
     Mfrbp {
         /// The ego's vehicle id.
         ego: u32,
