@@ -5,7 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::ngsim::Scene;
-use crate::policy::{Plan, Policy, Prediction};
+use crate::policy::{Plan, Policy, Prediction, ReactiveLevels};
 use crate::units::{GRID_HALF_WIDTH_FT, GRID_REACH_FT, M_PER_FT};
 
 /// An agent's reasoning level k_i and its policies pi_{i,0..=k_i}.
@@ -157,6 +157,17 @@ pub struct Policies<'p> {
     /// level as the agents in range, so that a braking follower's own follower answers it
     /// where it is beyond the full-fidelity region.
     pub periphery: Option<&'p dyn Policy>,
+}
+
+impl<'p> Policies<'p> {
+    /// CV, CSP and at the levels above 0 `fccsp` itself, or with `reactive` its reactive step
+    /// (and the periphery's).
+    pub fn levels(cv: &'p dyn Policy, csp: &'p dyn Policy, fccsp: &'p dyn Policy, reactive: Option<&'p ReactiveLevels<'p>>) -> Self {
+        match reactive {
+            Some(r) => Policies { cv, csp, fccsp: &r.fccsp, periphery: Some(&r.periphery) },
+            None => Policies { cv, csp, fccsp, periphery: None },
+        }
+    }
 }
 
 /// Levels beyond this are rejected (each level is one more forward of every agent).

@@ -5,7 +5,7 @@ use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Inclu
 use crate::error::{Error, Result};
 use crate::policy::nn::{Experiment, WeightSet};
 use crate::policy::reactive::InnerMemo;
-use crate::policy::{Csp, Cv, FcCsp, Modes, Policy, ReactionConfig, Reactive};
+use crate::policy::{Csp, Cv, FcCsp, Modes, ReactionConfig, ReactiveLevels};
 use crate::scheduler::Policies;
 
 /// The networks of one configuration.
@@ -82,8 +82,8 @@ impl Predictor {
         let (cv, csp, fccsp) = self.policies(options);
         // One scene: the periphery's step reads the learned leaders' predictions the network's own step made.
         let memo = InnerMemo::default();
-        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &fccsp, &memo)).transpose()?;
-        let out = c.config.predict(&c.scene, level_policies(&cv, &csp, &fccsp, reactive.as_ref()))?;
+        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &fccsp, ReactionConfig::default(), Some(&memo))).transpose()?;
+        let out = c.config.predict(&c.scene, Policies::levels(&cv, &csp, &fccsp, reactive.as_ref()))?;
         Ok(outputs(&out, y0, Include::of(options, c.planned)))
     }
 
@@ -91,29 +91,5 @@ impl Predictor {
     /// recomputes only the agents a new plan reaches. `options` must be "planning".
     pub fn prepare(&self, scene: &SceneInput, options: &Options) -> Result<PlanSession> {
         PlanSession::new(self, scene, options)
-    }
-}
-
-/// The reactive step of the levels above 0 (the library's default): FC-CSP's predictions
-/// answering the vehicles ahead, and the periphery's CV answering them in turn.
-pub(super) struct ReactiveLevels<'a> {
-    fccsp: Reactive<'a>,
-    periphery: Reactive<'a>,
-}
-
-impl<'a> ReactiveLevels<'a> {
-    /// Over the periphery's `cv` and the level network `fccsp`, sharing `memo` (of one scene)
-    /// for the network's predictions.
-    pub(super) fn new(cv: &'a dyn Policy, fccsp: &'a dyn Policy, memo: &'a InnerMemo) -> Result<Self> {
-        let config = ReactionConfig::default();
-        Ok(ReactiveLevels { fccsp: Reactive::with_memo(fccsp, config, memo)?, periphery: Reactive::with_memo(cv, config, memo)?.with_leaders(fccsp) })
-    }
-}
-
-/// The scheduler's policies: levels above 0 `fccsp` itself, or with `reactive` its reactive step.
-pub(super) fn level_policies<'a>(cv: &'a dyn Policy, csp: &'a dyn Policy, fccsp: &'a dyn Policy, reactive: Option<&'a ReactiveLevels<'a>>) -> Policies<'a> {
-    match reactive {
-        Some(r) => Policies { cv, csp, fccsp: &r.fccsp, periphery: Some(&r.periphery) },
-        None => Policies { cv, csp, fccsp, periphery: None },
     }
 }

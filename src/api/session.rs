@@ -5,14 +5,13 @@
 use serde::Serialize;
 
 use super::plan::points_of;
-use super::predictor::{level_policies, ReactiveLevels};
 use super::{configured, outputs, y_origin, AgentOutput, ConfigurationKind, Include, Options, PlanInput, Predictor, SceneInput};
 use crate::error::{Error, Result};
 use crate::policy::maneuver::Road;
 use crate::policy::memo::{Encodings, Memoised};
 use crate::policy::reactive::InnerMemo;
-use crate::policy::{Csp, Cv, FcCsp};
-use crate::scheduler::ScenePrediction;
+use crate::policy::{Csp, Cv, FcCsp, ReactionConfig, ReactiveLevels};
+use crate::scheduler::{Policies, ScenePrediction};
 use std::cell::RefCell;
 
 /// What a plan change gives back.
@@ -56,8 +55,8 @@ impl PlanSession {
         let encodings = RefCell::new(Encodings::default());
         let memo = Memoised { net: &fccsp, memo: &encodings };
         let learned = InnerMemo::default();
-        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &memo, &learned)).transpose()?;
-        let prediction = c.config.predict(&c.scene, level_policies(&cv, &csp, &memo, reactive.as_ref()))?;
+        let reactive = options.is_reactive().then(|| ReactiveLevels::new(&cv, &memo, ReactionConfig::default(), Some(&learned))).transpose()?;
+        let prediction = c.config.predict(&c.scene, Policies::levels(&cv, &csp, &memo, reactive.as_ref()))?;
         let ego = options.ego.ok_or_else(|| Error::invalid("configuration \"planning\" needs an ego id"))?;
         let reactive = options.is_reactive();
         Ok(PlanSession { cv, csp, fccsp, encodings, learned, y0, road: c.road, ego, include: Include::of(options, c.planned), reactive, prediction })
@@ -75,8 +74,8 @@ impl PlanSession {
         let points = points_of(plan, &self.prediction.scene, self.ego, &self.road, self.y0)?;
         let planned = points.len();
         let memo = Memoised { net: &self.fccsp, memo: &self.encodings };
-        let reactive = self.reactive.then(|| ReactiveLevels::new(&self.cv, &memo, &self.learned)).transpose()?;
-        let recomputed = self.prediction.replan(points, level_policies(&self.cv, &self.csp, &memo, reactive.as_ref()))?;
+        let reactive = self.reactive.then(|| ReactiveLevels::new(&self.cv, &memo, ReactionConfig::default(), Some(&self.learned))).transpose()?;
+        let recomputed = self.prediction.replan(points, Policies::levels(&self.cv, &self.csp, &memo, reactive.as_ref()))?;
         self.include.planned = Some(planned);
         let p = &self.prediction;
         let agents = outputs(p, self.y0, self.include);

@@ -19,7 +19,7 @@ use crate::error::Result;
 use crate::ngsim::{Agent, Scene, Split};
 use crate::policy::maneuver::{PlanSpec, Road, Side, LANE_CHANGE_S};
 use crate::policy::reactive::{footprint_ft, footprints_overlap, idm_reference, overlaps, LeadersAnswer, LeadersLevel, MultiAnticipation};
-use crate::policy::{cv, Policy, Prediction, ReactionConfig, Reactive};
+use crate::policy::{cv, Policy, Prediction, ReactionConfig, ReactiveLevels};
 use crate::rng::Rng;
 use crate::scheduler::{within_range, Configuration, Policies};
 use crate::units::{DT_S, FUT_LEN, M_PER_FT};
@@ -324,9 +324,8 @@ pub fn evaluate(
     opts: &ReactionOptions,
     progress: &dyn Fn(),
 ) -> Result<ReactionReport> {
-    let reactive_fccsp = Reactive::new(policies.fccsp, opts.reaction)?;
-    let answering = Reactive::new(held, opts.reaction)?.with_leaders(policies.fccsp);
-    let reactive = Policies { cv: held, fccsp: &reactive_fccsp as &dyn Policy, periphery: Some(&answering), ..policies };
+    let levels = ReactiveLevels::new(held, policies.fccsp, opts.reaction, None)?;
+    let reactive = Policies::levels(held, policies.csp, policies.fccsp, Some(&levels));
     let columns = column_names(opts.max_level);
     let mut cases: Vec<Case> = Vec::new();
     let mut egos = 0;

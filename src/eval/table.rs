@@ -138,15 +138,10 @@ impl Table {
                 run(&mut table, vec![name.into()], 1, &mut |_| Ok(vec![eval_policy(scenes, split, &csp, &tick)?]))?;
                 continue;
             };
-            let reactive = opts.reaction.map(|c| crate::policy::Reactive::new(&fc, c)).transpose()?;
-            let level_policy: &dyn crate::policy::Policy = match &reactive {
-                Some(r) => r,
-                None => &fc,
-            };
             // The periphery as the library has it: with the reactive step its CV holds its lane.
-            let periphery = if reactive.is_some() { cv.clone().holding_lane() } else { cv.clone() };
-            let answering = opts.reaction.map(|c| crate::policy::Reactive::new(&periphery, c).map(|r| r.with_leaders(&fc))).transpose()?;
-            let p = Policies { cv: &periphery, csp: &csp, fccsp: level_policy, periphery: answering.as_ref().map(|r| r as &dyn crate::policy::Policy) };
+            let periphery = if opts.reaction.is_some() { cv.clone().holding_lane() } else { cv.clone() };
+            let reactive = opts.reaction.map(|c| crate::policy::ReactiveLevels::new(&periphery, &fc, c, None)).transpose()?;
+            let p = Policies::levels(&periphery, &csp, &fc, reactive.as_ref());
             let names: Vec<String> = (1..=max_level).map(|k| level_column(name, k)).collect();
             match experiment {
                 Experiment::Mfrbp | Experiment::Planning => {

@@ -19,7 +19,7 @@ use crate::ngsim::Scene;
 pub use cv::{Cv, CvConfig};
 pub use nn::{Csp, CspConfig, FcCsp, Modes};
 pub use plan::Plan;
-pub use reactive::{Reaction, ReactionConfig, Reactive};
+pub use reactive::{Reaction, ReactionConfig, Reactive, ReactiveLevels};
 
 /// A bivariate Gaussian over one future position: mean (x lateral, y longitudinal; feet, in
 /// the scene's frame), standard deviations (feet) and correlation.

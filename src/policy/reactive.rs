@@ -328,7 +328,7 @@ impl<'a> Reactive<'a> {
 
     /// The same, with the learned vehicles ahead predicted by `leaders` (the periphery's
     /// reactive CV: its inner policy is CV, the vehicles it follows are FC-CSP's).
-    pub fn with_leaders(self, leaders: &'a dyn Policy) -> Self {
+    fn with_leaders(self, leaders: &'a dyn Policy) -> Self {
         Reactive { leaders, ..self }
     }
 
@@ -365,6 +365,28 @@ impl<'a> Reactive<'a> {
             }
         }
         Ok(keys.iter().map(|k| map[k].clone()).collect())
+    }
+}
+
+/// The reactive step of the levels above 0: the level network's predictions answering the
+/// vehicles ahead, and the periphery's CV answering them in turn (its learned leaders read as
+/// the network predicts them at that level).
+pub struct ReactiveLevels<'a> {
+    /// The step over the level network (FC-CSP).
+    pub fccsp: Reactive<'a>,
+    /// The step over the periphery's CV.
+    pub periphery: Reactive<'a>,
+}
+
+impl<'a> ReactiveLevels<'a> {
+    /// Over the periphery's `cv` and the level network `fccsp` (`config` checked), sharing
+    /// `memo` (of one scene) for the network's predictions where given.
+    pub fn new(cv: &'a dyn Policy, fccsp: &'a dyn Policy, config: ReactionConfig, memo: Option<&'a InnerMemo>) -> Result<Self> {
+        let step = |inner: &'a dyn Policy| match memo {
+            Some(m) => Reactive::with_memo(inner, config, m),
+            None => Reactive::new(inner, config),
+        };
+        Ok(ReactiveLevels { fccsp: step(fccsp)?, periphery: step(cv)?.with_leaders(fccsp) })
     }
 }
 
