@@ -108,6 +108,11 @@ pub struct ReactionConfig {
     /// The distance part (m, bumper to bumper) of that rule: 2 m (IDM's minimum gap) by
     /// default; 0 answers only paths that meet the vehicle ahead.
     pub unsafe_gap_m: f32,
+    /// Cut-ins: a vehicle not in the path's corridor now that enters it ahead closer than
+    /// `min_gap_m` plus this time gap (s) of the path's speed makes the path unsafe too, so it
+    /// is answered as IDM answers a car cutting in (easing off to open the gap), though the
+    /// learned path keeps clear of it. 0: off.
+    pub cut_in_gap_s: f32,
     /// An unsafe learned path is answered from this long (s) before it first comes unsafe;
     /// before that it is kept as learned (5: from now on, as IDM would).
     pub answer_lead_s: f32,
@@ -232,6 +237,7 @@ impl Default for ReactionConfig {
             anticipation_s: 2.0,
             unsafe_gap_s: 0.0,
             unsafe_gap_m: 2.0,
+            cut_in_gap_s: 1.0,
             answer_lead_s: 5.0,
             brake_cue_mps2: 2.5,
             answer_cue_mps2: 0.0,
@@ -251,7 +257,7 @@ impl Default for ReactionConfig {
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 16] = [
+        let checks: [(&str, f32, f32, f32); 17] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -262,6 +268,7 @@ impl ReactionConfig {
             ("anticipationS", self.anticipation_s, 0.0, 5.0),
             ("unsafeGapS", self.unsafe_gap_s, 0.0, 5.0),
             ("unsafeGapM", self.unsafe_gap_m, 0.0, 20.0),
+            ("cutInGapS", self.cut_in_gap_s, 0.0, 5.0),
             ("answerLeadS", self.answer_lead_s, 0.0, 5.0),
             ("brakeCueMps2", self.brake_cue_mps2, 0.0, 15.0),
             ("answerCueMps2", self.answer_cue_mps2, 0.0, 15.0),
@@ -678,7 +685,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     };
     // A learned path that keeps its distance from everything in its lane is kept: it is what
     // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
-    // own speed behind a vehicle, or meets one (a car cutting in from beside), is answered,
+    // own speed behind a vehicle (one cutting in: `min_gap_m` plus `cut_in_gap_s`), or meets
+    // one (a car cutting in from beside), is answered,
     // from now on.
     // The first step answered may be later (`answer_lead_s` before the path comes unsafe).
     let mut read = vec![false; others.len()];
@@ -687,8 +695,12 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
         Free::Learned => {
             // The one (if any) that makes the path unsafe at step k.
             let unsafe_at = |k: usize| {
+                let v = learned_speed(k).max(0.0);
                 (ahead_in(&others, &in_corridor, k, path[k][1])
-                    .find(|&(_, s, _)| s < config.unsafe_gap_m * ft + learned_speed(k).max(0.0) * config.unsafe_gap_s)
+                    .find(|&(j, s, _)| {
+                        let cut_in = in_corridor[j] & 1 == 0 && s < s0 + v * config.cut_in_gap_s;
+                        cut_in || s < config.unsafe_gap_m * ft + v * config.unsafe_gap_s
+                    })
                     .map(|(j, _, _)| j))
                 .or_else(|| (others.iter().zip(&in_corridor)).position(|(o, &c)| c >> k & 1 == 1 && footprints_overlap(path[k], own_size, o.path[k], o.size)))
             };
@@ -1149,6 +1161,35 @@ mod tests {
         let Answer { reaction: r, .. } = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
         assert!(r.unwrap().from_step >= 7);
         assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
+    }
+
+    #[test]
+    fn a_car_cutting_in_closer_than_the_desired_gap_is_answered_though_the_learned_path_keeps_clear() {
+        let (v, slower) = (20.0 / M_PER_FT, 17.0 / M_PER_FT);
+        // A car 3 m/s slower moves from the next lane into ours over steps 5..15, `gap_m`
+        // ahead bumper to bumper: the learned path (our speed kept) closes on it by 15 m in the
+        // 5 s and never comes under 2 m behind it.
+        let ahead = |gap_m: f32, x: &dyn Fn(usize) -> f32| -> Vec<[f32; 2]> {
+            (0..=FUT_LEN).map(|k| [x(k), gap_m / M_PER_FT + DEFAULT_LENGTH_FT + slower * DT_S * k as f32]).collect()
+        };
+        let cut = |gap_m: f32| ahead(gap_m, &|k| 18.0 - 12.0 * ((k as f32 - 5.0) / 10.0).clamp(0.0, 1.0));
+        let learned: Vec<[f32; 2]> = straight(0.0, v).into_iter().map(|p| [6.0, p[1]]).collect();
+        let run = |config: &ReactionConfig, path: Vec<[f32; 2]>| drive(config, CAR, &learned, v, Free::Learned, &[other(7, path)]);
+        let off = ReactionConfig { cut_in_gap_s: 0.0, ..Default::default() };
+        let on = ReactionConfig { cut_in_gap_s: 1.0, ..Default::default() };
+        assert!(run(&off, cut(20.0)).reaction.is_none(), "without the cut-in rule a path that keeps clear is kept");
+        // 20 m, closing to 5 m, is under the desired gap (2 m + 1 s of 20 m/s): answered as IDM
+        // answers it (its closing term brakes at about 4 m/s² at first), not at the tyres' limit.
+        let Answer { y, reaction, .. } = run(&on, cut(20.0));
+        let r = reaction.expect("the cut-in is answered");
+        assert_eq!(r.to, 7);
+        assert!(r.shift_m > 1.0 && r.max_decel_mps2 < 5.0, "eases off: {r:?}");
+        assert!(y.iter().zip(&learned).all(|(a, b)| *a <= b[1]), "an answer only holds a path back");
+        // 60 m ahead (45 m at 5 s) asks for nothing: the learned path is kept to the bit.
+        let Answer { y, reaction, .. } = run(&on, cut(60.0));
+        assert!(reaction.is_none() && y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
+        // The same car already in the lane is no cut-in: the learned following is the data's.
+        assert!(run(&on, ahead(20.0, &|_| 6.0)).reaction.is_none());
     }
 
     #[test]
