@@ -113,6 +113,12 @@ pub struct ReactionConfig {
     /// is answered as IDM answers a car cutting in (easing off to open the gap), though the
     /// learned path keeps clear of it. 0: off.
     pub cut_in_gap_s: f32,
+    /// Closing on an answer: a vehicle ahead whose path is an answer (a reactive step slowed
+    /// it) makes the path unsafe where the path comes closer to it than `min_gap_m` plus this
+    /// time gap of the path's speed, or the driver's own time gap now where shorter: the
+    /// driver behind a car that slows for what is ahead of it eases off as IDM does, though its
+    /// learned path keeps clear. 0: off.
+    pub answer_gap_s: f32,
     /// An unsafe learned path is answered from this long (s) before it first comes unsafe;
     /// before that it is kept as learned (5: from now on, as IDM would).
     pub answer_lead_s: f32,
@@ -238,6 +244,7 @@ impl Default for ReactionConfig {
             unsafe_gap_s: 0.0,
             unsafe_gap_m: 2.0,
             cut_in_gap_s: 1.0,
+            answer_gap_s: 1.0,
             answer_lead_s: 5.0,
             brake_cue_mps2: 2.5,
             answer_cue_mps2: 0.0,
@@ -257,7 +264,7 @@ impl Default for ReactionConfig {
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 17] = [
+        let checks: [(&str, f32, f32, f32); 18] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -269,6 +276,7 @@ impl ReactionConfig {
             ("unsafeGapS", self.unsafe_gap_s, 0.0, 5.0),
             ("unsafeGapM", self.unsafe_gap_m, 0.0, 20.0),
             ("cutInGapS", self.cut_in_gap_s, 0.0, 5.0),
+            ("answerGapS", self.answer_gap_s, 0.0, 5.0),
             ("answerLeadS", self.answer_lead_s, 0.0, 5.0),
             ("brakeCueMps2", self.brake_cue_mps2, 0.0, 15.0),
             ("answerCueMps2", self.answer_cue_mps2, 0.0, 15.0),
@@ -441,6 +449,11 @@ impl Other {
         Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, is_answer: false }
     }
 }
+
+/// How much closer (feet, about 10 cm) than the gap kept now a path must come to a vehicle
+/// ahead that is an answer before it is closing on it ([`ReactionConfig::answer_gap_s`]): a path
+/// that holds its gap is not.
+const CLOSING_MARGIN_FT: f32 = 0.3;
 
 /// Steps of the 1 s window brake lights look back over.
 const BRAKE_WINDOW: usize = 5;
@@ -690,6 +703,15 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     // from now on.
     // The first step answered may be later (`answer_lead_s` before the path comes unsafe).
     let mut read = vec![false; others.len()];
+    // The time gap kept now to the vehicle ahead in the corridor (closing on an answer).
+    let kept_gap_s = match config.answer_gap_s > 0.0 {
+        true => {
+            let now = ahead_in(&others, &in_corridor, 0, path[0][1]).min_by(|a, b| a.1.total_cmp(&b.1));
+            now.iter().for_each(|&(j, _, _)| read[j] = true);
+            now.map_or(config.answer_gap_s, |(_, s, _)| config.answer_gap_s.min((s - s0).max(0.0) / speed0.max(1.0)))
+        }
+        false => 0.0,
+    };
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
@@ -699,7 +721,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
                 (ahead_in(&others, &in_corridor, k, path[k][1])
                     .find(|&(j, s, _)| {
                         let cut_in = in_corridor[j] & 1 == 0 && s < s0 + v * config.cut_in_gap_s;
-                        cut_in || s < config.unsafe_gap_m * ft + v * config.unsafe_gap_s
+                        let closing_on_answer = others[j].is_answer && s + CLOSING_MARGIN_FT < s0 + v * kept_gap_s;
+                        cut_in || closing_on_answer || s < config.unsafe_gap_m * ft + v * config.unsafe_gap_s
                     })
                     .map(|(j, _, _)| j))
                 .or_else(|| (others.iter().zip(&in_corridor)).position(|(o, &c)| c >> k & 1 == 1 && footprints_overlap(path[k], own_size, o.path[k], o.size)))
@@ -1190,6 +1213,27 @@ mod tests {
         assert!(reaction.is_none() && y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
         // The same car already in the lane is no cut-in: the learned following is the data's.
         assert!(run(&on, ahead(20.0, &|_| 6.0)).reaction.is_none());
+    }
+
+    #[test]
+    fn closing_on_a_vehicle_that_slows_for_what_is_ahead_of_it_is_answered_inside_the_gap_kept_now() {
+        let v = 20.0 / M_PER_FT;
+        // 15 m ahead (0.65 s at 20 m/s, less the 2 m minimum gap) a vehicle slows at 1 m/s²,
+        // under the brake cue; the learned path keeps 20 m/s and closes to 2.5 m at 5 s.
+        let gentle = other(6, stopping(15.0 / M_PER_FT + DEFAULT_LENGTH_FT, v, 1.0 / M_PER_FT));
+        let learned = straight(0.0, v);
+        let on = ReactionConfig { answer_gap_s: 1.0, ..Default::default() };
+        let run = |config: &ReactionConfig, o: &Other| drive(config, CAR, &learned, v, Free::Learned, std::slice::from_ref(o));
+        // Its learned path is the data's: kept, with the rule or without.
+        assert!(run(&on, &gentle).reaction.is_none() && run(&ReactionConfig::default(), &gentle).reaction.is_none());
+        // Slowing as an answer (a reactive step slowed it for what is ahead of it), it is
+        // answered where the rule is on: the follower eases off as the gap closes.
+        let answer = Other { is_answer: true, ..gentle };
+        assert!(run(&ReactionConfig { answer_gap_s: 0.0, ..Default::default() }, &answer).reaction.is_none());
+        let Answer { y, reaction, .. } = run(&on, &answer);
+        let r = reaction.expect("answered");
+        assert!(r.to == 6 && r.shift_m > 0.5 && r.max_decel_mps2 < 2.5, "{r:?}");
+        assert!(y.iter().zip(&learned).all(|(a, b)| *a <= b[1]));
     }
 
     #[test]
