@@ -656,6 +656,12 @@ fn ahead_in<'a>(others: &'a [&'a Other], corridor: &'a [u64], k: usize, y: f32) 
         .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, speed_at(&o.path, k.max(1))))
 }
 
+/// The nearest of `others` ahead of a follower at `y` now (step 0) and in its corridor by
+/// `corridor`, and the follower's time gap to it (s) at `speed` (ft/s): the gap less `s0`.
+fn time_gap_now(others: &[&Other], corridor: &[u64], y: f32, s0: f32, speed: f32) -> Option<(usize, f32)> {
+    ahead_in(others, corridor, 0, y).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(j, s, _)| (j, (s - s0).max(0.0) / speed.max(1.0)))
+}
+
 /// What a [`drive`] gives.
 struct Answer {
     /// The longitudinal positions, steps 0..=25.
@@ -698,19 +704,20 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     };
     // A learned path that keeps its distance from everything in its lane is kept: it is what
     // the data taught. One that comes closer than `unsafe_gap_m` plus `unsafe_gap_s` of its
-    // own speed behind a vehicle (one cutting in: `min_gap_m` plus `cut_in_gap_s`), or meets
-    // one (a car cutting in from beside), is answered,
-    // from now on.
+    // own speed behind a vehicle (behind one cutting in: `min_gap_m` plus `cut_in_gap_s`;
+    // behind an answer: the gap kept now, at most `answer_gap_s`), or meets one (a car cutting
+    // in from beside), is answered, from now on.
     // The first step answered may be later (`answer_lead_s` before the path comes unsafe).
     let mut read = vec![false; others.len()];
     // The time gap kept now to the vehicle ahead in the corridor (closing on an answer).
-    let kept_gap_s = match config.answer_gap_s > 0.0 {
-        true => {
-            let now = ahead_in(&others, &in_corridor, 0, path[0][1]).min_by(|a, b| a.1.total_cmp(&b.1));
-            now.iter().for_each(|&(j, _, _)| read[j] = true);
-            now.map_or(config.answer_gap_s, |(_, s, _)| config.answer_gap_s.min((s - s0).max(0.0) / speed0.max(1.0)))
+    let kept_gap_s = if config.answer_gap_s > 0.0 {
+        let now = time_gap_now(&others, &in_corridor, path[0][1], s0, speed0);
+        if let Some((j, _)) = now {
+            read[j] = true;
         }
-        false => 0.0,
+        now.map_or(config.answer_gap_s, |(_, g)| config.answer_gap_s.min(g))
+    } else {
+        0.0
     };
     let first_answer = match free {
         Free::Idm { .. } => 0,
@@ -752,13 +759,12 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     // The first step each has shown brake lights.
     let braked_by: Vec<Option<usize>> = (0..others.len()).map(|j| (1..n).find(|&k| braking(j, k))).collect();
     // The driver's own time gap, measured now to the vehicle ahead.
-    let nearest = ahead_of(0, path[0][1]).min_by(|a, b| a.1.total_cmp(&b.1));
-    if let Some((j, _, _)) = nearest {
+    let nearest = time_gap_now(&others, &entering, path[0][1], s0, speed0);
+    if let Some((j, _)) = nearest {
         read[j] = true;
     }
-    let own_gap = nearest.map(|(_, s, _)| (s - s0).max(0.0) / speed0.max(1.0));
-    let t_gap = match own_gap {
-        Some(g) if config.own_time_gap => config.time_gap_s.min(g),
+    let t_gap = match nearest {
+        Some((_, g)) if config.own_time_gap => config.time_gap_s.min(g),
         _ => config.time_gap_s,
     };
     let mut y = vec![path[0][1]; n];
