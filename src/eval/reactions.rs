@@ -47,6 +47,21 @@ impl Intervention {
     pub const ALL: [Intervention; 5] =
         [Intervention::Brake3, Intervention::Brake6, Intervention::LaneChangeLeft, Intervention::LaneChangeRight, Intervention::SpeedUp];
 
+    /// Its row's name in the tables: every case (`None`), or a lane change's cases split by
+    /// whether its plan runs into a vehicle that is not one answering behind it.
+    pub fn row(self, into_vehicle: Option<bool>) -> String {
+        match into_vehicle {
+            None => self.name().to_string(),
+            Some(false) => format!("{}, clear of others", self.name()),
+            Some(true) => format!("{}, into a vehicle", self.name()),
+        }
+    }
+
+    /// Whether a lane change can run into a vehicle ahead (braking and speeding up stay in lane).
+    fn changes_lane(self) -> bool {
+        matches!(self, Intervention::LaneChangeLeft | Intervention::LaneChangeRight)
+    }
+
     /// Its name in the tables.
     pub fn name(self) -> &'static str {
         match self {
@@ -145,6 +160,11 @@ struct Case {
     ego: u32,
     intervention: Intervention,
     bin: usize,
+    /// A lane change whose plan meets, on the CV paths, a vehicle other than those answering
+    /// behind it (the target lane's vehicle it cuts in on, or one ahead): the plan itself
+    /// collides, and the IDM reference, which drives only the vehicles behind, holds no answer
+    /// of the vehicle cut in on.
+    into_vehicle: bool,
     /// The constant deceleration (m/s^2) the answering vehicle needs to stay behind the plan.
     required_decel_mps2: f32,
     /// Per column.
@@ -194,7 +214,7 @@ pub struct ReactionReport {
     pub egos: usize,
     /// The columns measured, in order.
     pub columns: Vec<String>,
-    /// Per intervention name, per gap bin name: one cell per column.
+    /// Per row name ([`Intervention::row`]: a lane change's cases also split by whether its plan runs into a vehicle), per gap bin name: one cell per column.
     pub cells: BTreeMap<String, BTreeMap<String, Vec<Cell>>>,
 }
 
@@ -365,6 +385,7 @@ pub fn evaluate(
                 counted = true;
                 let ego_len = footprint_ft(&sub.agents[ego_at]).0;
                 let required_decel_mps2 = if iv == Intervention::SpeedUp { 0.0 } else { required_decel(&sub.agents[subject], &plan, ego_len) };
+                let into_vehicle = iv.changes_lane() && (0..sub.len()).any(|j| j != ego_at && !chain.contains(&j) && meets(&sub, &planned[0], j, ego_at));
                 let outcomes = planned
                     .iter()
                     .zip(&rec)
@@ -382,7 +403,7 @@ pub fn evaluate(
                         }
                     })
                     .collect();
-                cases.push(Case { ego: ego.id, intervention: iv, bin, required_decel_mps2, outcomes });
+                cases.push(Case { ego: ego.id, intervention: iv, bin, into_vehicle, required_decel_mps2, outcomes });
             }
             egos += usize::from(counted);
         }
@@ -421,13 +442,20 @@ fn share(flags: &[(u32, bool)], resamples: usize, rng: &mut Rng) -> Interval {
     Interval { value, low: at(0.025), high: at(0.975), clusters: clusters.len() }
 }
 
+/// The tables' rows in order: each intervention, and after a lane change its cases clear of
+/// others and into a vehicle.
+fn rows() -> impl Iterator<Item = (Intervention, Option<bool>)> {
+    let split = |iv: Intervention| iv.changes_lane().then_some([(iv, Some(false)), (iv, Some(true))]).into_iter().flatten();
+    Intervention::ALL.into_iter().flat_map(move |iv| std::iter::once((iv, None)).chain(split(iv)))
+}
+
 fn cells(cases: &[Case], columns: &[String], opts: &ReactionOptions) -> BTreeMap<String, BTreeMap<String, Vec<Cell>>> {
     let mut rng = Rng::new(opts.seed);
     let reference = columns.len() - 1;
     let mut out: BTreeMap<String, BTreeMap<String, Vec<Cell>>> = BTreeMap::new();
-    for iv in Intervention::ALL {
+    for (iv, into_vehicle) in rows() {
         for (b, (bin, _, _)) in GAP_BINS_M.iter().enumerate() {
-            let here: Vec<&Case> = cases.iter().filter(|c| c.intervention == iv && c.bin == b).collect();
+            let here: Vec<&Case> = cases.iter().filter(|c| c.intervention == iv && into_vehicle.is_none_or(|v| c.into_vehicle == v) && c.bin == b).collect();
             if here.is_empty() {
                 continue;
             }
@@ -465,7 +493,7 @@ fn cells(cases: &[Case], columns: &[String], opts: &ReactionOptions) -> BTreeMap
                     }
                 })
                 .collect();
-            out.entry(iv.name().to_string()).or_default().insert(bin.to_string(), row);
+            out.entry(iv.row(into_vehicle)).or_default().insert(bin.to_string(), row);
         }
     }
     out
@@ -478,18 +506,13 @@ impl ReactionReport {
         let mut s = String::new();
         let pct = |x: f64| if x.is_nan() { "-".to_string() } else { format!("{:.1}", 100.0 * x) };
         let num = |x: Option<f64>| x.filter(|v| !v.is_nan()).map_or("-".to_string(), |v| format!("{v:.2}"));
-        for iv in Intervention::ALL {
-            let Some(bins) = self.cells.get(iv.name()) else { continue };
+        for (iv, into_vehicle) in rows() {
+            let name = iv.row(into_vehicle);
+            let Some(bins) = self.cells.get(&name) else { continue };
             for (bin, _, _) in GAP_BINS_M {
                 let Some(row) = bins.get(bin) else { continue };
-                let _ = writeln!(
-                    s,
-                    "\n{} — answering vehicle {} ({} cases; needs {:.2} m/s^2 median)",
-                    iv.name(),
-                    bin,
-                    row[0].cases,
-                    row[0].required_decel_median_mps2
-                );
+                let _ =
+                    writeln!(s, "\n{} — answering vehicle {} ({} cases; needs {:.2} m/s^2 median)", name, bin, row[0].cases, row[0].required_decel_median_mps2);
                 let _ = writeln!(
                     s,
                     "{:<16} {:>22} {:>7} {:>8} {:>8} {:>22} {:>8} {:>6} {:>8} {:>7} {:>7}",

@@ -168,10 +168,25 @@ pub struct ReactionConfig {
     /// car they pass. Deeper
     /// overlaps are cut-ins, answered along the road. 0: off.
     pub side_touch_m: f32,
+    /// Which vehicles ahead an answered learned path answers: every one, or only those that
+    /// asked for an answer (made the path unsafe, cut in, were closed on or showed brake lights
+    /// at some step). The learned path already keeps its distance from the rest; IDM+ against
+    /// them too would answer them a second time, at the textbook's gap.
+    pub answer_against: AnswerAgainst,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
     pub reach_behind_m: f32,
+}
+
+/// Which vehicles ahead an answered learned path answers ([`ReactionConfig::answer_against`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum AnswerAgainst {
+    /// Every vehicle ahead in its corridor.
+    Ahead,
+    /// Those that asked for the answer at some step; the learned path keeps clear of the rest.
+    Askers,
 }
 
 /// Which vehicles ahead a follower answers over the room of the vehicles queued between.
@@ -255,6 +270,7 @@ impl Default for ReactionConfig {
             leaders_level: LeadersLevel::Fresh,
             periphery: PeripheryRead::Path,
             side_touch_m: 0.5,
+            answer_against: AnswerAgainst::Ahead,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -719,24 +735,27 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     } else {
         0.0
     };
+    // Per other, whether an answer answers it ([`AnswerAgainst::Askers`]; empty: every one).
+    let mut asks: Vec<bool> = Vec::new();
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
+            // Whether others[j], ahead at gap s at step k, makes the path unsafe there.
+            let too_close = |j: usize, k: usize, s: f32| {
+                let v = learned_speed(k).max(0.0);
+                let cut_in = in_corridor[j] & 1 == 0 && s < s0 + v * config.cut_in_gap_s;
+                let closing_on_answer = others[j].is_answer && s + CLOSING_MARGIN_FT < s0 + v * kept_gap_s;
+                cut_in || closing_on_answer || s < config.unsafe_gap_m * ft + v * config.unsafe_gap_s
+            };
+            let meets = |j: usize, k: usize| in_corridor[j] >> k & 1 == 1 && footprints_overlap(path[k], own_size, others[j].path[k], others[j].size);
             // The one (if any) that makes the path unsafe at step k.
             let unsafe_at = |k: usize| {
-                let v = learned_speed(k).max(0.0);
-                (ahead_in(&others, &in_corridor, k, path[k][1])
-                    .find(|&(j, s, _)| {
-                        let cut_in = in_corridor[j] & 1 == 0 && s < s0 + v * config.cut_in_gap_s;
-                        let closing_on_answer = others[j].is_answer && s + CLOSING_MARGIN_FT < s0 + v * kept_gap_s;
-                        cut_in || closing_on_answer || s < config.unsafe_gap_m * ft + v * config.unsafe_gap_s
-                    })
-                    .map(|(j, _, _)| j))
-                .or_else(|| (others.iter().zip(&in_corridor)).position(|(o, &c)| c >> k & 1 == 1 && footprints_overlap(path[k], own_size, o.path[k], o.size)))
+                (ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, s, _)| too_close(j, k, s)).map(|(j, _, _)| j))
+                    .or_else(|| (0..others.len()).find(|&j| meets(j, k)))
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
             let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
-            match (1..n).find_map(|k| unsafe_at(k).map(|j| (k, j))) {
+            let first = match (1..n).find_map(|k| unsafe_at(k).map(|j| (k, j))) {
                 Some((k, j)) => {
                     read[j] = true;
                     k.saturating_sub((config.answer_lead_s / DT_S).round() as usize)
@@ -748,7 +767,19 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
                     }
                     None => return Answer { y: path.iter().map(|p| p[1]).collect(), reaction: None, read },
                 },
+            };
+            if config.answer_against == AnswerAgainst::Askers {
+                asks = vec![false; others.len()];
+                // Each vehicle's asking depends on its own path alone, so driven against any
+                // others that hold the ones read, the same of them ask.
+                for (k, at) in path.iter().enumerate().skip(1) {
+                    for (j, s, _) in ahead_in(&others, &in_corridor, k, at[1]) {
+                        asks[j] |= too_close(j, k, s) || braking(j, k);
+                    }
+                    (0..others.len()).for_each(|j| asks[j] |= meets(j, k));
+                }
             }
+            first
         }
     };
     // The path is answered from here. Per other, the steps it is in the corridor then or
@@ -804,6 +835,7 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
         };
         let interaction = leaders
             .iter()
+            .filter(|&&(j, _, _)| asks.is_empty() || asks[j])
             .map(|&(j, s, v_lead)| (j, s - queued(j), v_lead))
             .map(|(j, s, v_lead)| {
                 let dv = v[seen] - v_lead;
@@ -1219,6 +1251,27 @@ mod tests {
         assert!(reaction.is_none() && y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
         // The same car already in the lane is no cut-in: the learned following is the data's.
         assert!(run(&on, ahead(20.0, &|_| 6.0)).reaction.is_none());
+    }
+
+    #[test]
+    fn answering_only_the_askers_leaves_out_a_leader_the_learned_path_keeps_clear_of() {
+        let v = 20.0 / M_PER_FT;
+        // A car 8 m ahead at 19 m/s moves in from the next lane over steps 12..18 (in the
+        // corridor from step 16, 4.8 m ahead: under the 22 m desired gap), and a leader in the
+        // lane 13 m ahead at our speed, which the learned path never comes within 2 m of.
+        let cut: Vec<[f32; 2]> = (0..=FUT_LEN)
+            .map(|k| [18.0 - 12.0 * ((k as f32 - 12.0) / 6.0).clamp(0.0, 1.0), 8.0 / M_PER_FT + DEFAULT_LENGTH_FT + 19.0 / M_PER_FT * DT_S * k as f32])
+            .collect();
+        let leader = other(8, straight(13.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
+        let askers = ReactionConfig { answer_against: AnswerAgainst::Askers, own_time_gap: false, ..Default::default() };
+        let ahead = ReactionConfig { own_time_gap: false, ..Default::default() };
+        let run = |config: &ReactionConfig, o: &[Other]| drive(config, CAR, &straight(0.0, v), v, Free::Learned, o);
+        let alone = run(&askers, &[other(7, cut.clone())]);
+        assert!(alone.reaction.is_some_and(|r| r.to == 7), "the cut-in is answered: {:?}", alone.reaction);
+        assert_eq!(run(&askers, &[other(7, cut.clone()), leader.clone()]).y, alone.y, "the leader asked for nothing");
+        // Against every vehicle ahead the leader, under the textbook 1 s gap, holds it back too.
+        let both = run(&ahead, &[other(7, cut), leader]).y[FUT_LEN];
+        assert!(both < alone.y[FUT_LEN] - 1.0, "{both} against {}", alone.y[FUT_LEN]);
     }
 
     #[test]
