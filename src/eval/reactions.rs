@@ -385,6 +385,7 @@ pub fn evaluate(
                 counted = true;
                 let ego_len = footprint_ft(&sub.agents[ego_at]).0;
                 let required_decel_mps2 = if iv == Intervention::SpeedUp { 0.0 } else { required_decel(&sub.agents[subject], &plan, ego_len) };
+                // planned[0]: the CV column (the plan and every other agent's CV path).
                 let into_vehicle = iv.changes_lane() && (0..sub.len()).any(|j| j != ego_at && !chain.contains(&j) && meets(&sub, &planned[0], j, ego_at));
                 let outcomes = planned
                     .iter()
@@ -444,9 +445,15 @@ fn share(flags: &[(u32, bool)], resamples: usize, rng: &mut Rng) -> Interval {
 
 /// The tables' rows in order: each intervention, and after a lane change its cases clear of
 /// others and into a vehicle.
-fn rows() -> impl Iterator<Item = (Intervention, Option<bool>)> {
-    let split = |iv: Intervention| iv.changes_lane().then_some([(iv, Some(false)), (iv, Some(true))]).into_iter().flatten();
-    Intervention::ALL.into_iter().flat_map(move |iv| std::iter::once((iv, None)).chain(split(iv)))
+fn rows() -> Vec<(Intervention, Option<bool>)> {
+    let mut rows = Vec::new();
+    for iv in Intervention::ALL {
+        rows.push((iv, None));
+        if iv.changes_lane() {
+            rows.extend([(iv, Some(false)), (iv, Some(true))]);
+        }
+    }
+    rows
 }
 
 fn cells(cases: &[Case], columns: &[String], opts: &ReactionOptions) -> BTreeMap<String, BTreeMap<String, Vec<Cell>>> {

@@ -1079,6 +1079,12 @@ mod tests {
 
     const CAR: (f32, f32) = (DEFAULT_LENGTH_FT, DEFAULT_WIDTH_FT);
 
+    /// The lateral position (feet) at step k of a car moving from the next lane (x = 18) into
+    /// ours (x = 6) over `over` steps from step `from`.
+    fn moving_in(k: usize, from: f32, over: f32) -> f32 {
+        18.0 - 12.0 * ((k as f32 - from) / over).clamp(0.0, 1.0)
+    }
+
     impl Batch {
         /// A batch of `others`, each at its index.
         fn of(others: &[Other]) -> Self {
@@ -1207,9 +1213,8 @@ mod tests {
     fn a_vehicle_cutting_in_is_answered_once_it_is_about_to_enter() {
         let v = 25.0 / M_PER_FT;
         // A slower car 20 m ahead moves from the next lane into ours over steps 5..10.
-        let cut: Vec<[f32; 2]> =
-            (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
-        let Answer { y, reaction: r, .. } = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
+        let cut: Vec<[f32; 2]> = (0..=FUT_LEN).map(|k| [moving_in(k, 5.0, 5.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
+        let Answer { y, reaction: r, .. } = drive(&ReactionConfig::default(), CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut.clone())]);
         let r = r.expect("it answers the cut-in");
         assert_eq!(r.to, 7);
         // It is in the lane from step 8 (t + 1.8 s; half a lane across), seen 2 s before:
@@ -1217,8 +1222,6 @@ mod tests {
         assert_eq!(r.from_step, 0, "answered at step {}", r.from_step);
         // Without the anticipation it is answered only once it is in.
         let late = ReactionConfig { anticipation_s: 0.0, ..Default::default() };
-        let cut: Vec<[f32; 2]> =
-            (0..=FUT_LEN).map(|k| [18.0 - 12.0 * ((k as f32 - 5.0) / 5.0).clamp(0.0, 1.0), 20.0 / M_PER_FT + 20.0 / M_PER_FT * DT_S * k as f32]).collect();
         let Answer { reaction: r, .. } = drive(&late, CAR, &straight(0.0, v), v, Free::Learned, &[other(7, cut)]);
         assert!(r.unwrap().from_step >= 7);
         assert!(y[FUT_LEN] < straight(0.0, v)[FUT_LEN][1] - 5.0);
@@ -1233,7 +1236,7 @@ mod tests {
         let ahead = |gap_m: f32, x: &dyn Fn(usize) -> f32| -> Vec<[f32; 2]> {
             (0..=FUT_LEN).map(|k| [x(k), gap_m / M_PER_FT + DEFAULT_LENGTH_FT + slower * DT_S * k as f32]).collect()
         };
-        let cut = |gap_m: f32| ahead(gap_m, &|k| 18.0 - 12.0 * ((k as f32 - 5.0) / 10.0).clamp(0.0, 1.0));
+        let cut = |gap_m: f32| ahead(gap_m, &|k| moving_in(k, 5.0, 10.0));
         let learned: Vec<[f32; 2]> = straight(0.0, v).into_iter().map(|p| [6.0, p[1]]).collect();
         let run = |config: &ReactionConfig, path: Vec<[f32; 2]>| drive(config, CAR, &learned, v, Free::Learned, &[other(7, path)]);
         let off = ReactionConfig { cut_in_gap_s: 0.0, ..Default::default() };
@@ -1259,9 +1262,8 @@ mod tests {
         // A car 8 m ahead at 19 m/s moves in from the next lane over steps 12..18 (in the
         // corridor from step 16, 4.8 m ahead: under the 22 m desired gap), and a leader in the
         // lane 13 m ahead at our speed, which the learned path never comes within 2 m of.
-        let cut: Vec<[f32; 2]> = (0..=FUT_LEN)
-            .map(|k| [18.0 - 12.0 * ((k as f32 - 12.0) / 6.0).clamp(0.0, 1.0), 8.0 / M_PER_FT + DEFAULT_LENGTH_FT + 19.0 / M_PER_FT * DT_S * k as f32])
-            .collect();
+        let cut: Vec<[f32; 2]> =
+            (0..=FUT_LEN).map(|k| [moving_in(k, 12.0, 6.0), 8.0 / M_PER_FT + DEFAULT_LENGTH_FT + 19.0 / M_PER_FT * DT_S * k as f32]).collect();
         let leader = other(8, straight(13.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
         let askers = ReactionConfig { answer_against: AnswerAgainst::Askers, own_time_gap: false, ..Default::default() };
         let ahead = ReactionConfig { own_time_gap: false, ..Default::default() };
@@ -1340,7 +1342,7 @@ mod tests {
         let one_deep = ReactionConfig { leaders_depth: 1, ..Default::default() };
         let (v, v_ego) = (25.0 / M_PER_FT, 22.0 / M_PER_FT);
         let ego_y = 8.0 / M_PER_FT + DEFAULT_LENGTH_FT;
-        let cut: Vec<[f32; 2]> = (0..=FUT_LEN).map(|k| [18.0 - 12.0 * (k as f32 / 5.0).min(1.0), ego_y + v_ego * DT_S * k as f32]).collect();
+        let cut: Vec<[f32; 2]> = (0..=FUT_LEN).map(|k| [moving_in(k, 0.0, 5.0), ego_y + v_ego * DT_S * k as f32]).collect();
         let ego = Other { learned: false, ..other(1, cut) };
         let others = vec![ego, other(2, straight(0.0, v))];
         let own = straight(-5.0 / M_PER_FT - DEFAULT_LENGTH_FT, v);
