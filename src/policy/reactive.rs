@@ -173,6 +173,15 @@ pub struct ReactionConfig {
     /// at some step). The learned path already keeps its distance from the rest; IDM+ against
     /// them too would answer them a second time, at the textbook's gap.
     pub answer_against: AnswerAgainst,
+    /// What the driver's own time gap ([`ReactionConfig::own_time_gap`]) is measured to: the
+    /// nearest vehicle ahead in its corridor now or about to enter it (within
+    /// `anticipation_s`), or the nearest in its corridor now (a car cutting in does not set it).
+    pub own_gap_to: OwnGapTo,
+    /// The vehicle that asked for an answer in a way the data's drivers seldom see (it cuts
+    /// in, brakes harder than the brake cue at some step, or is itself an answer) is answered
+    /// at this desired time gap (s), where longer than the driver's own; the other vehicles
+    /// ahead at the driver's own. 0: off.
+    pub trigger_time_gap_s: f32,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -187,6 +196,16 @@ pub enum AnswerAgainst {
     Ahead,
     /// Those that asked for the answer at some step; the learned path keeps clear of the rest.
     Askers,
+}
+
+/// What the driver's own time gap is measured to ([`ReactionConfig::own_gap_to`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum OwnGapTo {
+    /// The nearest vehicle ahead in the corridor now or within the anticipation time.
+    Entering,
+    /// The nearest vehicle ahead in the corridor now.
+    Lane,
 }
 
 /// Which vehicles ahead a follower answers over the room of the vehicles queued between.
@@ -271,6 +290,8 @@ impl Default for ReactionConfig {
             periphery: PeripheryRead::Path,
             side_touch_m: 0.5,
             answer_against: AnswerAgainst::Ahead,
+            own_gap_to: OwnGapTo::Lane,
+            trigger_time_gap_s: 0.0,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -280,7 +301,7 @@ impl Default for ReactionConfig {
 impl ReactionConfig {
     /// An error naming the first parameter out of its physical range.
     pub fn check(&self) -> Result<()> {
-        let checks: [(&str, f32, f32, f32); 18] = [
+        let checks: [(&str, f32, f32, f32); 19] = [
             ("timeGapS", self.time_gap_s, 0.1, 5.0),
             ("minGapM", self.min_gap_m, 0.0, 20.0),
             ("accelMps2", self.accel_mps2, 0.1, 10.0),
@@ -297,6 +318,7 @@ impl ReactionConfig {
             ("brakeCueMps2", self.brake_cue_mps2, 0.0, 15.0),
             ("answerCueMps2", self.answer_cue_mps2, 0.0, 15.0),
             ("sideTouchM", self.side_touch_m, 0.0, 1.0),
+            ("triggerTimeGapS", self.trigger_time_gap_s, 0.0, 5.0),
             ("reachAheadM", self.reach_ahead_m, 1.0, 1000.0),
             ("reachBehindM", self.reach_behind_m, 0.0, 1000.0),
         ];
@@ -737,6 +759,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     };
     // Per other, whether an answer answers it ([`AnswerAgainst::Askers`]; empty: every one).
     let mut asks: Vec<bool> = Vec::new();
+    // The vehicle that asked for the answer, where it asked as the data's drivers seldom see.
+    let mut trigger: Option<usize> = None;
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
@@ -755,14 +779,18 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
             let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
+            // Cut-ins by learned paths are the data's (its drivers accept short gaps after one).
+            let unusual = |j: usize| (in_corridor[j] & 1 == 0 && !others[j].learned) || others[j].is_answer || (1..n).any(|k| braking(j, k));
             let first = match (1..n).find_map(|k| unsafe_at(k).map(|j| (k, j))) {
                 Some((k, j)) => {
                     read[j] = true;
+                    trigger = Some(j).filter(|&j| unusual(j));
                     k.saturating_sub((config.answer_lead_s / DT_S).round() as usize)
                 }
                 None => match (1..n).find_map(braking_ahead) {
                     Some(j) => {
                         read[j] = true;
+                        trigger = Some(j);
                         0
                     }
                     None => return Answer { y: path.iter().map(|p| p[1]).collect(), reaction: None, read },
@@ -790,7 +818,11 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     // The first step each has shown brake lights.
     let braked_by: Vec<Option<usize>> = (0..others.len()).map(|j| (1..n).find(|&k| braking(j, k))).collect();
     // The driver's own time gap, measured now to the vehicle ahead.
-    let nearest = time_gap_now(&others, &entering, path[0][1], s0, speed0);
+    let own_gap_to = match config.own_gap_to {
+        OwnGapTo::Entering => &entering,
+        OwnGapTo::Lane => &in_corridor,
+    };
+    let nearest = time_gap_now(&others, own_gap_to, path[0][1], s0, speed0);
     if let Some((j, _)) = nearest {
         read[j] = true;
     }
@@ -839,7 +871,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             .map(|&(j, s, v_lead)| (j, s - queued(j), v_lead))
             .map(|(j, s, v_lead)| {
                 let dv = v[seen] - v_lead;
-                let s_star = s0 + (v[seen] * t_gap + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
+                let t = if trigger == Some(j) { t_gap.max(config.trigger_time_gap_s) } else { t_gap };
+                let s_star = s0 + (v[seen] * t + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
                 (j, if s <= 0.0 { f32::INFINITY } else { a_max * (s_star / s).powi(2) })
             })
             .max_by(|a, b| a.1.total_cmp(&b.1));
@@ -1254,6 +1287,45 @@ mod tests {
         assert!(reaction.is_none() && y.iter().zip(&learned).all(|(a, b)| *a == b[1]));
         // The same car already in the lane is no cut-in: the learned following is the data's.
         assert!(run(&on, ahead(20.0, &|_| 6.0)).reaction.is_none());
+    }
+
+    #[test]
+    fn the_own_gap_is_measured_in_the_lane_and_a_plan_cutting_in_is_answered_at_the_trigger_gap() {
+        let (v, slower) = (20.0 / M_PER_FT, 17.0 / M_PER_FT);
+        // 8 m ahead, 3 m/s slower, a car moves in from the next lane over steps 2..8; with the
+        // anticipation it is the vehicle ahead from now, at a time gap of 0.3 s (8 m less the
+        // 2 m minimum gap, at 20 m/s).
+        let cut: Vec<[f32; 2]> = (0..=FUT_LEN).map(|k| [moving_in(k, 2.0, 6.0), 8.0 / M_PER_FT + DEFAULT_LENGTH_FT + slower * DT_S * k as f32]).collect();
+        let learned = straight(0.0, v);
+        let shift = |config: ReactionConfig, o: &Other| {
+            let a = drive(&config, CAR, &learned, v, Free::Learned, std::slice::from_ref(o));
+            (a.reaction.map(|r| r.to), learned[FUT_LEN][1] - a.y[FUT_LEN])
+        };
+        let cut_in = other(7, cut);
+        let (to, own) = shift(ReactionConfig::default(), &cut_in);
+        assert_eq!(to, Some(7));
+        // Measured to the vehicles in the lane now (the default), the own gap is not the
+        // cut-in's 0.3 s: with no leader in the lane it is the textbook's, and the cut-in is
+        // answered at it; measured to one about to enter too, it is 0.3 s.
+        let (_, entering) = shift(ReactionConfig { own_gap_to: OwnGapTo::Entering, ..Default::default() }, &cut_in);
+        let (_, textbook) = shift(ReactionConfig { own_time_gap: false, ..Default::default() }, &cut_in);
+        assert!(own > entering + 1.0 && own == textbook, "own {own}, entering {entering}, textbook {textbook}");
+        // A trigger gap of 2 s opens a wider gap to a car that cuts in on a given path (a
+        // plan), not to a learned one: the data's drivers accept short gaps after a cut-in.
+        let trigger_gap = ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() };
+        assert_eq!(shift(trigger_gap, &cut_in).1, own);
+        let (_, trigger) = shift(trigger_gap, &Other { learned: false, ..cut_in.clone() });
+        assert!(trigger > own + 1.0, "trigger {trigger} against {own}");
+        // A leader in the lane 1 m ahead at the same speed (under the 2 m minimum gap) is no
+        // trigger: the driver keeps its own gap to it, whatever the trigger gap.
+        let tight = other(4, straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
+        let (to, own) = shift(ReactionConfig::default(), &tight);
+        assert!(to == Some(4) && own > 0.0);
+        assert_eq!(shift(ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() }, &tight).1, own);
+        // The same leader braking harder than the brake cue is one.
+        let hard = other(5, stopping(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v, 4.0 / M_PER_FT));
+        let (_, own) = shift(ReactionConfig::default(), &hard);
+        assert!(shift(ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() }, &hard).1 > own + 0.5);
     }
 
     #[test]
