@@ -235,7 +235,7 @@ fn a_follower_answers_what_its_leader_does_at_the_same_level_and_a_leader_ignore
     }
     // `fresh` keeps a level-below prediction that is an answer (a reactive step changed it).
     let mut answered = below.clone();
-    answered[0].reaction = Some(mfrbp::policy::Reaction { to: 9, from_step: 0, max_decel_mps2: 1.0, shift_m: 1.0 });
+    answered[0].reaction = Some(mfrbp::policy::Reaction { to: 9, from_step: 0, max_decel_mps2: 1.0, shift_m: 1.0, to_plan: false });
     assert!(run(LeadersLevel::Fresh, &answered)[1].reaction.is_none(), "fresh: the leader's answer below is what the follower answers");
     assert!(run(LeadersLevel::Same, &answered)[1].reaction.is_some(), "same: the leader's learned path at this level");
     // A leader does not answer the raw path of a vehicle queued behind it that drives through

@@ -177,10 +177,10 @@ pub struct ReactionConfig {
     /// nearest vehicle ahead in its corridor now or about to enter it (within
     /// `anticipation_s`), or the nearest in its corridor now (a car cutting in does not set it).
     pub own_gap_to: OwnGapTo,
-    /// The vehicle that asked for an answer in a way the data's drivers seldom see (it cuts
-    /// in, brakes harder than the brake cue at some step, or is itself an answer) is answered
-    /// at this desired time gap (s), where longer than the driver's own; the other vehicles
-    /// ahead at the driver's own. 0: off.
+    /// The vehicle that asked for an answer, where it is a plan or itself answers one
+    /// ([`Reaction::to_plan`]: what no recorded driver was asked), is answered at this desired
+    /// time gap (s), where longer than the driver's own; the other vehicles ahead at the
+    /// driver's own. 0: off.
     pub trigger_time_gap_s: f32,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
@@ -344,6 +344,10 @@ pub struct Reaction {
     pub max_decel_mps2: f32,
     /// How far back (m) its 5 s point is from the learned one.
     pub shift_m: f32,
+    /// Whether the vehicle that asked for it (made the learned path unsafe, or showed the
+    /// brake lights it answers) is a plan or itself answers one.
+    #[serde(skip)]
+    pub to_plan: bool,
 }
 
 /// A policy whose predictions answer the vehicles ahead (see the module doc): `inner`'s
@@ -480,11 +484,15 @@ struct Other {
     anticipated: bool,
     /// Whether its path is an answer (a reactive step slowed it): [`ReactionConfig::answer_cue_mps2`].
     is_answer: bool,
+    /// Whether its path is a plan.
+    planned: bool,
+    /// Whether its path answers a plan ([`Reaction::to_plan`]).
+    answers_plan: bool,
 }
 
 impl Other {
     fn new(id: u32, index: usize, size: (f32, f32), path: Vec<[f32; 2]>, speed0: f32, learned: bool) -> Self {
-        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, is_answer: false }
+        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, is_answer: false, planned: false, answers_plan: false }
     }
 }
 
@@ -592,6 +600,7 @@ impl Batch {
             l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = y);
             l.slows = slowing(&l.path);
             l.is_answer = true;
+            l.answers_plan = answer.reaction.is_some_and(|r| r.to_plan);
             l
         });
         LeaderAnswer { driven, read, answered }
@@ -779,8 +788,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
             let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
-            // Cut-ins by learned paths are the data's (its drivers accept short gaps after one).
-            let unusual = |j: usize| (in_corridor[j] & 1 == 0 && !others[j].learned) || others[j].is_answer || (1..n).any(|k| braking(j, k));
+            // A plan, and an answer to one, ask what no recorded driver was asked.
+            let unusual = |j: usize| others[j].planned || others[j].answers_plan;
             let first = match (1..n).find_map(|k| unsafe_at(k).map(|j| (k, j))) {
                 Some((k, j)) => {
                     read[j] = true;
@@ -790,7 +799,7 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
                 None => match (1..n).find_map(braking_ahead) {
                     Some(j) => {
                         read[j] = true;
-                        trigger = Some(j);
+                        trigger = Some(j).filter(|&j| unusual(j));
                         0
                     }
                     None => return Answer { y: path.iter().map(|p| p[1]).collect(), reaction: None, read },
@@ -906,7 +915,7 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             }
         };
         if let (None, Some(j)) = (reaction, answered) {
-            reaction = Some(Reaction { to: others[j].id, from_step: k - 1, max_decel_mps2: 0.0, shift_m: 0.0 });
+            reaction = Some(Reaction { to: others[j].id, from_step: k - 1, max_decel_mps2: 0.0, shift_m: 0.0, to_plan: trigger.is_some() });
         }
         // Until the first answer a learned path is kept to the bit.
         y[k] = match (free, reaction) {
@@ -965,7 +974,9 @@ fn as_others(config: &ReactionConfig, scene: &Scene, others: &[Option<&Predictio
                 }
             }
             let anticipated = !(cv && config.periphery == PeripheryRead::Entered);
-            Some(Other { anticipated, is_answer: p.reaction.is_some(), ..Other::new(a.id, index, footprint_ft(a), path, super::cv::speed_ft_s(a), learned) })
+            let (is_answer, answers_plan) = (p.reaction.is_some(), p.reaction.is_some_and(|r| r.to_plan));
+            let planned = super::plan::is_plan(p);
+            Some(Other { anticipated, is_answer, planned, answers_plan, ..Other::new(a.id, index, footprint_ft(a), path, super::cv::speed_ft_s(a), learned) })
         })
         .collect()
 }
@@ -1310,22 +1321,25 @@ mod tests {
         let (_, entering) = shift(ReactionConfig { own_gap_to: OwnGapTo::Entering, ..Default::default() }, &cut_in);
         let (_, textbook) = shift(ReactionConfig { own_time_gap: false, ..Default::default() }, &cut_in);
         assert!(own > entering + 1.0 && own == textbook, "own {own}, entering {entering}, textbook {textbook}");
-        // A trigger gap of 2 s opens a wider gap to a car that cuts in on a given path (a
-        // plan), not to a learned one: the data's drivers accept short gaps after a cut-in.
+        // A trigger gap of 2 s opens a wider gap to a plan that cuts in, not to a learned path
+        // that does: the data's drivers accept short gaps after a cut-in.
         let trigger_gap = ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() };
         assert_eq!(shift(trigger_gap, &cut_in).1, own);
-        let (_, trigger) = shift(trigger_gap, &Other { learned: false, ..cut_in.clone() });
+        let (_, trigger) = shift(trigger_gap, &Other { learned: false, planned: true, ..cut_in.clone() });
         assert!(trigger > own + 1.0, "trigger {trigger} against {own}");
-        // A leader in the lane 1 m ahead at the same speed (under the 2 m minimum gap) is no
-        // trigger: the driver keeps its own gap to it, whatever the trigger gap.
-        let tight = other(4, straight(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v));
-        let (to, own) = shift(ReactionConfig::default(), &tight);
-        assert!(to == Some(4) && own > 0.0);
-        assert_eq!(shift(ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() }, &tight).1, own);
-        // The same leader braking harder than the brake cue is one.
+        // A leader 1 m ahead braking hard is answered at the driver's own gap, whatever the
+        // trigger gap; at the trigger gap where its braking answers a plan.
         let hard = other(5, stopping(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v, 4.0 / M_PER_FT));
-        let (_, own) = shift(ReactionConfig::default(), &hard);
-        assert!(shift(ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() }, &hard).1 > own + 0.5);
+        let (to, own) = shift(ReactionConfig::default(), &hard);
+        assert!(to == Some(5) && own > 0.0);
+        assert_eq!(shift(trigger_gap, &hard).1, own);
+        let answering = Other { is_answer: true, ..hard.clone() };
+        assert_eq!(shift(trigger_gap, &answering).1, own);
+        let answering_plan = Other { is_answer: true, answers_plan: true, ..hard };
+        let a = drive(&trigger_gap, CAR, &learned, v, Free::Learned, std::slice::from_ref(&answering_plan));
+        assert!(learned[FUT_LEN][1] - a.y[FUT_LEN] > own + 0.5);
+        // Its answer answers the plan in turn.
+        assert!(a.reaction.is_some_and(|r| r.to_plan));
     }
 
     #[test]
