@@ -180,8 +180,12 @@ pub struct ReactionConfig {
     /// The vehicle that asked for an answer, where it is a plan or itself answers one
     /// ([`Reaction::to_plan`]: what no recorded driver was asked), is answered at this desired
     /// time gap (s), where longer than the driver's own; the other vehicles ahead at the
-    /// driver's own. 0: off.
+    /// driver's own. 0: off. The default, 1.25 s, is inside the textbook's 1.0-1.5 s: the
+    /// longest measured that keeps Table 1 within 1 % on validation (1.5 s: 1.1 %).
     pub trigger_time_gap_s: f32,
+    /// Which askers the trigger gap is for: a plan or an answer to one, or only an answer to
+    /// one (the plan's own followers keep their own gap to it, those behind them the trigger gap).
+    pub trigger_from: TriggerFrom,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -206,6 +210,16 @@ pub enum OwnGapTo {
     Entering,
     /// The nearest vehicle ahead in the corridor now.
     Lane,
+}
+
+/// Which askers the trigger gap is for ([`ReactionConfig::trigger_from`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum TriggerFrom {
+    /// A plan, or a vehicle whose path answers one.
+    PlanOrAnswer,
+    /// A vehicle whose path answers a plan.
+    Answer,
 }
 
 /// Which vehicles ahead a follower answers over the room of the vehicles queued between.
@@ -291,7 +305,8 @@ impl Default for ReactionConfig {
             side_touch_m: 0.5,
             answer_against: AnswerAgainst::Ahead,
             own_gap_to: OwnGapTo::Lane,
-            trigger_time_gap_s: 0.0,
+            trigger_time_gap_s: 1.25,
+            trigger_from: TriggerFrom::PlanOrAnswer,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -770,6 +785,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     let mut asks: Vec<bool> = Vec::new();
     // The vehicle that asked for the answer, where it asked as the data's drivers seldom see.
     let mut trigger: Option<usize> = None;
+    // Whether that vehicle is a plan or answers one.
+    let mut to_plan = false;
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
@@ -789,17 +806,24 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
             let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
             // A plan, and an answer to one, ask what no recorded driver was asked.
-            let unusual = |j: usize| others[j].planned || others[j].answers_plan;
+            let traced = |j: usize| others[j].planned || others[j].answers_plan;
+            let triggers = |j: usize| match config.trigger_from {
+                TriggerFrom::PlanOrAnswer => traced(j),
+                TriggerFrom::Answer => others[j].answers_plan,
+            };
+            let mut ask = |j: usize| {
+                read[j] = true;
+                to_plan = traced(j);
+                trigger = Some(j).filter(|&j| triggers(j));
+            };
             let first = match (1..n).find_map(|k| unsafe_at(k).map(|j| (k, j))) {
                 Some((k, j)) => {
-                    read[j] = true;
-                    trigger = Some(j).filter(|&j| unusual(j));
+                    ask(j);
                     k.saturating_sub((config.answer_lead_s / DT_S).round() as usize)
                 }
                 None => match (1..n).find_map(braking_ahead) {
                     Some(j) => {
-                        read[j] = true;
-                        trigger = Some(j).filter(|&j| unusual(j));
+                        ask(j);
                         0
                     }
                     None => return Answer { y: path.iter().map(|p| p[1]).collect(), reaction: None, read },
@@ -915,7 +939,7 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             }
         };
         if let (None, Some(j)) = (reaction, answered) {
-            reaction = Some(Reaction { to: others[j].id, from_step: k - 1, max_decel_mps2: 0.0, shift_m: 0.0, to_plan: trigger.is_some() });
+            reaction = Some(Reaction { to: others[j].id, from_step: k - 1, max_decel_mps2: 0.0, shift_m: 0.0, to_plan });
         }
         // Until the first answer a learned path is kept to the bit.
         y[k] = match (free, reaction) {
@@ -1325,8 +1349,17 @@ mod tests {
         // that does: the data's drivers accept short gaps after a cut-in.
         let trigger_gap = ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() };
         assert_eq!(shift(trigger_gap, &cut_in).1, own);
-        let (_, trigger) = shift(trigger_gap, &Other { learned: false, planned: true, ..cut_in.clone() });
+        let plan_cut_in = Other { learned: false, planned: true, ..cut_in.clone() };
+        let (_, trigger) = shift(trigger_gap, &plan_cut_in);
         assert!(trigger > own + 1.0, "trigger {trigger} against {own}");
+        // The default (1.25 s) holds a plan cutting in further back than the own gap does
+        // (off), and less far than 2 s.
+        let shipped = shift(ReactionConfig::default(), &plan_cut_in).1;
+        let off = shift(ReactionConfig { trigger_time_gap_s: 0.0, ..Default::default() }, &plan_cut_in).1;
+        assert!(off < shipped && shipped < trigger, "off {off}, shipped {shipped}, 2 s {trigger}");
+        // For answers to a plan only, the plan's own follower keeps its own gap.
+        let answers_only = ReactionConfig { trigger_from: TriggerFrom::Answer, ..trigger_gap };
+        assert_eq!(shift(answers_only, &plan_cut_in).1, own);
         // A leader 1 m ahead braking hard is answered at the driver's own gap, whatever the
         // trigger gap; at the trigger gap where its braking answers a plan.
         let hard = other(5, stopping(1.0 / M_PER_FT + DEFAULT_LENGTH_FT, v, 4.0 / M_PER_FT));
@@ -1338,6 +1371,8 @@ mod tests {
         let answering_plan = Other { is_answer: true, answers_plan: true, ..hard };
         let a = drive(&trigger_gap, CAR, &learned, v, Free::Learned, std::slice::from_ref(&answering_plan));
         assert!(learned[FUT_LEN][1] - a.y[FUT_LEN] > own + 0.5);
+        let b = drive(&answers_only, CAR, &learned, v, Free::Learned, std::slice::from_ref(&answering_plan));
+        assert_eq!(a.y, b.y);
         // Its answer answers the plan in turn.
         assert!(a.reaction.is_some_and(|r| r.to_plan));
     }
