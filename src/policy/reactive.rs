@@ -150,8 +150,9 @@ pub struct ReactionConfig {
     /// periphery, are taken as given.
     pub leaders_answer: LeadersAnswer,
     /// How deep leaders answer: 1, each against the paths ahead of it as the level below
-    /// predicts them; 2 (the default), against those vehicles' own depth-1 answers, so the
-    /// vehicle ahead is answered as it answers its own leaders; and so on.
+    /// predicts them; 2, against those vehicles' own depth-1 answers, so the vehicle ahead is
+    /// answered as it answers its own leaders; 3 (the default: a queue behind a plan answers
+    /// one vehicle further), against their depth-2 answers; and so on.
     pub leaders_depth: usize,
     /// Which prediction of a learned vehicle ahead a follower answers (and drives on its
     /// behalf): its level-(k-1) one, as level-k reasoning has it, or its own learned one at
@@ -299,7 +300,7 @@ impl Default for ReactionConfig {
             own_time_gap: true,
             multi_anticipation: MultiAnticipation::Braking,
             leaders_answer: LeadersAnswer::All,
-            leaders_depth: 2,
+            leaders_depth: 3,
             leaders_level: LeadersLevel::Fresh,
             periphery: PeripheryRead::Path,
             side_touch_m: 0.5,
