@@ -223,6 +223,16 @@ pub enum TriggerFrom {
     Answer,
 }
 
+impl TriggerFrom {
+    /// Whether `asker`, having asked for an answer, is answered at the trigger gap.
+    fn triggers(self, asker: &Other) -> bool {
+        match self {
+            TriggerFrom::PlanOrAnswer => asker.traced_to_plan(),
+            TriggerFrom::Answer => asker.answers_plan,
+        }
+    }
+}
+
 /// Which vehicles ahead a follower answers over the room of the vehicles queued between.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]
@@ -510,6 +520,11 @@ impl Other {
     fn new(id: u32, index: usize, size: (f32, f32), path: Vec<[f32; 2]>, speed0: f32, learned: bool) -> Self {
         Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, is_answer: false, planned: false, answers_plan: false }
     }
+
+    /// Whether it is a plan or answers one: it asks what no recorded driver was asked.
+    fn traced_to_plan(&self) -> bool {
+        self.planned || self.answers_plan
+    }
 }
 
 /// How much closer (feet, about 10 cm) than the gap kept now a path must come to a vehicle
@@ -784,10 +799,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     };
     // Per other, whether an answer answers it ([`AnswerAgainst::Askers`]; empty: every one).
     let mut asks: Vec<bool> = Vec::new();
-    // The vehicle that asked for the answer, where it asked as the data's drivers seldom see.
-    let mut trigger: Option<usize> = None;
-    // Whether that vehicle is a plan or answers one.
-    let mut to_plan = false;
+    // The vehicle that asked for the answer (none for IDM's free road).
+    let mut asker: Option<usize> = None;
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
@@ -806,16 +819,9 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
             let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
-            // A plan, and an answer to one, ask what no recorded driver was asked.
-            let traced = |j: usize| others[j].planned || others[j].answers_plan;
-            let triggers = |j: usize| match config.trigger_from {
-                TriggerFrom::PlanOrAnswer => traced(j),
-                TriggerFrom::Answer => others[j].answers_plan,
-            };
             let mut ask = |j: usize| {
                 read[j] = true;
-                to_plan = traced(j);
-                trigger = Some(j).filter(|&j| triggers(j));
+                asker = Some(j);
             };
             let first = match (1..n).find_map(|k| unsafe_at(k).map(|j| (k, j))) {
                 Some((k, j)) => {
@@ -844,6 +850,9 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             first
         }
     };
+    // The asker answered at the trigger gap, and whether the answer answers a plan.
+    let trigger = asker.filter(|&j| config.trigger_from.triggers(others[j]));
+    let to_plan = asker.is_some_and(|j| others[j].traced_to_plan());
     // The path is answered from here. Per other, the steps it is in the corridor then or
     // within the anticipation.
     let entering: Vec<u64> =
