@@ -258,8 +258,13 @@ fn social_pooling_equals_the_reference_convolutions() {
     let pad = Tensor::full(f32::NEG_INFINITY, (b, 16, 1, 1), &dev).unwrap();
     let x = Tensor::cat(&[&pad, &x], 2).unwrap().max_pool2d_with_stride((2, 1), (2, 1)).unwrap();
     let reference = x.reshape((b, 80)).unwrap();
-    let d = (ours - reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+    let d = (&ours - reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
     assert!(d < 1e-4, "social pooling differs from the reference convolutions by {d}");
+    // The same weights as constants (inference: the kernels laid out once) give the same bits.
+    let constants: std::collections::HashMap<String, Tensor> = vars.iter().map(|(k, v)| (k.clone(), v.as_tensor().copy().unwrap())).collect();
+    let loaded = SocialPooling::new(64, 64, 16, 0.1, VarBuilder::from_tensors(constants, DType::F32, &dev).pp("s")).unwrap();
+    let bits = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap().into_iter().map(f32::to_bits).collect::<Vec<_>>();
+    assert_eq!(bits(&ours), bits(&loaded.forward(&enc, &grid_t).unwrap()));
 }
 
 #[test]

@@ -4,8 +4,8 @@
 //! encoding depends on its own track alone, see [`super::nn::batch`]), so a memo cannot serve
 //! a stale one.
 
+use foldhash::HashMap;
 use std::cell::RefCell;
-use std::collections::HashMap;
 
 use candle_core::{Device, Tensor};
 

@@ -19,9 +19,9 @@
 //!
 //! No candle here: the wrapper runs any [`Policy`] and rewrites its means.
 
+use foldhash::HashMap;
 use std::borrow::{Borrow, Cow};
 use std::cell::RefCell;
-use std::collections::HashMap;
 use std::rc::Rc;
 
 use serde::{Deserialize, Serialize};
@@ -587,7 +587,7 @@ struct LeaderAnswer {
 impl Batch {
     fn new(pool: Vec<Option<Other>>) -> Self {
         let n = pool.len();
-        Batch { pool, leads: RefCell::new(vec![None; n * n]), answers: RefCell::new(HashMap::new()) }
+        Batch { pool, leads: RefCell::new(vec![None; n * n]), answers: RefCell::new(HashMap::default()) }
     }
 
     /// Whether `r` can lead `l` when `l` answers on a follower's behalf (both of the pool): it
@@ -685,7 +685,7 @@ impl View {
     fn of(others: &[&Other], batch: &Batch) -> Self {
         let mut seen = vec![false; batch.pool.len()];
         others.iter().for_each(|o| seen[o.index] = true);
-        View { seen, answers: RefCell::new(HashMap::new()) }
+        View { seen, answers: RefCell::new(HashMap::default()) }
     }
 }
 
@@ -1120,16 +1120,18 @@ impl Policy for Reactive<'_> {
     }
 
     fn reads(&self, scene: &Scene, i: usize) -> Vec<usize> {
-        let mut r = self.inner.reads(scene, i);
-        let leaders = candidates(scene, i, &self.config);
-        if self.config.leaders_level != LeadersLevel::Below {
-            // A leader's learned prediction at this level reads its own grid.
-            leaders.iter().for_each(|&j| r.extend(self.leaders.reads(scene, j)));
+        // Marked, then listed in order (sorted and unique without a sort: the scheduler asks
+        // this of every agent at every level of a plan update).
+        let mut read = vec![false; scene.len()];
+        self.inner.reads(scene, i).into_iter().for_each(|j| read[j] = true);
+        for j in candidates(scene, i, &self.config) {
+            read[j] = true;
+            if self.config.leaders_level != LeadersLevel::Below {
+                // A leader's learned prediction at this level reads its own grid.
+                self.leaders.reads(scene, j).into_iter().for_each(|n| read[n] = true);
+            }
         }
-        r.extend(leaders);
-        r.sort_unstable();
-        r.dedup();
-        r
+        (0..scene.len()).filter(|&j| read[j]).collect()
     }
 }
 

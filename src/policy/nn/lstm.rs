@@ -15,6 +15,9 @@ use candle_nn::{Init, VarBuilder};
 pub struct Lstm {
     w_ih_t: Tensor,
     w_hh: Tensor,
+    /// W_hh^T (H, 4H), contiguous, made once where W_hh is a constant (inference): the
+    /// recurrence otherwise transposes it at each call (a variable may change between calls).
+    w_hh_t: Option<Tensor>,
     // Kept apart (not summed once) so that updates of the variables show in the forward.
     b_ih: Tensor,
     b_hh: Tensor,
@@ -34,7 +37,8 @@ impl Lstm {
         let w_hh = vb.get_with_hints((4 * hidden, hidden), "weight_hh_l0", init)?;
         let b_ih = vb.get_with_hints(4 * hidden, "bias_ih_l0", init)?;
         let b_hh = vb.get_with_hints(4 * hidden, "bias_hh_l0", init)?;
-        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh, b_ih, b_hh, hidden, fused: true })
+        let w_hh_t = if w_hh.is_variable() { None } else { Some(w_hh.t()?.contiguous()?) };
+        Ok(Lstm { w_ih_t: w_ih.t()?, w_hh, w_hh_t, b_ih, b_hh, hidden, fused: true })
     }
 
     /// The same LSTM computing its recurrence fused (`true`, the default) or step by step.
@@ -61,7 +65,10 @@ impl Lstm {
     fn fused(&self, gx: &Tensor, repeat: Option<usize>) -> Result<Tensor> {
         // Gate activations are kept for the backward only where a gradient can flow.
         let keep = gx.track_op() || self.w_hh.track_op();
-        gx.contiguous()?.apply_op2(&self.w_hh.contiguous()?, LstmRecurrence::new(repeat, keep))
+        match &self.w_hh_t {
+            Some(w_t) if !keep => gx.contiguous()?.apply_op2_no_bwd(w_t, &LstmRecurrence::new(repeat, keep).transposed()),
+            _ => gx.contiguous()?.apply_op2(&self.w_hh.contiguous()?, LstmRecurrence::new(repeat, keep)),
+        }
     }
 
     /// The same recurrence as plain candle ops, one small graph per step (the baseline the
@@ -104,10 +111,11 @@ impl Lstm {
 /// The LSTM recurrence as one op: (gx (B, T, 4H), W_hh (4H, H)) -> hs (B, T, H), with
 /// h_0 = c_0 = 0; or gx (B, 1, 4H) fed at each of `repeat` steps (a constant input, not
 /// copied T times). Where `keep`, the forward keeps the gate activations and cell states
-/// for the backward.
+/// for the backward. Where `transposed`, the second operand is W_hh^T (H, 4H) (forward only).
 struct LstmRecurrence {
     repeat: Option<usize>,
     keep: bool,
+    transposed: bool,
     saved: Mutex<Option<Saved>>,
 }
 
@@ -115,7 +123,12 @@ impl LstmRecurrence {
     /// The op on a (B, T, 4H) input, or with `repeat` on a (B, 1, 4H) input fed at each of
     /// that many steps; `keep`: keep what its backward needs.
     fn new(repeat: Option<usize>, keep: bool) -> Self {
-        LstmRecurrence { repeat, keep, saved: Mutex::new(None) }
+        LstmRecurrence { repeat, keep, transposed: false, saved: Mutex::new(None) }
+    }
+
+    /// The same op reading W_hh^T (H, 4H) as its second operand (no backward).
+    fn transposed(self) -> Self {
+        LstmRecurrence { transposed: true, ..self }
     }
 }
 
@@ -194,6 +207,21 @@ fn gemm_acc(
     }
 }
 
+/// W_hh (4H x H, row-major) transposed (H x 4H), for a recurrence of `t` steps (empty for
+/// one step, which never multiplies by it).
+fn transpose(w: &[f32], h: usize, t: usize) -> Vec<f32> {
+    let g4 = w.len() / h.max(1);
+    let mut w_t = vec![0f32; if t > 1 { g4 * h } else { 0 }];
+    if t > 1 {
+        for (n, row) in w.chunks_exact(h).enumerate() {
+            for (k, &v) in row.iter().enumerate() {
+                w_t[k * g4 + n] = v;
+            }
+        }
+    }
+    w_t
+}
+
 fn f32_slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
     let v = match s {
         CpuStorage::F32(v) => v.as_slice(),
@@ -212,7 +240,12 @@ impl CustomOp2 for LstmRecurrence {
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
         let (b, t, g4) = l1.shape().dims3()?;
-        let (g4w, h) = l2.shape().dims2()?;
+        let (g4w, h) = if self.transposed {
+            let (h, g4w) = l2.shape().dims2()?;
+            (g4w, h)
+        } else {
+            l2.shape().dims2()?
+        };
         if g4 != 4 * h || g4w != g4 {
             candle_core::bail!("LSTM recurrence: gates {g4} and W_hh {g4w}x{h} do not match");
         }
@@ -230,23 +263,23 @@ impl CustomOp2 for LstmRecurrence {
         let mut cells = vec![0f32; b * t * h];
         let mut hs = vec![0f32; b * t * h];
         let mut pre = vec![0f32; b * g4];
-        // W_hh^T (H x 4H) row-major, once per call: in the layout gemm would otherwise repack
-        // at every step (the packing had cost as much as the multiplications in inference).
-        let mut w_t = vec![0f32; if t > 1 { g4 * h } else { 0 }];
-        if t > 1 {
-            for (n, row) in w.chunks_exact(h).enumerate() {
-                for (k, &v) in row.iter().enumerate() {
-                    w_t[k * g4 + n] = v;
-                }
-            }
-        }
+        // W_hh^T (H x 4H) row-major, given or made once per call: in the layout gemm would
+        // otherwise repack at every step (the packing had cost as much as the multiplications
+        // in inference).
+        let transposed;
+        let w_t = if self.transposed {
+            w
+        } else {
+            transposed = transpose(w, h, t);
+            &transposed
+        };
         for s in 0..t {
             for i in 0..b {
                 pre[i * g4..(i + 1) * g4].copy_from_slice(&gx[gx_row(i, s)..][..g4]);
             }
             if s > 0 {
                 // pre += h_{s-1} W_hh^T.
-                gemm_acc(b, g4, h, &mut pre, g4, &hs[(s - 1) * h..], t * h, 1, &w_t, g4, 1);
+                gemm_acc(b, g4, h, &mut pre, g4, &hs[(s - 1) * h..], t * h, 1, w_t, g4, 1);
             }
             for i in 0..b {
                 let p = &mut pre[i * g4..(i + 1) * g4];
@@ -431,5 +464,21 @@ mod tests {
         let d =
             (fused.repeat_input(&x, 4).unwrap() - plain.repeat_input(&x, 4).unwrap()).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
         assert!(d < 1e-5, "fused and plain repeated inputs differ by {d}");
+    }
+
+    #[test]
+    fn constant_weights_laid_out_once_give_the_variables_output_to_the_bit() {
+        let (vm, dev) = (VarMap::new(), Device::Cpu);
+        let trained = Lstm::new(5, 6, VarBuilder::from_varmap(&vm, DType::F32, &dev)).unwrap();
+        assert!(trained.w_hh_t.is_none(), "a variable W_hh is transposed at each call");
+        let weights: std::collections::HashMap<String, Tensor> =
+            vm.data().lock().unwrap().iter().map(|(k, v)| (k.clone(), v.as_tensor().copy().unwrap())).collect();
+        let loaded = Lstm::new(5, 6, VarBuilder::from_tensors(weights, DType::F32, &dev)).unwrap();
+        assert!(loaded.w_hh_t.is_some(), "a constant W_hh is transposed once");
+        let bits = |t: Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap().into_iter().map(f32::to_bits).collect::<Vec<_>>();
+        let xs = Tensor::randn(0f32, 1.0, (3, 7, 5), &dev).unwrap();
+        assert_eq!(bits(trained.last_hidden(&xs).unwrap()), bits(loaded.last_hidden(&xs).unwrap()));
+        let x = Tensor::randn(0f32, 1.0, (3, 5), &dev).unwrap();
+        assert_eq!(bits(trained.repeat_input(&x, 25).unwrap()), bits(loaded.repeat_input(&x, 25).unwrap()));
     }
 }

@@ -53,6 +53,10 @@ pub struct SocialPooling {
     b1: Tensor,
     w2: Tensor,
     b2: Tensor,
+    /// The two kernels as the patches' matmuls read them (see [`SocialPooling::kernels`]),
+    /// made once where the weights are constants (inference): the per-call permuted copy
+    /// was 5 % of a plan update's instructions. Variables (training) permute at each call.
+    kernels: Option<(Tensor, Tensor)>,
     /// Gather indices, fixed by the grid's shape: the 9 cells of each 3x3 patch (11 x 9)
     /// and the 3 rows of each 3x1 patch (9 x 3).
     cells: Tensor,
@@ -88,7 +92,17 @@ impl SocialPooling {
         let rows: Vec<u32> = (0..ROWS2).flat_map(|r| (0..3).map(move |kh| (r + kh) as u32)).collect();
         let cells = Tensor::from_vec(cells, ROWS1 * 9, vb.device())?;
         let rows = Tensor::from_vec(rows, ROWS2 * 3, vb.device())?;
-        Ok(SocialPooling { w1, b1, w2, b2, cells, rows, slope })
+        let kernels = if w1.is_variable() || w2.is_variable() { None } else { Some(Self::kernels(&w1, &w2)?) };
+        Ok(SocialPooling { w1, b1, w2, b2, kernels, cells, rows, slope })
+    }
+
+    /// The kernels transposed for `patches.matmul`: PyTorch's (out, in, kh, kw) ->
+    /// (kw, kh, in) x out for the 3x3 one, the patches' order; (out, in, kh, 1) -> (kh, in) x out.
+    fn kernels(w1: &Tensor, w2: &Tensor) -> Result<(Tensor, Tensor)> {
+        let (o1, o2) = (w1.dim(0)?, w2.dim(0)?);
+        let k1 = w1.permute((0, 3, 2, 1))?.reshape((o1, ()))?.t()?;
+        let k2 = w2.squeeze(3)?.permute((0, 2, 1))?.reshape((o2, ()))?.t()?;
+        Ok((k1, k2))
     }
 
     /// `encodings` (M, C); `grid` (B * 39,) u32 rows of `encodings`, M meaning empty.
@@ -99,15 +113,15 @@ impl SocialPooling {
         let table = Tensor::cat(&[encodings, &empty], 0)?;
         let patch_rows = grid.reshape((b, GRID_LANES * GRID_ROWS))?.index_select(&self.cells, 1)?.flatten_all()?;
         let patches = table.index_select(&patch_rows, 0)?.reshape((b * ROWS1, 9 * c))?;
-        // PyTorch's (out, in, kh, kw) -> (out, kw, kh, in), the patches' order.
-        let w1 = self.w1.permute((0, 3, 2, 1))?.reshape((self.w1.dim(0)?, 9 * c))?;
-        let x = patches.matmul(&w1.t()?)?.broadcast_add(&self.b1)?;
+        let (k1, k2) = match &self.kernels {
+            Some((k1, k2)) => (k1.clone(), k2.clone()),
+            None => Self::kernels(&self.w1, &self.w2)?,
+        };
+        let x = patches.matmul(&k1)?.broadcast_add(&self.b1)?;
         let x = leaky(&x, self.slope)?.reshape((b, ROWS1, ()))?; // (B, 11, conv)
         let conv = x.dim(2)?;
         let patches = x.index_select(&self.rows, 1)?.reshape((b * ROWS2, 3 * conv))?;
-        // (out, in, kh, 1) -> (out, kh, in).
-        let w2 = self.w2.squeeze(3)?.permute((0, 2, 1))?.reshape((self.w2.dim(0)?, 3 * conv))?;
-        let x = leaky(&patches.matmul(&w2.t()?)?.broadcast_add(&self.b2)?, self.slope)?.reshape((b, ROWS2, ()))?; // (B, 9, C')
+        let x = leaky(&patches.matmul(&k2)?.broadcast_add(&self.b2)?, self.slope)?.reshape((b, ROWS2, ()))?; // (B, 9, C')
         let ch = x.dim(2)?;
         // MaxPool2d((2,1), padding (1,0)): row 0 alone, then pairs (1,2), (3,4), ...
         let first = x.narrow(1, 0, 1)?;
