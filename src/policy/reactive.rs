@@ -258,7 +258,9 @@ pub enum LeadersLevel {
     Same,
     /// The same level's where the level below is the network's own (at level 1: history
     /// only, CSP), the level below's where that one is an answer (a reactive step changed
-    /// it): a vehicle's answer to those ahead of it is not undone by its raw prediction.
+    /// it): a vehicle's answer to those ahead of it is not undone by its raw prediction. Where
+    /// it answers on a follower's behalf it re-drives this level's network path, as its own
+    /// step does, keeping behind the level below's answer.
     Fresh,
 }
 
@@ -514,11 +516,28 @@ struct Other {
     planned: bool,
     /// Whether its path answers a plan ([`Reaction::to_plan`]).
     answers_plan: bool,
+    /// Under [`LeadersLevel::Fresh`], where `path` is the level below's answer: the
+    /// network's path at this level, which it re-drives when it answers on a follower's
+    /// behalf ([`Batch::drive_leader`]), as its own reactive step does.
+    fresh_path: Option<Vec<[f32; 2]>>,
 }
 
 impl Other {
     fn new(id: u32, index: usize, size: (f32, f32), path: Vec<[f32; 2]>, speed0: f32, learned: bool) -> Self {
-        Other { id, index, size, slows: slowing(&path), path, speed0, learned, anticipated: true, is_answer: false, planned: false, answers_plan: false }
+        Other {
+            id,
+            index,
+            size,
+            slows: slowing(&path),
+            path,
+            speed0,
+            learned,
+            anticipated: true,
+            is_answer: false,
+            planned: false,
+            answers_plan: false,
+            fresh_path: None,
+        }
     }
 
     /// Whether it is a plan or answers one: it asks what no recorded driver was asked.
@@ -624,11 +643,14 @@ impl Batch {
                 sub(r).map_or(Cow::Borrowed(r), Cow::Owned)
             })
             .collect();
-        let answer = drive(config, l.size, &l.path, l.speed0, Free::Learned, &rest);
+        // A leader whose level below answered re-drives this level's network path, as its own
+        // step does, and keeps behind that answer: the follower then answers the harder of the two.
+        let answer = drive(config, l.size, l.fresh_path.as_deref().unwrap_or(&l.path), l.speed0, Free::Learned, &rest);
         let read = (rest.iter().zip(&answer.read)).filter(|&(_, &read)| read).map(|(r, _)| r.index).collect();
         let driven = answer.reaction.map(|_| {
             let mut l = l.clone();
-            l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = y);
+            let behind = l.fresh_path.take().is_some();
+            l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = if behind { p[1].min(y) } else { y });
             l.slows = slowing(&l.path);
             l.is_answer = true;
             l.answers_plan = answer.reaction.is_some_and(|r| r.to_plan);
@@ -1096,20 +1118,30 @@ impl Policy for Reactive<'_> {
                 // learned predictions, and those of the rest (a plan update's agents not
                 // recomputed: from the memo, their inputs unchanged).
                 let fresh = self.config.leaders_level == LeadersLevel::Fresh;
-                let at_this_level = |j: usize| others[j].is_some_and(|p| p.lat_probs.is_some() && !(fresh && p.reaction.is_some()));
+                let learned = |j: usize| others[j].is_some_and(|p| p.lat_probs.is_some());
+                let at_this_level = |j: usize| learned(j) && !(fresh && others[j].is_some_and(|p| p.reaction.is_some()));
                 let mut in_batch = vec![false; scene.len()];
                 targets.iter().for_each(|&i| in_batch[i] = true);
-                let mut rest: Vec<usize> = near.iter().flatten().copied().filter(|&j| !in_batch[j] && at_this_level(j)).collect();
+                let mut rest: Vec<usize> = near.iter().flatten().copied().filter(|&j| !in_batch[j] && learned(j)).collect();
                 rest.sort_unstable();
                 rest.dedup();
                 let rest_predictions = self.predictions_of(self.leaders, scene, &rest, others)?;
                 let mut at_level: Vec<Option<&Prediction>> = others.to_vec();
+                let mut fresh_paths: Vec<Option<Vec<[f32; 2]>>> = vec![None; scene.len()];
                 for (&i, p) in targets.iter().zip(&out).chain(rest.iter().zip(&rest_predictions)) {
                     if at_this_level(i) {
                         at_level[i] = Some(p);
+                    } else if learned(i) {
+                        fresh_paths[i] = Some(path(&scene.agents[i], &p.steps));
                     }
                 }
-                as_others(&self.config, scene, &at_level)
+                let mut pool = as_others(&self.config, scene, &at_level);
+                for (o, f) in pool.iter_mut().zip(fresh_paths) {
+                    if let Some(o) = o.as_mut().filter(|o| o.learned) {
+                        o.fresh_path = f;
+                    }
+                }
+                pool
             }
         };
         let batch = Batch::new(pool);
@@ -1562,6 +1594,37 @@ mod tests {
             assert!(if depth == 2 { apart < 0.2 } else { apart > 3.0 }, "depth {depth}: the second as answered is {apart} m from its own prediction");
             assert_eq!(meets, depth == 1, "depth {depth}: the third meets the second's own prediction");
         }
+    }
+
+    #[test]
+    fn a_leader_whose_level_below_answered_re_drives_its_fresh_path_and_keeps_behind_that_answer() {
+        // The planned ego stops at 6 m/s² 12 m ahead of a learned vehicle. Its path as read
+        // (the level below's answer) brakes at 3 m/s² from now; its network path at this
+        // level drives on. On a follower's behalf it answers the fresh path, as its own step
+        // does, and at each step keeps behind the level below's answer: the harder of the two.
+        let v = 25.0 / M_PER_FT;
+        let at = |gap_m: f32| gap_m / M_PER_FT + DEFAULT_LENGTH_FT;
+        let ego = Other { learned: false, planned: true, ..other(1, stopping(at(12.0), v, 6.0 / M_PER_FT)) };
+        let below = stopping(0.0, v, 3.0 / M_PER_FT);
+        let fresh = straight(0.0, v);
+        let config = ReactionConfig::default();
+        let own_answer = drive(&config, CAR, &fresh, v, Free::Learned, &[&ego]).y;
+        let follower = straight(-at(10.0), v);
+        for with_fresh in [false, true] {
+            let first = Other { is_answer: true, fresh_path: with_fresh.then(|| fresh.clone()), ..other(2, below.clone()) };
+            let pool = [ego.clone(), first];
+            let batch = Batch::of(&pool);
+            let answered = leaders_answering(&config, pool.iter().collect(), CAR, &[&follower], &batch);
+            let as_answered: Vec<f32> = answered[1].path.iter().map(|p| p[1]).collect();
+            let expected: Vec<f32> = match with_fresh {
+                true => below.iter().zip(&own_answer).map(|(b, &y)| b[1].min(y)).collect(),
+                false => drive(&config, CAR, &below, v, Free::Learned, &[&ego]).y,
+            };
+            assert_eq!(as_answered, expected, "with the fresh path {with_fresh}");
+            assert!(answered[1].fresh_path.is_none(), "an answer is final");
+        }
+        // The fresh path's answer is the harder one here, later on.
+        assert!((0..=FUT_LEN).any(|k| own_answer[k] < below[k][1] - 1.0), "the re-drive brakes harder than the level below somewhere");
     }
 
     #[test]
