@@ -1126,19 +1126,16 @@ impl Policy for Reactive<'_> {
                 rest.sort_unstable();
                 rest.dedup();
                 let rest_predictions = self.predictions_of(self.leaders, scene, &rest, others)?;
+                let network_at_this_level = || targets.iter().zip(&out).chain(rest.iter().zip(&rest_predictions));
                 let mut at_level: Vec<Option<&Prediction>> = others.to_vec();
-                let mut fresh_paths: Vec<Option<Vec<[f32; 2]>>> = vec![None; scene.len()];
-                for (&i, p) in targets.iter().zip(&out).chain(rest.iter().zip(&rest_predictions)) {
-                    if at_this_level(i) {
-                        at_level[i] = Some(p);
-                    } else if learned(i) {
-                        fresh_paths[i] = Some(path(&scene.agents[i], &p.steps));
-                    }
+                for (&i, p) in network_at_this_level().filter(|&(&i, _)| at_this_level(i)) {
+                    at_level[i] = Some(p);
                 }
                 let mut pool = as_others(&self.config, scene, &at_level);
-                for (o, f) in pool.iter_mut().zip(fresh_paths) {
-                    if let Some(o) = o.as_mut().filter(|o| o.learned) {
-                        o.fresh_path = f;
+                // Read as the level below's answer, re-driven from this level's network path.
+                for (&i, p) in network_at_this_level().filter(|&(&i, _)| learned(i) && !at_this_level(i)) {
+                    if let Some(o) = pool[i].as_mut() {
+                        o.fresh_path = Some(path(&scene.agents[i], &p.steps));
                     }
                 }
                 pool

@@ -37,7 +37,7 @@ impl Lstm {
         let w_hh = vb.get_with_hints((4 * hidden, hidden), "weight_hh_l0", init)?;
         let b_ih = vb.get_with_hints(4 * hidden, "bias_ih_l0", init)?;
         let b_hh = vb.get_with_hints(4 * hidden, "bias_hh_l0", init)?;
-        let w_hh_t = if w_hh.is_variable() { None } else { Some(w_hh.t()?.contiguous()?) };
+        let w_hh_t = super::laid_out_once(&[&w_hh], || w_hh.t()?.contiguous())?;
         Ok(Lstm { w_ih_t: w_ih.t()?, w_hh, w_hh_t, b_ih, b_hh, hidden, fused: true })
     }
 
@@ -240,12 +240,8 @@ impl CustomOp2 for LstmRecurrence {
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
         let (b, t, g4) = l1.shape().dims3()?;
-        let (g4w, h) = if self.transposed {
-            let (h, g4w) = l2.shape().dims2()?;
-            (g4w, h)
-        } else {
-            l2.shape().dims2()?
-        };
+        let (rows, cols) = l2.shape().dims2()?;
+        let (g4w, h) = if self.transposed { (cols, rows) } else { (rows, cols) };
         if g4 != 4 * h || g4w != g4 {
             candle_core::bail!("LSTM recurrence: gates {g4} and W_hh {g4w}x{h} do not match");
         }

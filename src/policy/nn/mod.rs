@@ -22,6 +22,17 @@ pub mod torch_import;
 pub mod weight_set;
 pub mod weights;
 
+use candle_core::{Result, Tensor};
+
+/// `make`'s layout of `weights`, made once where they are all constants (inference) and None
+/// where one is a variable (training), whose value an optimiser changes between calls.
+pub(crate) fn laid_out_once<T>(weights: &[&Tensor], make: impl FnOnce() -> Result<T>) -> Result<Option<T>> {
+    if weights.iter().any(|w| w.is_variable()) {
+        return Ok(None);
+    }
+    make().map(Some)
+}
+
 pub use batch::NeighbourFrame;
 pub use calibration::{Calibration, SetCalibration};
 pub use csp::{Csp, CspConfig, Modes};

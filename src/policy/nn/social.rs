@@ -92,7 +92,7 @@ impl SocialPooling {
         let rows: Vec<u32> = (0..ROWS2).flat_map(|r| (0..3).map(move |kh| (r + kh) as u32)).collect();
         let cells = Tensor::from_vec(cells, ROWS1 * 9, vb.device())?;
         let rows = Tensor::from_vec(rows, ROWS2 * 3, vb.device())?;
-        let kernels = if w1.is_variable() || w2.is_variable() { None } else { Some(Self::kernels(&w1, &w2)?) };
+        let kernels = super::laid_out_once(&[&w1, &w2], || Self::kernels(&w1, &w2))?;
         Ok(SocialPooling { w1, b1, w2, b2, kernels, cells, rows, slope })
     }
 
