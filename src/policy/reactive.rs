@@ -260,7 +260,8 @@ pub enum LeadersLevel {
     /// only, CSP), the level below's where that one is an answer (a reactive step changed
     /// it): a vehicle's answer to those ahead of it is not undone by its raw prediction. Where
     /// it answers on a follower's behalf it re-drives this level's network path, as its own
-    /// step does, keeping behind the level below's answer.
+    /// step does, keeping behind the level below's answer, and is read across the road where
+    /// that path is.
     Fresh,
 }
 
@@ -649,8 +650,12 @@ impl Batch {
         let read = (rest.iter().zip(&answer.read)).filter(|&(_, &read)| read).map(|(r, _)| r.index).collect();
         let driven = answer.reaction.map(|_| {
             let mut l = l.clone();
-            let behind = l.fresh_path.take().is_some();
-            l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = if behind { p[1].min(y) } else { y });
+            // Re-driven from its fresh path, it is where that path is across the road, as in its
+            // own step (read at the level below's, a side touch with it went unseen).
+            match l.fresh_path.take() {
+                Some(fresh) => (l.path.iter_mut().zip(fresh).zip(answer.y)).for_each(|((p, f), y)| *p = [f[0], p[1].min(y)]),
+                None => l.path.iter_mut().zip(answer.y).for_each(|(p, y)| p[1] = y),
+            }
             l.slows = slowing(&l.path);
             l.is_answer = true;
             l.answers_plan = answer.reaction.is_some_and(|r| r.to_plan);
@@ -1599,11 +1604,12 @@ mod tests {
         // (the level below's answer) brakes at 3 m/s² from now; its network path at this
         // level drives on. On a follower's behalf it answers the fresh path, as its own step
         // does, and at each step keeps behind the level below's answer: the harder of the two.
+        // Across the road it is where its fresh path is (half a foot over here).
         let v = 25.0 / M_PER_FT;
         let at = |gap_m: f32| gap_m / M_PER_FT + DEFAULT_LENGTH_FT;
         let ego = Other { learned: false, planned: true, ..other(1, stopping(at(12.0), v, 6.0 / M_PER_FT)) };
         let below = stopping(0.0, v, 3.0 / M_PER_FT);
-        let fresh = straight(0.0, v);
+        let fresh: Vec<[f32; 2]> = straight(0.0, v).into_iter().map(|p| [p[0] + 0.5, p[1]]).collect();
         let config = ReactionConfig::default();
         let own_answer = drive(&config, CAR, &fresh, v, Free::Learned, &[&ego]).y;
         let follower = straight(-at(10.0), v);
@@ -1618,6 +1624,8 @@ mod tests {
                 false => drive(&config, CAR, &below, v, Free::Learned, &[&ego]).y,
             };
             assert_eq!(as_answered, expected, "with the fresh path {with_fresh}");
+            let across = if with_fresh { &fresh } else { &below };
+            assert!(answered[1].path.iter().zip(across).all(|(p, q)| p[0] == q[0]), "across the road where it drives, with the fresh path {with_fresh}");
             assert!(answered[1].fresh_path.is_none(), "an answer is final");
         }
         // The fresh path's answer is the harder one here, later on.
