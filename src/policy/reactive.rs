@@ -187,6 +187,10 @@ pub struct ReactionConfig {
     /// Which askers the trigger gap is for: a plan or an answer to one, or only an answer to
     /// one (the plan's own followers keep their own gap to it, those behind them the trigger gap).
     pub trigger_from: TriggerFrom,
+    /// How a learned path answers the plan entering its corridor ahead (a plan cutting in):
+    /// only where the path comes unsafe, in IDM+'s min form as any vehicle, or easing off
+    /// from then on as IDM does at any gap.
+    pub plan_cut_in: PlanCutIn,
     /// How far ahead (m) another agent can be a leader; also how far a change reaches.
     pub reach_ahead_m: f32,
     /// How far behind (m) an agent can be and still become a leader (by overtaking, cutting in).
@@ -231,6 +235,21 @@ impl TriggerFrom {
             TriggerFrom::Answer => asker.answers_plan,
         }
     }
+}
+
+/// How a learned path answers a plan cutting in ([`ReactionConfig::plan_cut_in`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum PlanCutIn {
+    /// As any vehicle: where it makes the path unsafe (closer than `min_gap_m` plus
+    /// `cut_in_gap_s`), in IDM+'s min form, which brakes only inside the desired gap.
+    WhenUnsafe,
+    /// From the step it is anticipated in the corridor on, its IDM interaction term (at the
+    /// driver's own time gap, not the trigger gap: that cost Table 1 1.1 % on validation)
+    /// taken off the learned path's acceleration, as IDM eases off at any gap: no recorded
+    /// driver was asked this, so the learned path holds no answer to it. The other vehicles
+    /// ahead are answered as before.
+    EaseOff,
 }
 
 /// Which vehicles ahead a follower answers over the room of the vehicles queued between.
@@ -321,6 +340,7 @@ impl Default for ReactionConfig {
             own_gap_to: OwnGapTo::Lane,
             trigger_time_gap_s: 1.25,
             trigger_from: TriggerFrom::PlanOrAnswer,
+            plan_cut_in: PlanCutIn::EaseOff,
             reach_ahead_m: 150.0,
             reach_behind_m: 30.0,
         }
@@ -828,6 +848,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     let mut asks: Vec<bool> = Vec::new();
     // The vehicle that asked for the answer (none for IDM's free road).
     let mut asker: Option<usize> = None;
+    // The plan cutting in that the answer eases off for ([`PlanCutIn::EaseOff`]).
+    let mut eases_off_for: Option<usize> = None;
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
@@ -846,6 +868,14 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
             let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
+            // The plan cutting in: not in the corridor now, ahead in it later.
+            let cuts_in = |j: usize| {
+                let o = &others[j];
+                o.planned && in_corridor[j] & 1 == 0 && (1..n).any(|k| in_corridor[j] >> k & 1 == 1 && o.path[k][1] > path[k][1])
+            };
+            if config.plan_cut_in == PlanCutIn::EaseOff {
+                eases_off_for = (0..others.len()).find(|&j| cuts_in(j));
+            }
             let mut ask = |j: usize| {
                 read[j] = true;
                 asker = Some(j);
@@ -855,7 +885,7 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
                     ask(j);
                     k.saturating_sub((config.answer_lead_s / DT_S).round() as usize)
                 }
-                None => match (1..n).find_map(braking_ahead) {
+                None => match (1..n).find_map(braking_ahead).or(eases_off_for) {
                     Some(j) => {
                         ask(j);
                         0
@@ -935,17 +965,21 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             }
             between(j).map(|m| others[m].size.0 + s0).sum()
         };
-        let interaction = leaders
-            .iter()
-            .filter(|&&(j, _, _)| asks.is_empty() || asks[j])
-            .map(|&(j, s, v_lead)| (j, s - queued(j), v_lead))
-            .map(|(j, s, v_lead)| {
-                let dv = v[seen] - v_lead;
-                let t = if trigger == Some(j) { t_gap.max(config.trigger_time_gap_s) } else { t_gap };
-                let s_star = s0 + (v[seen] * t + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
-                (j, if s <= 0.0 { f32::INFINITY } else { a_max * (s_star / s).powi(2) })
-            })
-            .max_by(|a, b| a.1.total_cmp(&b.1));
+        // IDM's interaction term for leader j, at the trigger gap where j triggered the answer
+        // (and `at_trigger`).
+        let term = |j: usize, s: f32, v_lead: f32, at_trigger: bool| {
+            let s = s - queued(j);
+            let dv = v[seen] - v_lead;
+            let t = if at_trigger && trigger == Some(j) { t_gap.max(config.trigger_time_gap_s) } else { t_gap };
+            let s_star = s0 + (v[seen] * t + v[seen] * dv / (2.0 * (a_max * b_comf).sqrt())).max(0.0);
+            (j, if s <= 0.0 { f32::INFINITY } else { a_max * (s_star / s).powi(2) })
+        };
+        let interaction =
+            leaders.iter().filter(|&&(j, _, _)| asks.is_empty() || asks[j]).map(|&(j, s, v_lead)| term(j, s, v_lead, true)).max_by(|a, b| a.1.total_cmp(&b.1));
+        let easing = eases_off_for.and_then(|p| leaders.iter().find(|l| l.0 == p)).map(|&(j, s, v_lead)| term(j, s, v_lead, false));
+        if let Some((j, _)) = easing {
+            read[j] = true;
+        }
         // What this step's answer read: the vehicle that asks the most and those its room
         // counts. Without any other, the rest ask no more (fewer queued ahead of one only
         // widen its room), so the same one asks the most.
@@ -963,8 +997,11 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
                 // the learned path's own, where higher); a path never answered is unchanged.
                 let a_learned = (v_free - learned_speed(k - 1)) / DT_S;
                 let v_recover = v_free.min(v[k - 1] + a_learned.max(a_max) * DT_S);
-                // IDM+ (the min form): the learned path is the free-road behaviour.
-                match interaction.map(|(j, int)| (j, (v[k - 1] + braking(a_max - int) * DT_S).max(0.0))) {
+                // IDM+ (the min form): the learned path is the free-road behaviour; easing off for
+                // a plan cutting in, IDM's own form with the learned acceleration as the free term.
+                let follow = interaction.map(|(j, int)| (j, (v[k - 1] + braking(a_max - int) * DT_S).max(0.0)));
+                let ease = easing.map(|(j, int)| (j, (v[k - 1] + braking(a_learned - int) * DT_S).max(0.0)));
+                match [follow, ease].into_iter().flatten().min_by(|a, b| a.1.total_cmp(&b.1)) {
                     Some((j, v_follow)) if v_follow < v_recover => (v_follow, Some(j)),
                     _ => (v_recover, None),
                 }
@@ -1371,6 +1408,27 @@ mod tests {
     }
 
     #[test]
+    fn a_plan_cutting_in_far_ahead_is_eased_off_for_as_idm_does_and_a_learned_one_is_not() {
+        // 40 m ahead, at the same 15 m/s, a car moves in from the next lane over steps 2..8:
+        // the learned path behind never comes near it.
+        let v = 15.0 / M_PER_FT;
+        let cut: Vec<[f32; 2]> = (0..=FUT_LEN).map(|k| [moving_in(k, 2.0, 6.0), 40.0 / M_PER_FT + DEFAULT_LENGTH_FT + v * DT_S * k as f32]).collect();
+        let learned = straight(0.0, v);
+        let shift_m = |config: ReactionConfig, o: &Other| {
+            (learned[FUT_LEN][1] - drive(&config, CAR, &learned, v, Free::Learned, std::slice::from_ref(o)).y[FUT_LEN]) * M_PER_FT
+        };
+        let plan = Other { learned: false, planned: true, ..other(7, cut.clone()) };
+        let when_unsafe = ReactionConfig { plan_cut_in: PlanCutIn::WhenUnsafe, ..Default::default() };
+        assert_eq!(shift_m(when_unsafe, &plan), 0.0, "IDM+'s min form brakes only inside the desired gap");
+        // IDM at the own time gap (none ahead: T = 1 s): s* = 2 + 15 * 1 = 17 m against 40 m,
+        // so about 0.18 m/s^2 off at first, less as the gap opens: about 2 m in 5 s.
+        let eased = shift_m(ReactionConfig::default(), &plan);
+        assert!((1.5..2.5).contains(&eased), "eased off {eased} m");
+        // A learned car cutting in the same way is the data's: its follower's path is kept.
+        assert_eq!(shift_m(ReactionConfig::default(), &other(7, cut)), 0.0);
+    }
+
+    #[test]
     fn the_own_gap_is_measured_in_the_lane_and_a_plan_cutting_in_is_answered_at_the_trigger_gap() {
         let (v, slower) = (20.0 / M_PER_FT, 17.0 / M_PER_FT);
         // 8 m ahead, 3 m/s slower, a car moves in from the next lane over steps 2..8; with the
@@ -1392,16 +1450,18 @@ mod tests {
         let (_, textbook) = shift(ReactionConfig { own_time_gap: false, ..Default::default() }, &cut_in);
         assert!(own > entering + 1.0 && own == textbook, "own {own}, entering {entering}, textbook {textbook}");
         // A trigger gap of 2 s opens a wider gap to a plan that cuts in, not to a learned path
-        // that does: the data's drivers accept short gaps after a cut-in.
-        let trigger_gap = ReactionConfig { trigger_time_gap_s: 2.0, ..Default::default() };
+        // that does: the data's drivers accept short gaps after a cut-in. (Here the plan is
+        // answered as any vehicle, in IDM+'s min form; easing off for it: the test above.)
+        let base = ReactionConfig { plan_cut_in: PlanCutIn::WhenUnsafe, ..Default::default() };
+        let trigger_gap = ReactionConfig { trigger_time_gap_s: 2.0, ..base };
         assert_eq!(shift(trigger_gap, &cut_in).1, own);
         let plan_cut_in = Other { learned: false, planned: true, ..cut_in.clone() };
         let (_, trigger) = shift(trigger_gap, &plan_cut_in);
         assert!(trigger > own + 1.0, "trigger {trigger} against {own}");
         // The default (1.25 s) holds a plan cutting in further back than the own gap does
         // (off), and less far than 2 s.
-        let shipped = shift(ReactionConfig::default(), &plan_cut_in).1;
-        let off = shift(ReactionConfig { trigger_time_gap_s: 0.0, ..Default::default() }, &plan_cut_in).1;
+        let shipped = shift(base, &plan_cut_in).1;
+        let off = shift(ReactionConfig { trigger_time_gap_s: 0.0, ..base }, &plan_cut_in).1;
         assert!(off < shipped && shipped < trigger, "off {off}, shipped {shipped}, 2 s {trigger}");
         // For answers to a plan only, the plan's own follower keeps its own gap.
         let answers_only = ReactionConfig { trigger_from: TriggerFrom::Answer, ..trigger_gap };

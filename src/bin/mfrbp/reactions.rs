@@ -36,7 +36,7 @@ pub struct ReactionArgs {
     #[arg(long, default_value_t = 2)]
     stride: usize,
     /// The reactive step's parameters as JSON, over the defaults, e.g. '{"timeGapS": 1.5, "reactionS": 0.5}'
-    /// (keys: timeGapS, minGapM, accelMps2, comfortDecelMps2, maxDecelMps2, maxJerkMps3, reactionS, anticipationS, unsafeGapS, unsafeGapM, cutInGapS, answerGapS, answerLeadS, brakeCueMps2, answerCueMps2, ownTimeGap, multiAnticipation (off, braking, always), leadersAnswer (off, given, all), leadersDepth (1-4), leadersLevel (below, same, fresh), periphery (path, lane, entered, off), sideTouchM, answerAgainst (ahead, askers), ownGapTo (entering, lane), triggerTimeGapS, triggerFrom (planOrAnswer, answer), reachAheadM, reachBehindM)
+    /// (keys: timeGapS, minGapM, accelMps2, comfortDecelMps2, maxDecelMps2, maxJerkMps3, reactionS, anticipationS, unsafeGapS, unsafeGapM, cutInGapS, answerGapS, answerLeadS, brakeCueMps2, answerCueMps2, ownTimeGap, multiAnticipation (off, braking, always), leadersAnswer (off, given, all), leadersDepth (1-4), leadersLevel (below, same, fresh), periphery (path, lane, entered, off), sideTouchM, answerAgainst (ahead, askers), ownGapTo (entering, lane), triggerTimeGapS, triggerFrom (planOrAnswer, answer), planCutIn (whenUnsafe, easeOff), reachAheadM, reachBehindM)
     #[arg(long, value_name = "JSON")]
     reaction: Option<String>,
     /// Resamples of the bootstrap over egos for the collision rates' intervals
