@@ -777,8 +777,14 @@ fn ahead_in<'a>(others: &'a [&'a Other], corridor: &'a [u64], k: usize, y: f32) 
     others
         .iter()
         .enumerate()
-        .filter(move |&(j, o)| o.path[k][1] > y && corridor[j] >> k & 1 == 1)
+        .filter(move |&(j, o)| is_ahead_in(o, corridor[j], k, y))
         .map(move |(j, o)| (j, o.path[k][1] - o.size.0 - y, speed_at(&o.path, k.max(1))))
+}
+
+/// Whether `o` is ahead of a follower at `y` at step k and in its corridor then (`corridor`:
+/// `o`'s mask of steps).
+fn is_ahead_in(o: &Other, corridor: u64, k: usize, y: f32) -> bool {
+    o.path[k][1] > y && corridor >> k & 1 == 1
 }
 
 /// The nearest of `others` ahead of a follower at `y` now (step 0) and in its corridor by
@@ -848,8 +854,16 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
     let mut asks: Vec<bool> = Vec::new();
     // The vehicle that asked for the answer (none for IDM's free road).
     let mut asker: Option<usize> = None;
-    // The plan cutting in that the answer eases off for ([`PlanCutIn::EaseOff`]).
-    let mut eases_off_for: Option<usize> = None;
+    // The plan cutting in that the answer eases off for ([`PlanCutIn::EaseOff`]): not in the
+    // corridor now, ahead in it later.
+    let cuts_in = |j: usize| {
+        let (o, c) = (&others[j], in_corridor[j]);
+        o.planned && c & 1 == 0 && (1..n).any(|k| is_ahead_in(o, c, k, path[k][1]))
+    };
+    let eases_off_for = match free {
+        Free::Learned if config.plan_cut_in == PlanCutIn::EaseOff => (0..others.len()).find(|&j| cuts_in(j)),
+        _ => None,
+    };
     let first_answer = match free {
         Free::Idm { .. } => 0,
         Free::Learned => {
@@ -868,14 +882,6 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             };
             // Brake lights: a vehicle ahead slowing harder than the cue over 1 s (5 steps).
             let braking_ahead = |k: usize| ahead_in(&others, &in_corridor, k, path[k][1]).find(|&(j, _, _)| braking(j, k)).map(|(j, _, _)| j);
-            // The plan cutting in: not in the corridor now, ahead in it later.
-            let cuts_in = |j: usize| {
-                let o = &others[j];
-                o.planned && in_corridor[j] & 1 == 0 && (1..n).any(|k| in_corridor[j] >> k & 1 == 1 && o.path[k][1] > path[k][1])
-            };
-            if config.plan_cut_in == PlanCutIn::EaseOff {
-                eases_off_for = (0..others.len()).find(|&j| cuts_in(j));
-            }
             let mut ask = |j: usize| {
                 read[j] = true;
                 asker = Some(j);
@@ -965,8 +971,8 @@ fn drive<O: Borrow<Other>>(config: &ReactionConfig, own_size: (f32, f32), path: 
             }
             between(j).map(|m| others[m].size.0 + s0).sum()
         };
-        // IDM's interaction term for leader j, at the trigger gap where j triggered the answer
-        // (and `at_trigger`).
+        // IDM's interaction term for leader j; at the trigger gap where j triggered the answer
+        // and `at_trigger` (easing off for a plan uses the own gap).
         let term = |j: usize, s: f32, v_lead: f32, at_trigger: bool| {
             let s = s - queued(j);
             let dv = v[seen] - v_lead;
